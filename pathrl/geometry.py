@@ -1,0 +1,161 @@
+"""Plane geometry for circular no-go zones, batched over the first dimension.
+
+Everything here takes and returns plain tensors (no Hydra, no TorchRL), so the
+environment, the rewards, the baselines and the tests share one definition.
+
+Shapes: ``N`` points or segments, ``Z`` zones. Points are ``[N, 2]``; zone
+centres ``[Z, 2]``; radii ``[Z]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+__all__ = [
+    "tangent_points",
+    "segment_circle_distance",
+    "segment_hits_circle",
+    "segment_entry_fraction",
+    "point_segment_distance",
+    "smart_heading",
+    "wrap_angle",
+]
+
+
+def wrap_angle(phi: torch.Tensor) -> torch.Tensor:
+    """Wrap angles to ``(-pi, pi]``."""
+    wrapped = torch.remainder(phi + math.pi, 2 * math.pi) - math.pi
+    # remainder maps +pi to -pi; the interval is closed at +pi
+    return torch.where(wrapped == -math.pi, torch.full_like(wrapped, math.pi), wrapped)
+
+
+def tangent_points(p0: torch.Tensor, center: torch.Tensor, radius) -> tuple[torch.Tensor, torch.Tensor]:
+    """The two points where lines from ``p0`` touch a circle (paper eq. generalTangetPoints).
+
+    ``P = C + (r^2/d^2)(P0 - C) +/- (r/d^2) sqrt(d^2 - r^2) [-(y0 - yc), x0 - xc]``
+    with ``d = |P0 - C|``. Points inside the circle (``d < r``) have no tangent:
+    their result is NaN.
+
+    Args:
+        p0: start points, ``[N, 2]``.
+        center: circle centre, ``[2]`` or ``[N, 2]``.
+        radius: circle radius, a float or ``[N]``.
+
+    Returns:
+        ``(P1, P2)``, each ``[N, 2]``; ``P1`` takes the ``+`` sign.
+
+    Examples:
+        >>> p1, p2 = tangent_points(torch.tensor([[400., 400.]]), torch.zeros(2), 240.)
+        >>> [round(v, 2) for v in p1[0].tolist()], [round(v, 2) for v in p2[0].tolist()]
+        ([-81.67, 225.67], [225.67, -81.67])
+    """
+    p0 = torch.as_tensor(p0)
+    center = torch.as_tensor(center, dtype=p0.dtype).expand_as(p0)
+    r = torch.as_tensor(radius, dtype=p0.dtype)
+    rel = p0 - center
+    d2 = (rel * rel).sum(-1)
+    r = r.expand_as(d2)
+    perp = torch.stack((-rel[:, 1], rel[:, 0]), dim=-1)
+    base = center + (r * r / d2).unsqueeze(-1) * rel
+    off = (r / d2 * torch.sqrt(d2 - r * r)).unsqueeze(-1) * perp
+    return base + off, base - off
+
+
+def _closest_fraction(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Fraction ``u in [0, 1]`` of the closest point of segment a->b to each centre.
+
+    Returns ``(u, ab, ac)`` with ``u`` ``[N, Z]``, ``ab`` ``[N, 1, 2]``, ``ac`` ``[N, Z, 2]``.
+    """
+    ab = (b - a).unsqueeze(1)  # [N, 1, 2]
+    ac = centers.unsqueeze(0) - a.unsqueeze(1)  # [N, Z, 2]
+    len2 = (ab * ab).sum(-1).clamp_min(1e-12)  # [N, 1]
+    u = ((ac * ab).sum(-1) / len2).clamp(0.0, 1.0)
+    return u, ab, ac
+
+
+def segment_circle_distance(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor) -> torch.Tensor:
+    """Distance from each segment ``a[n] -> b[n]`` to each centre, ``[N, Z]``."""
+    u, ab, ac = _closest_fraction(a, b, centers)
+    diff = ac - u.unsqueeze(-1) * ab
+    return torch.linalg.vector_norm(diff, dim=-1)
+
+
+def point_segment_distance(a: torch.Tensor, b: torch.Tensor, point: torch.Tensor) -> torch.Tensor:
+    """Distance from each segment ``a[n] -> b[n]`` to one point ``[2]``, ``[N]``."""
+    return segment_circle_distance(a, b, point.reshape(1, 2)).squeeze(-1)
+
+
+def segment_hits_circle(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor, radii: torch.Tensor) -> torch.Tensor:
+    """Whether segment ``a[n] -> b[n]`` comes strictly within zone ``z``'s radius, ``[N, Z]`` bool.
+
+    The whole segment is tested, not only its end points: a 10-unit step can
+    clip a circle between them.
+    """
+    return segment_circle_distance(a, b, centers) < radii
+
+
+def segment_entry_fraction(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor, radii: torch.Tensor) -> torch.Tensor:
+    """Fraction along ``a -> b`` where the segment first enters each circle, ``[N, Z]``.
+
+    ``inf`` where the segment does not enter the circle. Used to find the first
+    zone a straight line meets.
+    """
+    ab = (b - a).unsqueeze(1)
+    ac = centers.unsqueeze(0) - a.unsqueeze(1)
+    len2 = (ab * ab).sum(-1).clamp_min(1e-12)
+    proj = (ac * ab).sum(-1) / len2  # fraction of the closest approach on the line
+    dist2 = (ac * ac).sum(-1) - proj * proj * len2
+    half = torch.sqrt((radii * radii - dist2).clamp_min(0.0) / len2)
+    entry = (proj - half).clamp_min(0.0)
+    hits = segment_hits_circle(a, b, centers, radii)
+    return torch.where(hits, entry, torch.full_like(entry, math.inf))
+
+
+def smart_heading(
+    p0: torch.Tensor,
+    goal: torch.Tensor,
+    centers: torch.Tensor,
+    radii: torch.Tensor,
+    inflate: float = 1.05,
+) -> torch.Tensor:
+    """The paper's smart initial heading (eqs. phi0a, phi0b, generalTangetPoints), ``[N]`` rad.
+
+    If the segment start -> goal crosses no zone, head straight at the goal
+    (``atan2``, not the paper's ``tan^-1(dy/dx)``, which points half the starts
+    backwards). Otherwise take the first zone that segment enters, the two
+    tangent points of that zone and head at the one nearer the goal. The zone's
+    radius is inflated by ``inflate`` (capped just below the start's distance)
+    so that flying the heading does not graze the circle (SPEC section 5).
+
+    Args:
+        p0: start points ``[N, 2]``.
+        goal: destination ``[2]``.
+        centers: zone centres ``[Z, 2]``.
+        radii: zone radii ``[Z]``.
+        inflate: factor on the radius of the circle that is aimed past.
+
+    Examples:
+        >>> h = smart_heading(torch.tensor([[0., 500.]]), torch.tensor([0., -500.]),
+        ...                   torch.zeros(1, 2), torch.tensor([240.]), inflate=1.0)
+        >>> round(math.degrees(h.item()), 2)  # left tangent, both equally near: P1
+        -118.69
+    """
+    p0 = torch.as_tensor(p0)
+    goal = torch.as_tensor(goal, dtype=p0.dtype)
+    direct = torch.atan2(goal[1] - p0[:, 1], goal[0] - p0[:, 0])
+    if centers.numel() == 0:
+        return direct
+    entry = segment_entry_fraction(p0, goal.expand_as(p0), centers, radii)  # [N, Z]
+    first_entry, first = entry.min(dim=-1)
+    crosses = torch.isfinite(first_entry)
+    c = centers[first]  # [N, 2]
+    d = torch.linalg.vector_norm(p0 - c, dim=-1)
+    r_aim = torch.minimum(radii[first] * inflate, d * (1.0 - 1e-6))
+    t1, t2 = tangent_points(p0, c, r_aim)
+    d1 = torch.linalg.vector_norm(t1 - goal, dim=-1)
+    d2 = torch.linalg.vector_norm(t2 - goal, dim=-1)
+    target = torch.where((d1 <= d2).unsqueeze(-1), t1, t2)
+    around = torch.atan2(target[:, 1] - p0[:, 1], target[:, 0] - p0[:, 0])
+    return torch.where(crosses, around, direct)
