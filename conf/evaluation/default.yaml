@@ -1,0 +1,5 @@
+# The feasible set (SPEC section 7).
+grid: 101                   # final evaluation: grid x grid starts over scenario.start_region
+periodic_grid: 31           # coarse grid evaluated during training; the best policy is kept
+every_frames: 32768         # periodic evaluation interval, in collected frames
+examples: 4                 # example paths drawn inside and outside the set

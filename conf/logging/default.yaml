@@ -1,0 +1,7 @@
+# Where a run's outputs go (the run directory is Hydra's output dir under logs/).
+csv: true                   # metrics (train/, eval/, loss/, time/) via TorchRL's CSVLogger
+tensorboard: false          # also TensorBoard (needs the tensorboard package)
+progress: true              # tqdm bar with success rate, return and losses
+mcap: true                  # episodes.mcap (pathrl.mcap_log): all evaluation episodes, every k-th training episode
+mcap_train_every: 50        # k
+mcap_grid_steps: false      # per-step messages for the final grid too (large); summaries and paths always

@@ -1,0 +1,126 @@
+"""Actor and critic networks, and the TorchRL loss modules that train them.
+
+The networks take the *raw* observation ``(x, y, phi_prev [rad], t [steps])``
+and scale it inside (SPEC section 10)::
+
+    (x / L, y / L, cos phi, sin phi, 2 t / T - 1)
+
+so that an exported policy needs no pre-processing. The actor's last layer is
+``max_turn * tanh``: its output is always within the action bound.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import torch
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.modules import ValueOperator
+
+__all__ = ["ObservationScaler", "PolicyNet", "QNet", "make_actor", "make_critic", "make_loss"]
+
+
+class ObservationScaler(nn.Module):
+    """Raw ``[..., 4]`` observation to the ``[..., 5]`` network input.
+
+    Args:
+        length_scale: ``L``, divides positions (half the start square's width).
+        max_steps: ``T``, the episode limit.
+    """
+
+    def __init__(self, length_scale: float, max_steps: int) -> None:
+        super().__init__()
+        self.register_buffer("inv_length", torch.tensor(1.0 / float(length_scale)))
+        self.register_buffer("time_scale", torch.tensor(2.0 / float(max_steps)))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        xy = obs[..., 0:2] * self.inv_length
+        phi = obs[..., 2:3]
+        t = obs[..., 3:4] * self.time_scale - 1.0
+        return torch.cat((xy, torch.cos(phi), torch.sin(phi), t), -1)
+
+
+def _mlp(n_in: int, hidden: Sequence[int], n_out: int) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for h in hidden:
+        layers += [nn.Linear(n_in, h), nn.ReLU()]
+        n_in = h
+    layers.append(nn.Linear(n_in, n_out))
+    return nn.Sequential(*layers)
+
+
+class PolicyNet(nn.Module):
+    """Deterministic actor: raw observation ``[N, 4]`` -> heading change ``[N, 1]`` rad.
+
+    Examples:
+        >>> net = PolicyNet(length_scale=500, max_steps=300, max_turn=math.radians(15))
+        >>> a = net(torch.tensor([[400., 400., 0., 0.]]))
+        >>> a.shape, bool(a.abs().max() <= math.radians(15))
+        (torch.Size([1, 1]), True)
+    """
+
+    def __init__(self, length_scale: float, max_steps: int, max_turn: float, hidden: Sequence[int] = (128, 128)) -> None:
+        super().__init__()
+        self.scaler = ObservationScaler(length_scale, max_steps)
+        self.mlp = _mlp(5, hidden, 1)
+        self.register_buffer("max_turn", torch.tensor(float(max_turn)))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.max_turn * torch.tanh(self.mlp(self.scaler(obs)))
+
+
+class QNet(nn.Module):
+    """Critic: ``Q(observation, action)``, raw observation and action in rad."""
+
+    def __init__(self, length_scale: float, max_steps: int, max_turn: float, hidden: Sequence[int] = (128, 128)) -> None:
+        super().__init__()
+        self.scaler = ObservationScaler(length_scale, max_steps)
+        self.mlp = _mlp(6, hidden, 1)
+        self.register_buffer("inv_turn", torch.tensor(1.0 / float(max_turn)))
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.mlp(torch.cat((self.scaler(obs), action * self.inv_turn), -1))
+
+
+def _scales(env) -> tuple[float, int, float]:
+    (x0, x1), (y0, y1) = env.scenario.start_region
+    return max(x1 - x0, y1 - y0) / 2.0, env.max_steps, env.max_turn
+
+
+def make_actor(env, hidden: Sequence[int] = (128, 128)) -> TensorDictModule:
+    """The actor as a TensorDictModule reading ``observation`` and writing ``action``."""
+    length, steps, turn = _scales(env)
+    return TensorDictModule(PolicyNet(length, steps, turn, hidden), in_keys=["observation"], out_keys=["action"])
+
+
+def make_critic(env, hidden: Sequence[int] = (128, 128)) -> ValueOperator:
+    """The critic as a ValueOperator reading ``observation``, ``action``."""
+    length, steps, turn = _scales(env)
+    return ValueOperator(QNet(length, steps, turn, hidden), in_keys=["observation", "action"])
+
+
+def make_loss(agent_cfg, actor, critic, action_spec):
+    """TorchRL's ``DDPGLoss`` (or ``TD3Loss`` for ``agent.name=td3``) with its value estimator."""
+    from torchrl.objectives import DDPGLoss, TD3Loss, ValueEstimators
+
+    name = agent_cfg.get("name", "ddpg")
+    if name == "ddpg":
+        loss = DDPGLoss(actor, critic, loss_function=agent_cfg.get("loss_function", "l2"), delay_actor=True, delay_value=True)
+    elif name == "td3":
+        loss = TD3Loss(
+            actor,
+            critic,
+            action_spec=action_spec,
+            num_qvalue_nets=2,
+            loss_function=agent_cfg.get("loss_function", "l2"),
+            policy_noise=math.radians(float(agent_cfg.get("policy_noise_deg", 3.0))),
+            noise_clip=math.radians(float(agent_cfg.get("noise_clip_deg", 7.5))),
+        )
+    else:
+        from pathrl.errors import ConfigError
+
+        raise ConfigError(f"agent.name must be ddpg or td3, got {name!r}")
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=float(agent_cfg.get("gamma", 0.99)))
+    return loss

@@ -1,0 +1,267 @@
+"""The feasible set (SPEC section 7): the starts from which the deterministic policy succeeds.
+
+The starts of a grid over ``scenario.start_region`` (grid points inside a zone
+are not starts) fly the policy in one batched rollout; a start is feasible when
+its first episode ends in ``success``.
+
+* ``coverage`` = feasible starts / starts, in percent;
+* ``feasible_area`` = coverage x (start-square area minus zone area inside it).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import torch
+from tensordict import TensorDict
+
+from pathrl.env import PathPlanningEnv
+from pathrl.rewards import Outcome
+
+__all__ = ["grid_starts", "fly", "FeasibleSet", "evaluate_feasible_set", "random_policy"]
+
+
+def grid_starts(scenario, n: int) -> tuple[torch.Tensor, dict]:
+    """The ``n x n`` grid over the start square without the points inside a zone.
+
+    Returns ``(starts [M, 2], spec)`` where ``spec`` records the grid.
+    """
+    (x0, x1), (y0, y1) = scenario.start_region
+    xs = torch.linspace(x0, x1, n)
+    ys = torch.linspace(y0, y1, n)
+    gy, gx = torch.meshgrid(ys, xs, indexing="ij")
+    pts = torch.stack((gx.reshape(-1), gy.reshape(-1)), -1)
+    keep = ~scenario.inside_zone(pts) & scenario.inside_world(pts)
+    spec = {"n": n, "x": [x0, x1], "y": [y0, y1], "points": n * n, "starts": int(keep.sum())}
+    return pts[keep], spec
+
+
+def random_policy(max_turn: float, seed: int = 0) -> Callable[[torch.Tensor], torch.Tensor]:
+    """A policy that turns uniformly at random within the bound (the baseline to beat)."""
+    g = torch.Generator().manual_seed(seed)
+
+    def policy(obs: torch.Tensor) -> torch.Tensor:
+        return (torch.rand(obs.shape[0], 1, generator=g) * 2 - 1) * max_turn
+
+    return policy
+
+
+@torch.no_grad()
+def fly(
+    policy: Callable[[torch.Tensor], torch.Tensor],
+    env: PathPlanningEnv,
+    starts: torch.Tensor,
+    keep_rollout: bool = False,
+):
+    """Fly the first episode from each start, all starts in one batched rollout.
+
+    Args:
+        policy: raw observation ``[N, 4]`` -> action ``[N, 1]`` (a ``PolicyNet``, the
+            module of ``policy.pt2``, or any callable).
+        env: a :class:`PathPlanningEnv` with ``num_envs == len(starts)``.
+        starts: ``[N, 2]``.
+        keep_rollout: also return the stacked ``[N, T]`` TensorDict of the steps
+            (for the MCAP log).
+
+    Returns:
+        ``(outcomes [N] long, steps [N] long, headings0 [N], paths [T+1, N, 2], rollout or None)``;
+        ``paths`` stays at the end point after an episode ends.
+    """
+    n = starts.shape[0]
+    td = env.reset(TensorDict({"start": starts}, batch_size=[n]))
+    obs = td["observation"]
+    headings0 = obs[:, 2].clone()
+    outcome = torch.zeros(n, dtype=torch.long)
+    steps = torch.zeros(n, dtype=torch.long)
+    paths = [obs[:, :2].clone()]
+    tds = []
+    for _ in range(env.max_steps):
+        td["action"] = policy(obs)
+        td = env.step(td)
+        nxt = td["next"]
+        new = nxt["outcome"]
+        running = outcome == Outcome.RUNNING
+        first = running & (new != Outcome.RUNNING)
+        outcome = torch.where(first, new, outcome)
+        steps = torch.where(running, steps + 1, steps)
+        paths.append(torch.where(running.unsqueeze(-1), nxt["observation"][:, :2], paths[-1]))
+        if keep_rollout:
+            tds.append(td)
+        if (outcome != Outcome.RUNNING).all():
+            break
+        obs = nxt["observation"]
+        td = nxt.select("observation")
+    rollout = torch.stack(tds, 1) if keep_rollout else None
+    return outcome, steps, headings0, torch.stack(paths), rollout
+
+
+@dataclass
+class FeasibleSet:
+    """The result of a feasible-set evaluation (the fields of ``feasible_set.json``)."""
+
+    starts: torch.Tensor
+    headings0: torch.Tensor
+    outcomes: torch.Tensor
+    steps: torch.Tensor
+    grid: dict
+    free_area: float
+    paths: torch.Tensor | None = field(default=None, repr=False)
+    rollout: object = field(default=None, repr=False)
+
+    @property
+    def feasible(self) -> torch.Tensor:
+        return self.outcomes == Outcome.SUCCESS
+
+    @property
+    def coverage(self) -> float:
+        return 100.0 * self.feasible.float().mean().item() if len(self.outcomes) else 0.0
+
+    @property
+    def feasible_area(self) -> float:
+        return self.coverage / 100.0 * self.free_area
+
+    def counts(self) -> dict[str, int]:
+        return {Outcome.name(c): int((self.outcomes == c).sum()) for c in range(1, len(Outcome.NAMES))}
+
+    def to_json(self) -> dict:
+        return {
+            "coverage": self.coverage,
+            "feasible_area": self.feasible_area,
+            "free_area": self.free_area,
+            "grid": self.grid,
+            "counts": self.counts(),
+            "starts": [[round(v, 4) for v in p] for p in self.starts.tolist()],
+            "headings0": [round(v, 6) for v in self.headings0.tolist()],
+            "outcomes": [Outcome.name(c) for c in self.outcomes.tolist()],
+            "steps": self.steps.tolist(),
+        }
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_text(json.dumps(self.to_json()))
+        return path
+
+    @staticmethod
+    def load(path: str | Path) -> dict:
+        """The mapping stored in a ``feasible_set.json`` (for figures and comparisons)."""
+        from pathrl.errors import ConfigError
+
+        path = Path(path)
+        try:
+            return json.loads(path.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: no such file") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise ConfigError(f"{path}: not a feasible_set.json ({err})") from None
+
+
+def evaluate_feasible_set(
+    policy: Callable[[torch.Tensor], torch.Tensor],
+    env_factory: Callable[[int], PathPlanningEnv],
+    grid: int = 101,
+    keep_paths: bool = True,
+    keep_rollout: bool = False,
+) -> FeasibleSet:
+    """Measure the feasible set of ``policy`` on a ``grid x grid`` grid of starts.
+
+    Args:
+        policy: raw observation -> action (deterministic).
+        env_factory: ``num_envs -> PathPlanningEnv`` (the scenario, reward and vehicle).
+        grid: points per side.
+        keep_paths: keep the ``[T+1, M, 2]`` positions (for the map's example paths).
+        keep_rollout: keep the stacked TensorDict (for the MCAP log).
+    """
+    probe = env_factory(1)
+    starts, spec = grid_starts(probe.scenario, grid)
+    env = env_factory(starts.shape[0])
+    outcomes, steps, headings0, paths, rollout = fly(policy, env, starts, keep_rollout=keep_rollout)
+    return FeasibleSet(
+        starts=starts,
+        headings0=headings0,
+        outcomes=outcomes,
+        steps=steps,
+        grid=spec,
+        free_area=probe.scenario.free_start_area(),
+        paths=paths if keep_paths else None,
+        rollout=rollout,
+    )
+
+
+OUTCOME_COLORS = {
+    "success": "#2ca02c",
+    "collision": "#d62728",
+    "out_of_bounds": "#9467bd",
+    "timeout": "#ff7f0e",
+}
+
+
+def draw_world(ax, scenario, start_region: bool = True) -> None:
+    """Zones, goal (with its neighbourhood) and the start square on a matplotlib axis."""
+    import matplotlib.patches as mpatches
+
+    for cx, cy, r in scenario.zones:
+        ax.add_patch(mpatches.Circle((cx, cy), r, facecolor="#555555", alpha=0.35, edgecolor="black", lw=1))
+    gx, gy = scenario.goal
+    ax.add_patch(mpatches.Circle((gx, gy), scenario.goal_radius, facecolor="gold", edgecolor="black", lw=1, zorder=5))
+    ax.plot([gx], [gy], marker="*", color="black", ms=10, zorder=6)
+    if start_region:
+        (x0, x1), (y0, y1) = scenario.start_region
+        ax.add_patch(mpatches.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ls="--", lw=0.8, edgecolor="gray"))
+    ax.set_aspect("equal")
+
+
+def example_indices(fs: FeasibleSet, k: int = 4, seed: int = 0) -> list[int]:
+    """A few starts inside and outside the feasible set (for example paths)."""
+    g = torch.Generator().manual_seed(seed)
+    out = []
+    for mask in (fs.feasible, ~fs.feasible):
+        idx = mask.nonzero().flatten()
+        if len(idx):
+            out += idx[torch.randperm(len(idx), generator=g)[:k]].tolist()
+    return out
+
+
+def plot_feasible_set(fs: FeasibleSet, scenario, path: str | Path, title: str = "", examples: int = 4) -> Path:
+    """The outcome map over the zones and goal, with example paths inside and outside the set."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    fig, ax = plt.subplots(figsize=(6.4, 6.4), dpi=120)
+    names = [Outcome.name(c) for c in fs.outcomes.tolist()]
+    xy = fs.starts.numpy()
+    n = fs.grid.get("n", 101)
+    (x0, x1), (y0, y1) = scenario.start_region
+    size = max(1.0, (6.4 * 120 / n) ** 2 * 0.35)
+    for name, color in OUTCOME_COLORS.items():
+        sel = [i for i, v in enumerate(names) if v == name]
+        if sel:
+            ax.scatter(xy[sel, 0], xy[sel, 1], s=size, c=color, marker="s", linewidths=0, alpha=0.55)
+    draw_world(ax, scenario)
+    if fs.paths is not None and examples:
+        for i in example_indices(fs, examples):
+            p = fs.paths[: int(fs.steps[i]) + 1, i].numpy()
+            ok = bool(fs.feasible[i])
+            ax.plot(p[:, 0], p[:, 1], color="#145214" if ok else "black", lw=1.3, ls="-" if ok else ":")
+            ax.plot(p[:1, 0], p[:1, 1], "o", color="#145214" if ok else "black", ms=3)
+    handles = [Line2D([], [], marker="s", ls="", color=c, label=f"{k} ({fs.counts().get(k, 0)})") for k, c in OUTCOME_COLORS.items()]
+    handles += [Line2D([], [], color="#145214", label="path from a feasible start"),
+                Line2D([], [], color="black", ls=":", label="path from an infeasible start")]
+    ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
+    pad = 0.05 * (x1 - x0)
+    (wx0, wx1), (wy0, wy1) = scenario.world
+    ax.set_xlim(max(wx0, x0 - pad), min(wx1, x1 + pad))
+    ax.set_ylim(max(wy0, y0 - pad - 60), min(wy1, y1 + pad))
+    ax.set_title(title or f"feasible set: coverage {fs.coverage:.1f}%, area {fs.feasible_area:,.0f}")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+

@@ -1,0 +1,452 @@
+"""Train DDPG on the batched path-planning env and measure its feasible set.
+
+    python -m pathrl.train reward=apf_delta
+    python -m pathrl.train reward=apf_static env.smart_heading=false
+    python -m pathrl.train resume=logs/runs/<run>
+
+The script reads top to bottom: builders (env, actor and critic, loss, collector,
+replay buffer, optimisers), the loop over collector batches with the paper's two
+stages and a periodic feasible-set evaluation that keeps the best policy, then
+the final evaluation and the artifacts. It returns ``feasible_area``, the
+quantity the Optuna sweep maximises.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import hydra
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pathrl.errors import ConfigError
+
+__all__ = ["main", "train", "make_scenario", "make_reward", "make_env_from_cfg"]
+
+# `resume=<run dir>` continues in that directory: hydra.run.dir is ${pathrl_run_dir:${resume},<new dir>}
+if not OmegaConf.has_resolver("pathrl_run_dir"):
+    OmegaConf.register_resolver("pathrl_run_dir", lambda resume, default: resume if resume else default)
+
+
+# ----------------------------------------------------------------------------- builders
+def make_scenario(cfg):
+    from pathrl.scenario import Scenario
+
+    return Scenario.from_config(OmegaConf.to_container(cfg.scenario, resolve=True))
+
+
+def make_reward(cfg, scenario):
+    from pathrl.rewards import APFReward
+
+    return APFReward.from_config(
+        OmegaConf.to_container(cfg.reward, resolve=True), goal=scenario.goal, centers=[z[:2] for z in scenario.zones]
+    )
+
+
+def make_env_from_cfg(cfg, scenario, reward, num_envs: int | None = None, seed: int | None = None, **overrides):
+    """The batched env from the ``env`` group (``num_envs`` overrides ``env.num_envs``)."""
+    from pathrl.env import PathPlanningEnv
+
+    kw = OmegaConf.to_container(cfg.env, resolve=True)
+    unknown = sorted(set(kw) - {"num_envs", "speed", "dt", "max_turn_deg", "max_steps", "smart_heading",
+                                "initial_heading", "heading_inflate"})
+    if unknown:
+        raise ConfigError(f"env.{unknown[0]} is not an env key")
+    if num_envs is not None:
+        kw["num_envs"] = num_envs
+    kw.update(overrides)
+    return PathPlanningEnv(scenario, reward, seed=seed, **kw)
+
+
+def make_collector(env, policy, cfg, total_frames: int, init_random_frames: int):
+    from torchrl.collectors import Collector
+
+    return Collector(
+        env,
+        policy,
+        frames_per_batch=int(cfg.training.frames_per_batch),
+        total_frames=total_frames,
+        init_random_frames=init_random_frames,
+        auto_register_policy_transforms=False,
+    )
+
+
+def make_replay_buffer(cfg):
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(int(cfg.training.buffer_size)),
+        batch_size=int(cfg.agent.batch_size),
+    )
+
+
+def make_optimizers(cfg, loss):
+    actor_params = list(loss.actor_network_params.flatten_keys().values())
+    critic_params = list(loss.value_network_params.flatten_keys().values())
+    return (
+        torch.optim.Adam(actor_params, lr=float(cfg.agent.actor_lr)),
+        torch.optim.Adam(critic_params, lr=float(cfg.agent.critic_lr)),
+    )
+
+
+def make_metrics_logger(cfg, run_dir: Path):
+    loggers = []
+    if cfg.logging.get("csv", True):
+        from torchrl.record.loggers.csv import CSVLogger
+
+        loggers.append(CSVLogger(exp_name="metrics", log_dir=str(run_dir)))
+    if cfg.logging.get("tensorboard", False):
+        from torchrl.record.loggers.tensorboard import TensorboardLogger
+
+        loggers.append(TensorboardLogger(exp_name="tensorboard", log_dir=str(run_dir)))
+
+    def log(metrics: dict[str, float], step: int) -> None:
+        for lg in loggers:
+            for k, v in metrics.items():
+                lg.log_scalar(k, float(v), step=step)
+
+    return log
+
+
+def validate_cfg(cfg) -> None:
+    """Check every key a run needs before any work; raise :class:`ConfigError`."""
+    t = cfg.training
+    for key in ("frames_per_batch", "updates_per_batch", "buffer_size"):
+        v = t.get(key)
+        if not isinstance(v, int) or v <= 0 if key != "updates_per_batch" else not isinstance(v, int) or v < 0:
+            raise ConfigError(f"training.{key} must be a positive integer, got {v!r}")
+    if int(t.frames_per_batch) % int(cfg.env.num_envs):
+        raise ConfigError(f"training.frames_per_batch ({t.frames_per_batch}) must be a multiple of env.num_envs ({cfg.env.num_envs})")
+    if not t.get("stages"):
+        raise ConfigError("training.stages must list at least one stage {name, frames, sigma_deg}")
+    for i, st in enumerate(t.stages):
+        for k in ("frames", "sigma_deg"):
+            if k not in st:
+                raise ConfigError(f"training.stages[{i}].{k} is missing")
+        if int(st.frames) < 0:
+            raise ConfigError(f"training.stages[{i}].frames must be >= 0, got {st.frames}")
+        s = float(st.sigma_deg)
+        if not (math.isfinite(s) and s >= 0):
+            raise ConfigError(f"training.stages[{i}].sigma_deg must be >= 0, got {st.sigma_deg}")
+    for key in ("actor_lr", "critic_lr", "gamma", "tau"):
+        v = float(cfg.agent.get(key))
+        if not (math.isfinite(v) and v > 0):
+            raise ConfigError(f"agent.{key} must be > 0, got {cfg.agent.get(key)!r}")
+    for key in ("grid", "periodic_grid"):
+        v = cfg.evaluation.get(key)
+        if not isinstance(v, int) or v < 2:
+            raise ConfigError(f"evaluation.{key} must be an integer >= 2, got {v!r}")
+
+
+# ----------------------------------------------------------------------------- checkpoints
+def save_checkpoint(path: Path, state: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(path)  # atomic: a kill during the save keeps the previous checkpoint
+
+
+def load_checkpoint(run: str | Path, cfg=None) -> dict:
+    """``checkpoints/last.pt`` of a run directory, checked against ``cfg``'s scenario."""
+    run = Path(run)
+    if not run.is_dir():
+        raise ConfigError(f"resume={run}: no such run directory")
+    path = run / "checkpoints" / "last.pt"
+    if not path.is_file():
+        raise ConfigError(f"resume={run}: not a pathrl run directory (no checkpoints/last.pt)")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # a corrupt or foreign file
+        raise ConfigError(f"{path}: cannot read the checkpoint ({type(err).__name__}: {err})") from None
+    if not isinstance(state, dict) or state.get("format") != "pathrl-checkpoint-1":
+        raise ConfigError(f"{path}: not a pathrl checkpoint")
+    if cfg is not None:
+        mine = OmegaConf.to_container(cfg.scenario, resolve=True)
+        if state["config"]["scenario"] != mine:
+            raise ConfigError(
+                f"resume={run}: its checkpoint is for scenario {state['config']['scenario'].get('name')!r}, "
+                f"not for this run's scenario {mine.get('name')!r}"
+            )
+    return state
+
+
+def export_policy(policy_net: torch.nn.Module, path: Path) -> Path:
+    """``policy.pt2``: the deterministic actor via ``torch.export`` (SPEC section 9).
+
+    Loadable with ``torch.export.load(path).module()`` without pathrl; maps a float32
+    ``[N, 4]`` raw observation to a ``[N, 1]`` heading change in rad within the bound.
+    """
+    net = copy.deepcopy(policy_net).eval()
+    example = torch.zeros(2, 4)
+    batch = torch.export.Dim("batch", min=1)
+    program = torch.export.export(net, (example,), dynamic_shapes={"obs": {0: batch}})
+    torch.export.save(program, str(path))
+    return path
+
+
+# ----------------------------------------------------------------------------- the run
+def train(cfg: DictConfig, run_dir: str | Path) -> float:
+    """Train, evaluate and save one run in ``run_dir``; return its ``feasible_area``."""
+    from tensordict.nn import TensorDictSequential
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+    from torchrl.modules import AdditiveGaussianModule
+    from torchrl.objectives import SoftUpdate
+    from tqdm import tqdm
+
+    from pathrl.agents import make_actor, make_critic, make_loss
+    from pathrl.feasible_set import evaluate_feasible_set, plot_feasible_set
+    from pathrl.rewards import Outcome
+
+    run_dir = Path(run_dir)
+    t_start = time.perf_counter()
+
+    # --- validate everything before any work
+    validate_cfg(cfg)
+    scenario = make_scenario(cfg)
+    reward = make_reward(cfg, scenario)
+    resume_state = load_checkpoint(cfg.resume, cfg) if cfg.get("resume") else None
+    torch.set_num_threads(int(cfg.threads))
+    torch.manual_seed(int(cfg.seed))
+
+    mcap_on = bool(cfg.logging.get("mcap", False))
+    env = make_env_from_cfg(cfg, scenario, reward, seed=int(cfg.seed), reward_terms=mcap_on)
+
+    def eval_env(n: int):
+        return make_env_from_cfg(cfg, scenario, reward, num_envs=n, seed=int(cfg.seed) + 1, reward_terms=mcap_on)
+
+    # --- agent
+    hidden = list(cfg.agent.hidden)
+    actor = make_actor(env, hidden)
+    critic = make_critic(env, hidden)
+    loss_module = make_loss(cfg.agent, actor, critic, env.action_spec)
+    target_updater = SoftUpdate(loss_module, tau=float(cfg.agent.tau))
+    optim_actor, optim_critic = make_optimizers(cfg, loss_module)
+    stages = [dict(s) for s in OmegaConf.to_container(cfg.training.stages, resolve=True)]
+    noise = AdditiveGaussianModule(
+        spec=env.action_spec,
+        sigma_init=math.radians(float(stages[0]["sigma_deg"])),
+        sigma_end=math.radians(float(stages[0]["sigma_deg"])),
+    )
+    explore_policy = TensorDictSequential(actor, noise)
+    policy_net = actor.module
+
+    # --- counters, possibly from a checkpoint
+    counters = {"frames": 0, "updates": 0, "episodes": 0, "elapsed_s": 0.0}
+    best = {"coverage": -1.0, "frames": 0, "actor": copy.deepcopy(policy_net.state_dict())}
+    if resume_state is not None:
+        loss_module.load_state_dict(resume_state["loss"])
+        optim_actor.load_state_dict(resume_state["optim_actor"])
+        optim_critic.load_state_dict(resume_state["optim_critic"])
+        counters.update(resume_state["counters"])
+        best = resume_state["best"]
+        torch.set_rng_state(resume_state["torch_rng"])
+        env._rng.set_state(resume_state["env_rng"])
+
+    total_frames = sum(int(s["frames"]) for s in stages)
+    fpb = int(cfg.training.frames_per_batch)
+    remaining = max(0, total_frames - counters["frames"])
+    remaining = math.ceil(remaining / fpb) * fpb
+    init_random = 0 if resume_state is not None else min(int(cfg.training.init_random_frames), remaining)
+    init_random = (init_random // fpb) * fpb
+    buffer = make_replay_buffer(cfg)
+    log = make_metrics_logger(cfg, run_dir)
+    mcap = _make_mcap_logger(cfg, run_dir, scenario, env) if mcap_on else None
+
+    def stage_at(frames: int) -> tuple[int, dict]:
+        acc = 0
+        for i, s in enumerate(stages):
+            acc += int(s["frames"])
+            if frames < acc:
+                return i, s
+        return len(stages) - 1, stages[-1]
+
+    def evaluate(grid: int, keep_rollout: bool = False):
+        policy_net.eval()
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            fs = evaluate_feasible_set(policy_net, eval_env, grid=grid, keep_paths=True, keep_rollout=keep_rollout)
+        policy_net.train()
+        return fs
+
+    def checkpoint() -> None:
+        save_checkpoint(
+            run_dir / "checkpoints" / "last.pt",
+            {
+                "format": "pathrl-checkpoint-1",
+                "config": OmegaConf.to_container(cfg, resolve=True),
+                "loss": loss_module.state_dict(),
+                "optim_actor": optim_actor.state_dict(),
+                "optim_critic": optim_critic.state_dict(),
+                "counters": dict(counters),
+                "best": best,
+                "torch_rng": torch.get_rng_state(),
+                "env_rng": env._rng.get_state(),
+            },
+        )
+
+    max_minutes = cfg.training.get("max_minutes")
+    deadline = None if max_minutes is None else t_start + 60.0 * float(max_minutes) - counters["elapsed_s"]
+    running_return = torch.zeros(env.batch_size[0])
+    window = {"episodes": 0, "success": 0, "return_sum": 0.0}
+    next_eval = (counters["frames"] // int(cfg.evaluation.every_frames) + 1) * int(cfg.evaluation.every_frames)
+    loss_vals = {"loss/actor": float("nan"), "loss/value": float("nan")}
+
+    collector = make_collector(env, explore_policy, cfg, total_frames=remaining, init_random_frames=init_random) if remaining else []
+    bar = tqdm(total=total_frames, initial=counters["frames"], unit="fr", disable=not cfg.logging.get("progress", True),
+               dynamic_ncols=True, desc="train")
+    stage_idx = -1
+    t_loop = time.perf_counter()
+    for data in collector:
+        # --- the paper's two stages: switch sigma when a stage's frame budget is spent
+        i, st = stage_at(counters["frames"])
+        if i != stage_idx:
+            stage_idx = i
+            sigma = math.radians(float(st["sigma_deg"]))
+            for buf in (noise.sigma, noise.sigma_init, noise.sigma_end):
+                buf.fill_(sigma)
+        data = data.reshape(-1) if data.ndim > 1 else data
+        # episode statistics (the collector's batch is [N, T]; flattened here)
+        counters["frames"] += data.numel()
+        buffer.extend(data)
+        done = data["next", "done"].reshape(-1)
+        if mcap is not None:
+            mcap.log_rollout(data.reshape(env.batch_size[0], -1), "train")
+        rew = data["next", "reward"].reshape(env.batch_size[0], -1)
+        dn = done.reshape(env.batch_size[0], -1)
+        oc = data["next", "outcome"].reshape(env.batch_size[0], -1)
+        for k in range(rew.shape[1]):  # loops over the batch's few time steps, not over agents
+            running_return += rew[:, k]
+            ended = dn[:, k]
+            if ended.any():
+                window["episodes"] += int(ended.sum())
+                window["success"] += int((oc[:, k][ended] == Outcome.SUCCESS).sum())
+                window["return_sum"] += float(running_return[ended].sum())
+                running_return[ended] = 0.0
+        counters["episodes"] += int(done.sum())
+
+        # --- gradient steps
+        if counters["frames"] > init_random and len(buffer) >= int(cfg.agent.batch_size):
+            for _ in range(int(cfg.training.updates_per_batch)):
+                sample = buffer.sample()
+                losses = loss_module(sample)
+                # one backward: DDPGLoss detaches the critic's parameters in the actor's loss
+                (losses["loss_value"] + losses["loss_actor"]).backward()
+                optim_critic.step()
+                optim_actor.step()
+                optim_critic.zero_grad(set_to_none=True)
+                optim_actor.zero_grad(set_to_none=True)
+                target_updater.step()
+                counters["updates"] += 1
+            loss_vals = {"loss/actor": losses["loss_actor"].item(), "loss/value": losses["loss_value"].item()}
+            if not all(math.isfinite(v) for v in loss_vals.values()):
+                raise FloatingPointError(f"training diverged at frame {counters['frames']}: {loss_vals}")
+
+        # --- metrics and progress
+        bar.update(data.numel())
+        if window["episodes"]:
+            sr = 100.0 * window["success"] / window["episodes"]
+            ret = window["return_sum"] / window["episodes"]
+            bar.set_postfix(stage=st["name"], succ=f"{sr:.0f}%", ret=f"{ret:.1f}",
+                            best=f"{best['coverage']:.1f}%", lv=f"{loss_vals['loss/value']:.3g}", refresh=False)
+
+        if counters["frames"] >= next_eval or counters["frames"] >= total_frames:
+            next_eval += int(cfg.evaluation.every_frames)
+            elapsed = counters["elapsed_s"] + time.perf_counter() - t_loop
+            fs = evaluate(int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None)
+            if mcap is not None:
+                mcap.log_rollout(fs.rollout, "eval")
+            if fs.coverage >= best["coverage"]:
+                best = {"coverage": fs.coverage, "frames": counters["frames"],
+                        "actor": copy.deepcopy(policy_net.state_dict())}
+            metrics = dict(loss_vals)
+            metrics.update({"eval/coverage": fs.coverage, "eval/best_coverage": best["coverage"],
+                            "time/elapsed_s": elapsed, "time/updates_per_s": counters["updates"] / max(elapsed, 1e-9),
+                            "train/updates": counters["updates"], "train/episodes": counters["episodes"],
+                            "train/sigma_deg": float(st["sigma_deg"])})
+            if window["episodes"]:
+                metrics["train/success_rate"] = 100.0 * window["success"] / window["episodes"]
+                metrics["train/episode_return"] = window["return_sum"] / window["episodes"]
+                window = {"episodes": 0, "success": 0, "return_sum": 0.0}
+            log(metrics, counters["frames"])
+            counters["elapsed_s"] = elapsed
+            t_loop = time.perf_counter()
+            checkpoint()
+            if deadline is not None and time.perf_counter() >= deadline:
+                bar.write(f"training.max_minutes={max_minutes} reached at frame {counters['frames']}")
+                break
+    bar.close()
+    if hasattr(collector, "shutdown"):
+        collector.shutdown()
+    counters["elapsed_s"] += time.perf_counter() - t_loop
+    checkpoint()
+
+    # --- the feasible set of the best evaluated policy, on the full grid
+    policy_net.load_state_dict(best["actor"])
+    fs = evaluate(int(cfg.evaluation.grid), keep_rollout=mcap is not None)
+    if mcap is not None:
+        mcap.log_rollout(fs.rollout, "grid")
+        mcap.close()
+    fs.save(run_dir / "feasible_set.json")
+    plot_feasible_set(fs, scenario, run_dir / "feasible_set.png", examples=int(cfg.evaluation.examples),
+                      title=f"{scenario.name} / {cfg.reward.name}, smart heading {'on' if cfg.env.smart_heading else 'off'}: "
+                            f"coverage {fs.coverage:.1f}%")
+    export_policy(policy_net, run_dir / "policy.pt2")
+    total_s = time.perf_counter() - t_start
+    log({"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
+        counters["frames"])
+    print(f"feasible set: coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f}; "
+          f"best policy from frame {best['frames']}; {counters['updates']} updates; {total_s:.0f} s; run dir {run_dir}")
+    return float(fs.feasible_area)
+
+
+def _make_mcap_logger(cfg, run_dir: Path, scenario, env):
+    """The MCAP episode logger (pathrl.mcap_log), or None when that module is unavailable."""
+    try:
+        from pathrl.mcap_log import EpisodeLogger
+    except ImportError:
+        return None
+    return EpisodeLogger(
+        run_dir / "episodes.mcap",
+        scenario=scenario,
+        config=OmegaConf.to_container(cfg, resolve=True),
+        speed=env.speed,
+        dt=env.dt,
+        train_every=int(cfg.logging.get("mcap_train_every", 50)),
+        grid_steps=bool(cfg.logging.get("mcap_grid_steps", False)),
+    )
+
+
+def _run_dir() -> Path:
+    from hydra.core.hydra_config import HydraConfig
+
+    return Path(HydraConfig.get().runtime.output_dir)
+
+
+def _is_multirun() -> bool:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    try:
+        return HydraConfig.get().mode == RunMode.MULTIRUN
+    except Exception:
+        return False
+
+
+@hydra.main(config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> Any:
+    """The Hydra task: returns ``feasible_area`` (the Optuna sweep's objective)."""
+    try:
+        return train(cfg, _run_dir())
+    except ConfigError as err:
+        if _is_multirun():
+            raise
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()
