@@ -17,9 +17,48 @@ from typing import Sequence
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
-from torchrl.modules import ValueOperator
+from torchrl.objectives import SoftUpdate
 
-__all__ = ["ObservationScaler", "PolicyNet", "QNet", "make_actor", "make_critic", "make_loss"]
+__all__ = ["ObservationScaler", "PolicyNet", "QNet", "make_actor", "make_critic", "make_loss", "FastSoftUpdate"]
+
+
+class DirectTensorDictModule(TensorDictModule):
+    """A ``TensorDictModule`` that writes its tensor outputs straight into the input TensorDict.
+
+    tensordict 0.14.3 passes every output through ``TensorDict.from_any``, which calls
+    ``importlib.util.find_spec("pandas")`` on each call (~0.1 ms): five times per
+    DDPG loss evaluation. Outputs here are plain tensors, so they are set directly.
+    """
+
+    def _write_to_tensordict(self, tensordict, tensors, tensordict_out=None, out_keys=None):
+        if tensordict_out is None and self.inplace is True:
+            for key, value in zip(out_keys if out_keys is not None else self.out_keys_source, tensors):
+                if key != "_":
+                    tensordict.set(key, value)
+            return tensordict
+        return super()._write_to_tensordict(tensordict, tensors, tensordict_out, out_keys)
+
+
+class FastSoftUpdate(SoftUpdate):
+    """TorchRL's ``SoftUpdate`` with the Polyak step done by one ``torch._foreach_lerp_``.
+
+    Same targets and arithmetic as ``SoftUpdate.step`` (``target.lerp_(source, 1 - eps)``),
+    one fused call instead of a TensorDict walk per parameter group.
+    """
+
+    _pairs = None
+
+    def step(self) -> None:
+        if self._pairs is None:
+            src, tgt = [], []
+            for key, params in self._sources.items():
+                target = self._targets.get(f"target_{key}")
+                for k, v in params.items(True, True):
+                    src.append(v.data)
+                    tgt.append(target.get(k).data)
+            self._pairs = (src, tgt)
+        with torch.no_grad():
+            torch._foreach_lerp_(self._pairs[1], self._pairs[0], 1.0 - self.eps)
 
 
 class ObservationScaler(nn.Module):
@@ -92,13 +131,15 @@ def _scales(env) -> tuple[float, int, float]:
 def make_actor(env, hidden: Sequence[int] = (128, 128)) -> TensorDictModule:
     """The actor as a TensorDictModule reading ``observation`` and writing ``action``."""
     length, steps, turn = _scales(env)
-    return TensorDictModule(PolicyNet(length, steps, turn, hidden), in_keys=["observation"], out_keys=["action"])
+    return DirectTensorDictModule(PolicyNet(length, steps, turn, hidden), in_keys=["observation"], out_keys=["action"])
 
 
-def make_critic(env, hidden: Sequence[int] = (128, 128)) -> ValueOperator:
-    """The critic as a ValueOperator reading ``observation``, ``action``."""
+def make_critic(env, hidden: Sequence[int] = (128, 128)) -> TensorDictModule:
+    """The critic reading ``observation``, ``action`` and writing ``state_action_value``."""
     length, steps, turn = _scales(env)
-    return ValueOperator(QNet(length, steps, turn, hidden), in_keys=["observation", "action"])
+    return DirectTensorDictModule(
+        QNet(length, steps, turn, hidden), in_keys=["observation", "action"], out_keys=["state_action_value"]
+    )
 
 
 def make_loss(agent_cfg, actor, critic, action_spec):

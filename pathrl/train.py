@@ -33,6 +33,11 @@ if not OmegaConf.has_resolver("pathrl_run_dir"):
     OmegaConf.register_resolver("pathrl_run_dir", lambda resume, default: resume if resume else default)
 
 
+# what the replay buffer stores of a transition (fewer keys: cheaper sampling)
+TRANSITION_KEYS = ("observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
+                   ("next", "terminated"))
+
+
 # ----------------------------------------------------------------------------- builders
 def make_scenario(cfg):
     from pathrl.scenario import Scenario
@@ -89,9 +94,30 @@ def make_optimizers(cfg, loss):
     actor_params = list(loss.actor_network_params.flatten_keys().values())
     critic_params = list(loss.value_network_params.flatten_keys().values())
     return (
-        torch.optim.Adam(actor_params, lr=float(cfg.agent.actor_lr)),
-        torch.optim.Adam(critic_params, lr=float(cfg.agent.critic_lr)),
+        torch.optim.Adam(actor_params, lr=float(cfg.agent.actor_lr), fused=True),
+        torch.optim.Adam(critic_params, lr=float(cfg.agent.critic_lr), fused=True),
     )
+
+
+def make_update(loss_module, buffer, optim_actor, optim_critic, target_updater):
+    """One DDPG gradient step: sample, TorchRL's loss, one backward, both Adam steps, soft update.
+
+    Returns a function ``update() -> losses`` (a TensorDict with ``loss_actor``, ``loss_value``).
+    """
+
+    def update():
+        sample = buffer.sample()
+        losses = loss_module(sample)
+        # one backward: DDPGLoss detaches the critic's parameters in the actor's loss
+        (losses["loss_value"] + losses["loss_actor"]).backward()
+        optim_critic.step()
+        optim_actor.step()
+        optim_critic.zero_grad(set_to_none=True)
+        optim_actor.zero_grad(set_to_none=True)
+        target_updater.step()
+        return losses
+
+    return update
 
 
 def make_metrics_logger(cfg, run_dir: Path):
@@ -195,10 +221,9 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     from tensordict.nn import TensorDictSequential
     from torchrl.envs.utils import ExplorationType, set_exploration_type
     from torchrl.modules import AdditiveGaussianModule
-    from torchrl.objectives import SoftUpdate
     from tqdm import tqdm
 
-    from pathrl.agents import make_actor, make_critic, make_loss
+    from pathrl.agents import FastSoftUpdate, make_actor, make_critic, make_loss
     from pathrl.feasible_set import evaluate_feasible_set, plot_feasible_set
     from pathrl.rewards import Outcome
 
@@ -224,7 +249,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     actor = make_actor(env, hidden)
     critic = make_critic(env, hidden)
     loss_module = make_loss(cfg.agent, actor, critic, env.action_spec)
-    target_updater = SoftUpdate(loss_module, tau=float(cfg.agent.tau))
+    target_updater = FastSoftUpdate(loss_module, tau=float(cfg.agent.tau))
     optim_actor, optim_critic = make_optimizers(cfg, loss_module)
     stages = [dict(s) for s in OmegaConf.to_container(cfg.training.stages, resolve=True)]
     noise = AdditiveGaussianModule(
@@ -254,6 +279,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     init_random = 0 if resume_state is not None else min(int(cfg.training.init_random_frames), remaining)
     init_random = (init_random // fpb) * fpb
     buffer = make_replay_buffer(cfg)
+    update = make_update(loss_module, buffer, optim_actor, optim_critic, target_updater)
     log = make_metrics_logger(cfg, run_dir)
     mcap = _make_mcap_logger(cfg, run_dir, scenario, env) if mcap_on else None
 
@@ -311,7 +337,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         data = data.reshape(-1) if data.ndim > 1 else data
         # episode statistics (the collector's batch is [N, T]; flattened here)
         counters["frames"] += data.numel()
-        buffer.extend(data)
+        buffer.extend(data.select(*TRANSITION_KEYS))
         done = data["next", "done"].reshape(-1)
         if mcap is not None:
             mcap.log_rollout(data.reshape(env.batch_size[0], -1), "train")
@@ -331,15 +357,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         # --- gradient steps
         if counters["frames"] > init_random and len(buffer) >= int(cfg.agent.batch_size):
             for _ in range(int(cfg.training.updates_per_batch)):
-                sample = buffer.sample()
-                losses = loss_module(sample)
-                # one backward: DDPGLoss detaches the critic's parameters in the actor's loss
-                (losses["loss_value"] + losses["loss_actor"]).backward()
-                optim_critic.step()
-                optim_actor.step()
-                optim_critic.zero_grad(set_to_none=True)
-                optim_actor.zero_grad(set_to_none=True)
-                target_updater.step()
+                losses = update()
                 counters["updates"] += 1
             loss_vals = {"loss/actor": losses["loss_actor"].item(), "loss/value": losses["loss_value"].item()}
             if not all(math.isfinite(v) for v in loss_vals.values()):
