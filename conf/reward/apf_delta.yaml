@@ -7,9 +7,11 @@ w3: 0.1                    # the paper prints -0.1; with "- w3 |A|^2" that would
 S1: [[57600, 100], [100, 57600]]
 S2: [[57100, 100], [100, 57100]]
 step_penalty: 10           # on every step that does not reach the destination
-# terminal terms (not in the paper; 0 = the paper's reward)
+# Terminal terms are not in the paper (SPEC section 4). pathrl's default adds a failure
+# penalty: with it training is much steadier across seeds and checkpoints; without it coverage
+# swings (docs/results.md). The paper's reward exactly: experiment=paper_reward.
 goal_bonus: 0
-collision_penalty: 0
-out_of_bounds_penalty: 0
-timeout_penalty: 0
-scale: 1.0                 # multiplies every term (does not change the optimal policy)
+collision_penalty: 1000    # subtracted when a step enters a zone
+out_of_bounds_penalty: 1000  # subtracted when a step leaves scenario.world
+timeout_penalty: 0         # a timeout is a truncation: the critic bootstraps through it
+scale: 0.01                # multiplies every term: returns of order 10 for the critic; the optimal policy is unchanged

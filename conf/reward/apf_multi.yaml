@@ -7,8 +7,11 @@ w3: 0.1
 S1: [[40000, 100], [100, 40000]]   # eq. e:Msigma: S1 = S2
 S2: [[40000, 100], [100, 40000]]
 step_penalty: 10
+# Terminal terms are not in the paper (SPEC section 4). pathrl's default adds a failure
+# penalty: with it training is much steadier across seeds and checkpoints; without it coverage
+# swings (docs/results.md). The paper's reward exactly: experiment=paper_reward.
 goal_bonus: 0
-collision_penalty: 0
-out_of_bounds_penalty: 0
-timeout_penalty: 0
-scale: 1.0
+collision_penalty: 1000    # subtracted when a step enters a zone
+out_of_bounds_penalty: 1000  # subtracted when a step leaves scenario.world
+timeout_penalty: 0         # a timeout is a truncation: the critic bootstraps through it
+scale: 0.01                # multiplies every term: returns of order 10 for the critic; the optimal policy is unchanged

@@ -1,0 +1,6 @@
+_target_: pathrl.sweep.OptunaSweeper
+defaults:
+  - sampler: tpe
+direction: maximize
+n_trials: 30
+foo: 1

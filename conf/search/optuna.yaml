@@ -1,0 +1,3 @@
+# @package hydra.sweeper
+params:
+  reward.w1: tag(log, interval(500, 50000))
