@@ -25,12 +25,13 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pathrl.errors import ConfigError
+import pathrl.sweep  # noqa: F401  registers pathrl's Optuna sweeper with Hydra (-m hydra/sweeper=optuna)
 
 __all__ = ["main", "train", "make_scenario", "make_reward", "make_env_from_cfg"]
 
 # `resume=<run dir>` continues in that directory: hydra.run.dir is ${pathrl_run_dir:${resume},<new dir>}
 if not OmegaConf.has_resolver("pathrl_run_dir"):
-    OmegaConf.register_resolver("pathrl_run_dir", lambda resume, default: resume if resume else default)
+    OmegaConf.register_resolver("pathrl_run_dir", lambda resume, default: resume if resume and Path(resume).is_dir() else default)
 
 
 # what the replay buffer stores of a transition (fewer keys: cheaper sampling)
@@ -92,7 +93,8 @@ def make_replay_buffer(cfg):
 
 def make_optimizers(cfg, loss):
     actor_params = list(loss.actor_network_params.flatten_keys().values())
-    critic_params = list(loss.value_network_params.flatten_keys().values())
+    critic = loss.qvalue_network_params if cfg.agent.get("name", "ddpg") == "td3" else loss.value_network_params
+    critic_params = list(critic.flatten_keys().values())  # TD3: both twins, stacked on a leading dim
     return (
         torch.optim.Adam(actor_params, lr=float(cfg.agent.actor_lr), fused=True),
         torch.optim.Adam(critic_params, lr=float(cfg.agent.critic_lr), fused=True),
@@ -116,6 +118,41 @@ def make_update(loss_module, buffer, optim_actor, optim_critic, target_updater):
         optim_actor.zero_grad(set_to_none=True)
         target_updater.step()
         return losses
+
+    return update
+
+
+def make_td3_update(loss_module, buffer, optim_actor, optim_critic, target_updater, policy_delay: int = 2):
+    """One TD3 gradient step: the twin critics every call; the actor's Adam step and the soft
+    update of both targets only every ``policy_delay``-th call (TD3's delayed policy update).
+
+    Between actor steps only ``TD3Loss.value_loss`` runs (as in the TD3 paper's code and SB3).
+    The first call is an actor step. Returns ``update() -> losses`` with ``loss_actor`` (of the
+    latest actor step) and ``loss_value`` (the twin critics' loss).
+    """
+    if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
+        raise ConfigError(f"agent.policy_delay must be a positive integer, got {policy_delay!r}")
+    state = {"calls": 0, "loss_actor": None}
+
+    def update():
+        sample = buffer.sample()
+        state["calls"] += 1
+        if (state["calls"] - 1) % policy_delay:  # a critic-only step
+            loss_value = loss_module.value_loss(sample)[0]
+            loss_value.backward()
+            optim_critic.step()
+            optim_critic.zero_grad(set_to_none=True)
+            return {"loss_actor": state["loss_actor"], "loss_value": loss_value.detach()}
+        losses = loss_module(sample)
+        # one backward: TD3Loss detaches the critics' parameters in the actor's loss
+        (losses["loss_qvalue"] + losses["loss_actor"]).backward()
+        optim_critic.step()
+        optim_actor.step()
+        optim_critic.zero_grad(set_to_none=True)
+        optim_actor.zero_grad(set_to_none=True)
+        target_updater.step()
+        state["loss_actor"] = losses["loss_actor"].detach()
+        return {"loss_actor": state["loss_actor"], "loss_value": losses["loss_qvalue"].detach()}
 
     return update
 
@@ -151,9 +188,12 @@ def validate_cfg(cfg) -> None:
     if not t.get("stages"):
         raise ConfigError("training.stages must list at least one stage {name, frames, sigma_deg}")
     for i, st in enumerate(t.stages):
-        for k in ("frames", "sigma_deg"):
+        for k in ("name", "frames", "sigma_deg"):
             if k not in st:
                 raise ConfigError(f"training.stages[{i}].{k} is missing")
+        unknown = sorted(set(st) - {"name", "frames", "sigma_deg", "until_coverage"})
+        if unknown:
+            raise ConfigError(f"training.stages[{i}].{unknown[0]} is not a stage key (name, frames, sigma_deg, until_coverage)")
         if int(st.frames) < 0:
             raise ConfigError(f"training.stages[{i}].frames must be >= 0, got {st.frames}")
         s = float(st.sigma_deg)
@@ -261,7 +301,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     policy_net = actor.module
 
     # --- counters, possibly from a checkpoint
-    counters = {"frames": 0, "updates": 0, "episodes": 0, "elapsed_s": 0.0}
+    counters = {"frames": 0, "updates": 0, "episodes": 0, "elapsed_s": 0.0, "stage": 0, "stage_start": 0}
     best = {"coverage": -1.0, "frames": 0, "actor": copy.deepcopy(policy_net.state_dict())}
     if resume_state is not None:
         loss_module.load_state_dict(resume_state["loss"])
@@ -271,25 +311,42 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         best = resume_state["best"]
         torch.set_rng_state(resume_state["torch_rng"])
         env._rng.set_state(resume_state["env_rng"])
+        # a stage that had spent its budget when the run stopped hands over to the next one
+        while (counters["stage"] + 1 < len(stages)
+               and counters["frames"] - counters["stage_start"] >= int(stages[counters["stage"]]["frames"])):
+            counters["stage"] += 1
+            counters["stage_start"] = counters["frames"]
 
-    total_frames = sum(int(s["frames"]) for s in stages)
     fpb = int(cfg.training.frames_per_batch)
-    remaining = max(0, total_frames - counters["frames"])
+    # frames still to collect: the rest of this stage's budget and the later stages' budgets
+    remaining = max(0, counters["stage_start"] + sum(int(s["frames"]) for s in stages[counters["stage"]:]) - counters["frames"])
+    total_frames = counters["frames"] + remaining
     remaining = math.ceil(remaining / fpb) * fpb
     init_random = 0 if resume_state is not None else min(int(cfg.training.init_random_frames), remaining)
     init_random = (init_random // fpb) * fpb
     buffer = make_replay_buffer(cfg)
-    update = make_update(loss_module, buffer, optim_actor, optim_critic, target_updater)
+    if cfg.agent.get("name", "ddpg") == "td3":
+        update = make_td3_update(loss_module, buffer, optim_actor, optim_critic, target_updater,
+                                 cfg.agent.get("policy_delay", 2))
+    else:
+        update = make_update(loss_module, buffer, optim_actor, optim_critic, target_updater)
     log = make_metrics_logger(cfg, run_dir)
     mcap = _make_mcap_logger(cfg, run_dir, scenario, env) if mcap_on else None
 
-    def stage_at(frames: int) -> tuple[int, dict]:
-        acc = 0
-        for i, s in enumerate(stages):
-            acc += int(s["frames"])
-            if frames < acc:
-                return i, s
-        return len(stages) - 1, stages[-1]
+    def set_sigma(stage: dict) -> None:
+        sigma = math.radians(float(stage["sigma_deg"]))
+        for buf in (noise.sigma, noise.sigma_init, noise.sigma_end):
+            buf.fill_(sigma)
+
+    def next_stage(reason: str) -> bool:
+        """End the current stage; False when it was the last one (training is over)."""
+        bar.write(f"stage {stages[counters['stage']]['name']} ends at frame {counters['frames']}: {reason}")
+        if counters["stage"] + 1 >= len(stages):
+            return False
+        counters["stage"] += 1
+        counters["stage_start"] = counters["frames"]
+        set_sigma(stages[counters["stage"]])
+        return True
 
     def evaluate(grid: int, keep_rollout: bool = False):
         policy_net.eval()
@@ -315,6 +372,15 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         )
 
     max_minutes = cfg.training.get("max_minutes")
+    # evaluation.checkpoint_minutes (e.g. [1, 3, 6, 10], for pathrl.bench): the best policy as of m minutes
+    # of training (periodic evaluation time not counted) -> checkpoints/best_at_<m>min.pt; the run ends
+    # after the last one
+    checkpoint_minutes = sorted(float(m) for m in (cfg.evaluation.get("checkpoint_minutes") or []))
+    pending_minutes = [m for m in checkpoint_minutes if 60.0 * m > counters["elapsed_s"]]
+
+    def save_best_at(minutes: float, elapsed: float) -> None:
+        save_checkpoint(run_dir / "checkpoints" / f"best_at_{minutes:g}min.pt",
+                        {"minutes": minutes, "saved_at_elapsed_s": elapsed, "counters": dict(counters), "best": best})
     deadline = None if max_minutes is None else t_start + 60.0 * float(max_minutes) - counters["elapsed_s"]
     running_return = torch.zeros(env.batch_size[0])
     window = {"episodes": 0, "success": 0, "return_sum": 0.0}
@@ -324,16 +390,10 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     collector = make_collector(env, explore_policy, cfg, total_frames=remaining, init_random_frames=init_random) if remaining else []
     bar = tqdm(total=total_frames, initial=counters["frames"], unit="fr", disable=not cfg.logging.get("progress", True),
                dynamic_ncols=True, desc="train")
-    stage_idx = -1
+    set_sigma(stages[counters["stage"]])
     t_loop = time.perf_counter()
     for data in collector:
-        # --- the paper's two stages: switch sigma when a stage's frame budget is spent
-        i, st = stage_at(counters["frames"])
-        if i != stage_idx:
-            stage_idx = i
-            sigma = math.radians(float(st["sigma_deg"]))
-            for buf in (noise.sigma, noise.sigma_init, noise.sigma_end):
-                buf.fill_(sigma)
+        st = stages[counters["stage"]]
         data = data.reshape(-1) if data.ndim > 1 else data
         # episode statistics (the collector's batch is [N, T]; flattened here)
         counters["frames"] += data.numel()
@@ -371,12 +431,17 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
             bar.set_postfix(stage=st["name"], succ=f"{sr:.0f}%", ret=f"{ret:.1f}",
                             best=f"{best['coverage']:.1f}%", lv=f"{loss_vals['loss/value']:.3g}", refresh=False)
 
-        if counters["frames"] >= next_eval or counters["frames"] >= total_frames:
-            next_eval += int(cfg.evaluation.every_frames)
+        # --- the paper's two stages: a stage ends when its frame budget is spent, or at an
+        # evaluation that reaches its until_coverage (the paper's "reward threshold")
+        stage_over = counters["frames"] - counters["stage_start"] >= int(st["frames"])
+        if counters["frames"] >= next_eval or stage_over:
+            next_eval = (counters["frames"] // int(cfg.evaluation.every_frames) + 1) * int(cfg.evaluation.every_frames)
             elapsed = counters["elapsed_s"] + time.perf_counter() - t_loop
             fs = evaluate(int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None)
             if mcap is not None:
                 mcap.log_rollout(fs.rollout, "eval")
+            while pending_minutes and elapsed >= 60.0 * pending_minutes[0]:
+                save_best_at(pending_minutes.pop(0), elapsed)  # the best of the evaluations before this one
             if fs.coverage >= best["coverage"]:
                 best = {"coverage": fs.coverage, "frames": counters["frames"],
                         "actor": copy.deepcopy(policy_net.state_dict())}
@@ -392,7 +457,19 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
             log(metrics, counters["frames"])
             counters["elapsed_s"] = elapsed
             t_loop = time.perf_counter()
+            until = st.get("until_coverage")
+            if not stage_over and until is not None and fs.coverage >= float(until):
+                stage_over = True
+                reason = f"periodic coverage {fs.coverage:.1f}% >= until_coverage {until}"
+            else:
+                reason = f"its budget of {st['frames']} frames is spent"
+            if stage_over and not next_stage(reason):
+                checkpoint()
+                break
             checkpoint()
+            if checkpoint_minutes and not pending_minutes:
+                bar.write(f"evaluation.checkpoint_minutes: the last ({checkpoint_minutes[-1]:g} min) is saved")
+                break
             if deadline is not None and time.perf_counter() >= deadline:
                 bar.write(f"training.max_minutes={max_minutes} reached at frame {counters['frames']}")
                 break
@@ -401,6 +478,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         collector.shutdown()
     counters["elapsed_s"] += time.perf_counter() - t_loop
     checkpoint()
+    for m in pending_minutes:  # the run ended before these minutes: its final best stands for them
+        save_best_at(m, counters["elapsed_s"])
 
     # --- the feasible set of the best evaluated policy, on the full grid
     policy_net.load_state_dict(best["actor"])

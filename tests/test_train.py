@@ -1,0 +1,151 @@
+"""Training end to end on the smoke config: artifacts, determinism, export, resume, errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from pathrl.config import CONF_DIR
+from pathrl.train import train
+
+ROOT = CONF_DIR.parent
+
+
+def smoke_cfg(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
+        return compose(config_name="config", overrides=["debug=smoke", "logging.mcap=false", *overrides])
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("smoke")
+    area = train(smoke_cfg(), run)
+    return run, area
+
+
+def test_smoke_run_writes_every_artifact(smoke_run):
+    run, area = smoke_run
+    for name in ("feasible_set.json", "feasible_set.png", "policy.pt2", "checkpoints/last.pt"):
+        assert (run / name).exists(), name
+    for metric in ("eval/coverage", "eval/best_coverage", "loss/value", "loss/actor", "train/success_rate",
+                   "train/episode_return", "time/updates_per_s"):
+        assert (run / "metrics" / "scalars" / f"{metric}.csv").is_file(), metric
+    fs = json.loads((run / "feasible_set.json").read_text())
+    n = len(fs["starts"])
+    assert len(fs["outcomes"]) == len(fs["steps"]) == len(fs["headings0"]) == n
+    assert set(fs["outcomes"]) <= {"success", "collision", "out_of_bounds", "timeout"}
+    # coverage is the share of successes, feasible_area = coverage x free area (SPEC 7)
+    assert fs["coverage"] == pytest.approx(100.0 * fs["outcomes"].count("success") / n)
+    assert fs["feasible_area"] == pytest.approx(fs["coverage"] / 100 * (1000 * 1000 - torch.pi * 240**2), rel=1e-6)
+    assert area == pytest.approx(fs["feasible_area"])
+    # the 11 x 11 smoke grid without the points inside the zone (r = 240 at the origin)
+    xs = torch.linspace(-500, 500, 11)
+    inside = sum(1 for x in xs for y in xs if x * x + y * y < 240**2)
+    assert n == 121 - inside
+
+
+def test_exported_policy_matches_the_actor_without_pathrl(smoke_run, tmp_path):
+    run, _ = smoke_run
+    state = torch.load(run / "checkpoints" / "last.pt", weights_only=False)
+    from pathrl.agents import PolicyNet
+
+    net = PolicyNet(500.0, 120, torch.deg2rad(torch.tensor(15.0)).item(), hidden=(32, 32))
+    net.load_state_dict(state["best"]["actor"])
+    obs = torch.tensor([[400.0, 400.0, 0.3, 0.0], [-300.0, 100.0, -2.0, 17.0], [0.0, -450.0, 3.1, 119.0]])
+    # a fresh interpreter that never imports pathrl
+    code = (
+        "import sys, torch; m = torch.export.load(sys.argv[1]).module(); "
+        "x = torch.tensor(eval(sys.argv[2])); print(m(x).tolist())"
+    )
+    out = subprocess.run([sys.executable, "-c", code, str(run / "policy.pt2"), str(obs.tolist())],
+                         capture_output=True, text=True, check=True, cwd=tmp_path)
+    exported = torch.tensor(eval(out.stdout))
+    assert exported.shape == (3, 1)
+    assert torch.allclose(exported, net(obs), atol=1e-6)
+    assert exported.abs().max() <= torch.deg2rad(torch.tensor(15.0)) + 1e-6
+
+
+def test_smoke_agent_beats_a_random_policy(tmp_path):
+    from pathrl.feasible_set import evaluate_feasible_set, random_policy
+    from pathrl.train import make_env_from_cfg, make_reward, make_scenario
+
+    # the default networks and update ratio, for 32768 frames (about 2000 updates)
+    cfg = smoke_cfg("env.num_envs=64", "env.max_steps=300", "agent.hidden=[128,128]", "agent.batch_size=256",
+                    "training.frames_per_batch=1024", "training.updates_per_batch=64", "training.init_random_frames=4096",
+                    "training.stages=[{name: explore, frames: 32768, sigma_deg: 5.0}]",
+                    "evaluation.grid=15", "evaluation.periodic_grid=11", "evaluation.every_frames=8192")
+    train(cfg, tmp_path)
+    trained = json.loads((tmp_path / "feasible_set.json").read_text())["coverage"]
+    scenario = make_scenario(cfg)
+    reward = make_reward(cfg, scenario)
+    fs = evaluate_feasible_set(random_policy(torch.deg2rad(torch.tensor(15.0)).item(), seed=0),
+                               lambda n: make_env_from_cfg(cfg, scenario, reward, num_envs=n, seed=1), grid=15)
+    assert trained > fs.coverage + 20.0, (trained, fs.coverage)
+
+
+def test_same_seed_gives_the_same_feasible_set(smoke_run, tmp_path):
+    run, _ = smoke_run
+    train(smoke_cfg(), tmp_path)
+    assert (tmp_path / "feasible_set.json").read_text() == (run / "feasible_set.json").read_text()
+
+
+def test_resume_continues_the_counters(tmp_path):
+    short = "training.stages=[{name: explore, frames: 1024, sigma_deg: 5.0}]"
+    train(smoke_cfg(short), tmp_path)
+    first = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["counters"]
+    assert first["frames"] == 1024
+    longer = "training.stages=[{name: explore, frames: 1024, sigma_deg: 5.0}, {name: retrain, frames: 1024, sigma_deg: 2.0}]"
+    train(smoke_cfg(longer, f"resume={tmp_path}"), tmp_path)
+    second = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["counters"]
+    assert second["frames"] == 2048
+    assert second["updates"] > first["updates"]
+    assert second["episodes"] >= first["episodes"]
+
+
+def run_cli(*args: str, cwd: Path = ROOT):
+    return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["pathrl.train", "debug=smoke", "resume=/nonexistent/run"], "resume=/nonexistent/run"),
+        (["pathrl.train", "debug=smoke", "reward.S1=[[1,2],[3,4]]"], "reward.S1"),
+        (["pathrl.train", "debug=smoke", "env.max_turn_deg=0"], "env.max_turn_deg"),
+        (["pathrl.train", "debug=smoke", "scenario.goal=[0,0]"], "scenario.goal"),
+        (["pathrl.evaluate", "run=/nonexistent/run"], "run=/nonexistent/run"),
+    ],
+)
+def test_bad_input_is_a_one_line_error(args, needle, tmp_path):
+    out = run_cli(*args, f"hydra.run.dir={tmp_path}" if args[0] == "pathrl.train" else "out=" + str(tmp_path))
+    assert out.returncode == 2, out.stderr
+    lines = [ln for ln in out.stderr.strip().splitlines() if ln.strip()]
+    assert lines[-1].startswith("error:") and needle in lines[-1], out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_resume_rejects_a_checkpoint_from_another_scenario(smoke_run, tmp_path):
+    run, _ = smoke_run
+    with pytest.raises(Exception, match="scenario 'single'"):
+        train(smoke_cfg("scenario=triple", f"resume={run}"), tmp_path)
+
+
+def test_evaluate_reevaluates_a_saved_run_on_another_scenario(smoke_run, tmp_path):
+    run, _ = smoke_run
+    (run / ".hydra").mkdir(exist_ok=True)
+    from omegaconf import OmegaConf
+
+    OmegaConf.save(smoke_cfg(), run / ".hydra" / "config.yaml")
+    out = run_cli("pathrl.evaluate", f"run={run}", "scenario=triple", "evaluation.grid=9", f"out={tmp_path}")
+    assert out.returncode == 0, out.stderr
+    fs = json.loads((tmp_path / "feasible_set.json").read_text())
+    assert fs["grid"]["n"] == 9
+    assert (tmp_path / "feasible_set.png").is_file()
+    # three zones remove more grid points than one
+    assert len(fs["starts"]) < 81 - 4
