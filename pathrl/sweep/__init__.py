@@ -1,0 +1,137 @@
+"""The Optuna sweep over the reward weights: ``python -m pathrl.train -m hydra/sweeper=optuna``.
+
+    python -m pathrl.train -m hydra/sweeper=optuna                          # 30 trials, seeded TPE
+    python -m pathrl.train -m hydra/sweeper=optuna debug=smoke hydra.sweeper.n_trials=4
+    python -m pathrl.train -m hydra/sweeper=optuna hydra/launcher=joblib    # trials in parallel
+    python -m pathrl.sweep create hydra.sweeper.storage=postgresql+psycopg2://user@host/db  # then workers
+    python -m pathrl.sweep report                                           # redraw best.yaml, trials.csv, plots
+
+:class:`OptunaSweeper` is hydra-optuna-sweeper's sweeper (same keys, same search-space
+syntax) with what a long, resumable, distributed sweep needs:
+
+- ``n_trials`` is the total of the study: a rerun resumes it and runs only the missing trials;
+- a trial left RUNNING by a killed sweep is marked failed (its sweep process is gone, or
+  its heartbeat stopped) and does not count towards the total;
+- the sampler seed of a resumed sweep is derived from the seed and the trials already
+  stored, so it does not sample the same points again;
+- a trial that raises or returns NaN is a failed trial with its reason stored
+  (``fail_reason``); the sweep goes on;
+- ``best.yaml``, ``trials.csv`` and Optuna's plots are rewritten as trials finish
+  (:mod:`pathrl.sweep.outputs`).
+
+The search space is ``conf/search/optuna.yaml``; the sweeper's own keys are
+``conf/hydra/sweeper/optuna.yaml``. This module is imported by :mod:`pathrl.train` to
+register the sweeper with Hydra, so it stays light: Optuna is imported when a sweep starts.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import socket
+from pathlib import Path
+from typing import Any
+
+from hydra.core.plugins import Plugins
+from hydra.plugins.sweeper import Sweeper
+from hydra.types import HydraContext, TaskFunction
+from omegaconf import DictConfig
+
+__all__ = ["OptunaSweeper", "study_name_for", "study_dir_for", "storage_for", "HOST"]
+
+HOST = socket.gethostname()
+
+
+def study_name_for(cfg: DictConfig) -> str:
+    """``hydra.sweeper.study_name``, or ``<scenario>_<reward>[_<experiment>][_<debug>]`` when null.
+
+    The debug and experiment choices are part of the default name, so that a smoke sweep
+    never adds its trials to the real study.
+    """
+    name = cfg.hydra.sweeper.get("study_name")
+    if name:
+        return str(name)
+    choices = cfg.hydra.runtime.get("choices") or {}
+    parts = [str(cfg.scenario.name), str(cfg.reward.name)]
+    parts += [str(choices[g]) for g in ("experiment", "debug") if choices.get(g)]
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", "_".join(parts))
+
+
+def study_dir_for(cfg: DictConfig) -> Path:
+    """``<hydra.sweep.dir>/<study_name>``: the study's outputs and its trials' run directories."""
+    return Path(str(cfg.hydra.sweep.dir)) / study_name_for(cfg)
+
+
+def storage_for(cfg: DictConfig) -> str:
+    """``hydra.sweeper.storage``, or ``sqlite:///<study dir>/study.db`` when null."""
+    url = cfg.hydra.sweeper.get("storage")
+    if url:
+        return str(url)
+    return f"sqlite:///{study_dir_for(cfg) / 'study.db'}"
+
+
+class OptunaSweeper(Sweeper):
+    """Hydra's Optuna sweeper, resumable and distributable (see the module docstring).
+
+    Args:
+        sampler: the sampler config (``hydra/sweeper/sampler``: tpe, gp, cmaes, random, ...),
+            instantiated when the sweep starts, with the seed derived for a resumed study.
+        direction: ``maximize`` (``feasible_area``).
+        storage: an SQLAlchemy URL, or null for ``sqlite:///<study dir>/study.db``.
+        study_name: or null for ``<scenario>_<reward>[_<experiment>][_<debug>]``.
+        n_trials: trials in the study in total (trials interrupted by a kill not counted).
+        n_jobs: trials launched per batch; null: the launcher's ``n_jobs`` (joblib), else 1.
+        params: the search space, ``key: tag(log, interval(lo, hi))``, and fixed overrides.
+        custom_search_space: as in hydra-optuna-sweeper.
+        enqueue: trials to run first, once per study (``[{reward.w1: 5000, ...}]``).
+        heartbeat_interval: seconds between a running trial's heartbeats (null: off).
+        grace_period: a running trial without a heartbeat for this long is failed
+            (null: twice the interval).
+        plots: draw Optuna's plots after each batch.
+    """
+
+    def __init__(self, sampler: Any, direction: Any = "maximize", storage: str | None = None,
+                 study_name: str | None = None, n_trials: int = 30, n_jobs: int | None = None,
+                 params: DictConfig | None = None, custom_search_space: str | None = None,
+                 enqueue: Any = None, heartbeat_interval: int | None = 60, grace_period: int | None = None,
+                 plots: bool = True) -> None:
+        self.kwargs = dict(sampler=sampler, direction=direction, storage=storage, study_name=study_name,
+                           n_trials=n_trials, n_jobs=n_jobs, params=params, custom_search_space=custom_search_space,
+                           enqueue=enqueue, heartbeat_interval=heartbeat_interval, grace_period=grace_period,
+                           plots=plots)
+        self.impl = None
+
+    def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
+        from pathrl.sweep._impl import SweeperImpl  # Optuna is imported here, not when train.py starts
+
+        self.impl = SweeperImpl(**self.kwargs)
+        self.impl.setup(hydra_context=hydra_context, task_function=task_function, config=config)
+
+    def sweep(self, arguments: list[str]) -> Any:
+        assert self.impl is not None, "setup() first"
+        return self.impl.sweep(arguments)
+
+
+def process_start(pid: int) -> str | None:
+    """A token of the process ``pid`` on this machine (its start time), or None when it is gone.
+
+    A zombie counts as gone; comparing tokens tells a reused pid from the original process.
+    Without ``/proc`` the token is ``"alive"`` for any existing pid.
+    """
+    try:
+        fields = Path(f"/proc/{int(pid)}/stat").read_text().rsplit(")", 1)[1].split()
+        return None if fields[0] in ("Z", "X") else fields[19]
+    except FileNotFoundError:
+        return None
+    except (OSError, IndexError):
+        pass
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return None
+    except PermissionError:
+        pass
+    return "alive"
+
+
+Plugins.instance().register(OptunaSweeper)

@@ -1,0 +1,237 @@
+"""The sweep loop of :class:`pathrl.sweep.OptunaSweeper` (imported when a sweep starts).
+
+It reuses hydra-optuna-sweeper's parsing of the search space (``OptunaSweeperImpl``) and
+replaces its loop: ask a batch, launch it, tell the results, write the study's outputs,
+until the study holds ``n_trials`` trials.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import os
+import traceback
+import warnings
+from pathlib import Path
+from typing import Any
+
+import optuna
+from hydra.core.utils import JobReturn, JobStatus
+from hydra.utils import instantiate
+from hydra_plugins.hydra_optuna_sweeper._impl import OptunaSweeperImpl, create_params_from_overrides
+from omegaconf import DictConfig, OmegaConf
+from optuna.trial import TrialState
+
+from pathrl.errors import ConfigError
+from pathrl.sweep import HOST, process_start, storage_for, study_dir_for, study_name_for
+from pathrl.sweep import studies
+from pathrl.sweep.outputs import write_outputs
+
+log = logging.getLogger("pathrl.sweep")
+
+# what hydra-optuna-sweeper lets a sampler config instantiate
+SAMPLER_WHITELIST = ("hydra_plugins.hydra_optuna_sweeper.*", "optuna.samplers.*")
+
+
+class SweeperImpl(OptunaSweeperImpl):
+    """See :class:`pathrl.sweep.OptunaSweeper` for the arguments."""
+
+    def __init__(self, sampler: Any, direction: Any, storage: str | None, study_name: str | None, n_trials: int,
+                 n_jobs: int | None, params: DictConfig | None, custom_search_space: str | None, enqueue: Any,
+                 heartbeat_interval: int | None, grace_period: int | None, plots: bool) -> None:
+        super().__init__(sampler=None, direction=direction, storage=storage, study_name=study_name,
+                         n_trials=int(n_trials), n_jobs=1, max_failure_rate=1.0,
+                         custom_search_space=custom_search_space, params=params)
+        if int(n_trials) < 0:
+            raise ConfigError(f"hydra.sweeper.n_trials must be >= 0, got {n_trials!r}")
+        if n_jobs is not None and int(n_jobs) < 1:
+            raise ConfigError(f"hydra.sweeper.n_jobs must be >= 1 or null, got {n_jobs!r}")
+        self.sampler_cfg = sampler
+        self.n_jobs_cfg = n_jobs
+        self.enqueue = [] if enqueue is None else OmegaConf.to_container(enqueue, resolve=True) \
+            if OmegaConf.is_config(enqueue) else list(enqueue)
+        self.heartbeat_interval = heartbeat_interval
+        self.grace_period = grace_period
+        self.plots = bool(plots)
+
+    @classmethod
+    def from_config(cls, config: DictConfig) -> "SweeperImpl":
+        """The sweeper of a composed config (``python -m pathrl.sweep``), without a launcher."""
+        kw = {k: v for k, v in config.hydra.sweeper.items() if k not in ("_target_", "defaults")}
+        impl = cls(**kw)
+        impl.config = config
+        impl.init_paths(config)
+        return impl
+
+    def setup(self, *, hydra_context, task_function, config: DictConfig) -> None:
+        super().setup(hydra_context=hydra_context, task_function=task_function, config=config)
+        self.init_paths(config)
+
+    def init_paths(self, config: DictConfig) -> None:
+        self.study_name = study_name_for(config)
+        self.study_dir = study_dir_for(config)
+        self.storage = storage_for(config)
+
+    # ------------------------------------------------------------------ helpers
+    def _batch_size(self) -> int:
+        """``n_jobs``, or the launcher's ``n_jobs`` (joblib: -1 is every CPU), or 1."""
+        if self.n_jobs_cfg is not None:
+            return int(self.n_jobs_cfg)
+        n = self.config.hydra.launcher.get("n_jobs") if "launcher" in self.config.hydra else None
+        if n is None:
+            return 1
+        n = int(n)
+        cpus = os.cpu_count() or 1
+        return max(1, n if n > 0 else cpus + 1 + n)
+
+    def _make_sampler(self, n_stored: int):
+        seed = self.sampler_cfg.get("seed") if self.sampler_cfg is not None else None
+        derived = studies.derive_seed(seed, n_stored, distributed=not self.storage.startswith("sqlite"))
+        sampler = instantiate(self.sampler_cfg, seed=derived, _execution_whitelist_=SAMPLER_WHITELIST) \
+            if self.sampler_cfg is not None else optuna.samplers.TPESampler(seed=derived)
+        if isinstance(sampler, functools.partial):
+            raise ConfigError("hydra/sweeper/sampler=grid is not supported by pathrl's sweeper (continuous weights)")
+        return sampler, seed, derived
+
+    def _enqueue(self, study: optuna.Study, space: dict) -> None:
+        for i, entry in enumerate(self.enqueue):
+            if not isinstance(entry, dict):
+                raise ConfigError(f"hydra.sweeper.enqueue[{i}] must be a mapping key: value, got {entry!r}")
+            params = {}
+            for key, value in entry.items():
+                if key not in space:
+                    raise ConfigError(f"hydra.sweeper.enqueue[{i}].{key} is not in the search space "
+                                      f"(hydra.sweeper.params: {', '.join(space)})")
+                params[key] = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+            study.enqueue_trial(params, skip_if_exists=True)
+
+    def _trial_subdir(self, number: int) -> str:
+        return f"{self.study_name}/trials/{number}"
+
+    def _claim(self, trial: optuna.Trial) -> None:
+        """Mark a trial as this process's: what tells a stale trial from a running one."""
+        trial.set_user_attr("worker_host", HOST)
+        trial.set_user_attr("worker_pid", os.getpid())
+        trial.set_user_attr("worker_start", process_start(os.getpid()))
+        trial.set_user_attr("run_dir", str(Path(str(self.config.hydra.sweep.dir)).absolute()
+                                           / self._trial_subdir(trial.number)))
+
+    # ------------------------------------------------------------------ the sweep
+    def search_space(self, arguments: list[str]) -> tuple[dict, dict, list]:
+        """``(distributions, fixed params, fixed overrides)`` from ``params`` and the command line."""
+        self._process_searchspace_config()
+        params_conf = self._parse_sweeper_params_config() + list(arguments)
+        space, fixed_params, fixed_overrides = create_params_from_overrides(params_conf)
+        for name in fixed_params:
+            space.pop(name, None)
+        if not space and self.custom_search_space_extender is None:
+            raise ConfigError("hydra.sweeper.params has no search space "
+                              "(e.g. reward.w1: tag(log, interval(500.0, 50000.0)))")
+        return space, fixed_params, fixed_overrides
+
+    def open_study(self, space: dict):
+        """Storage and study, created when missing; stale trials failed; ``enqueue`` added once.
+
+        Returns ``(storage, study, n_stored)``, ``n_stored`` counted before the enqueued trials.
+        """
+        directions = self._get_directions()
+        if len(directions) != 1:
+            raise ConfigError(f"hydra.sweeper.direction must be one direction (feasible_area), got {directions}")
+        storage = studies.make_storage(self.storage, self.heartbeat_interval, self.grace_period, log=log)
+        study = studies.load_or_create(storage, self.study_name, directions[0], log=log)
+        studies.fail_stale(study, log=log)
+        n_stored = len(study.get_trials(deepcopy=False))
+        self._enqueue(study, space)
+        return storage, study, n_stored
+
+    def sweep(self, arguments: list[str]) -> None:
+        assert self.config is not None and self.launcher is not None
+        space, fixed_params, fixed_overrides = self.search_space(arguments)
+        self.study_dir.mkdir(parents=True, exist_ok=True)
+        log_file = logging.FileHandler(self.study_dir / "sweep.log")
+        log_file.setFormatter(logging.Formatter(f"%(asctime)s [{HOST}:{os.getpid()}] %(levelname)s %(message)s"))
+        log.addHandler(log_file)
+        if log.getEffectiveLevel() > logging.INFO:
+            log.setLevel(logging.INFO)
+        try:
+            self._sweep(space, fixed_params, fixed_overrides)
+        finally:
+            log.removeHandler(log_file)
+            log_file.close()
+
+    def _sweep(self, space: dict, fixed_params: dict, fixed_overrides: list) -> None:
+        storage, study, n_stored = self.open_study(space)
+        sampler, seed, derived = self._make_sampler(n_stored)
+        study = optuna.load_study(study_name=self.study_name, storage=storage, sampler=sampler)
+        batch = self._batch_size()
+        log.info(f"study {self.study_name!r} in {studies.safe_url(self.storage)}: {n_stored} trials stored, "
+                 f"{self.n_trials} asked for in total; {type(sampler).__name__} seed {derived}"
+                 + (f" (from seed {seed} and the {n_stored} stored trials)" if derived != seed else "")
+                 + f"; {batch} trial(s) per batch; outputs in {self.study_dir}")
+
+        while True:
+            studies.fail_stale(study, log=log)
+            counted = studies.counted_trials(study.get_trials(deepcopy=False))
+            remaining = self.n_trials - len(counted)
+            if remaining <= 0:
+                break
+            trials = []
+            for _ in range(min(batch, remaining)):
+                with warnings.catch_warnings():  # "Heartbeat of storage is supposed to be used with Study.optimize"
+                    warnings.simplefilter("ignore", UserWarning)
+                    trial = study.ask()
+                self._claim(trial)
+                if studies.is_surplus(study, trial, self.n_trials):
+                    studies.close_surplus(study, trial, self.n_trials)
+                    log.info(f"trial {trial.number}: not run, the study already has {self.n_trials} trials")
+                    continue
+                trials.append(trial)
+            if not trials:
+                continue
+            overrides = self._configure_trials(trials, space, fixed_params, fixed_overrides)
+            overrides = [tuple(o) + (f"hydra.sweep.subdir={self._trial_subdir(t.number)}",)
+                         for o, t in zip(overrides, trials)]
+            with studies.heartbeats(storage, [t._trial_id for t in trials], self.heartbeat_interval, log=log):
+                returns = self.launcher.launch(overrides, initial_job_idx=trials[0].number)
+            for trial, ret in zip(trials, returns):
+                self._tell(study, trial, ret)
+            self._write_outputs(study)
+
+        self._write_outputs(study)
+        summary = studies.summary(study)
+        log.info(f"study {self.study_name!r} done: {summary}")
+
+    def _tell(self, study: optuna.Study, trial: optuna.Trial, ret: JobReturn) -> None:
+        value, reason, err = job_outcome(ret)
+        if reason is None:
+            study.tell(trial, value)
+            log.info(f"trial {trial.number}: feasible_area {value:,.0f} with {trial.params}")
+            return
+        trial.set_user_attr("fail_reason", reason)
+        study.tell(trial, state=TrialState.FAIL)
+        log.warning(f"trial {trial.number} failed: {reason} ({trial.params}); the sweep goes on")
+        run_dir = Path(trial.user_attrs.get("run_dir", ""))
+        if err is not None and run_dir.is_dir():
+            (run_dir / "error.txt").write_text("".join(traceback.format_exception(err)))
+
+    def _write_outputs(self, study: optuna.Study) -> None:
+        try:
+            write_outputs(study, self.study_dir, plots=self.plots)
+        except Exception as err:  # outputs are a view of the study: never stop the sweep for them
+            log.warning(f"could not write the study's outputs in {self.study_dir}: {type(err).__name__}: {err}")
+
+
+def job_outcome(ret: JobReturn) -> tuple[float | None, str | None, BaseException | None]:
+    """``(value, None, None)`` for a finite return value, else ``(None, reason, exception or None)``."""
+    if ret.status == JobStatus.FAILED:
+        err = ret._return_value
+        msg = str(err).strip().splitlines()
+        return None, f"{type(err).__name__}: {msg[0] if msg else ''}"[:500], err
+    try:
+        value = float(ret.return_value)
+    except (TypeError, ValueError):
+        return None, f"the task returned {ret.return_value!r}, not a number", None
+    if not math.isfinite(value):
+        return None, f"the task returned {value} (training diverged)", None
+    return value, None, None

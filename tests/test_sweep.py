@@ -1,0 +1,282 @@
+"""The Optuna sweep (`python -m pathrl.train -m hydra/sweeper=optuna`), run as the user runs it.
+
+Every sweep here is a real subprocess on `debug=smoke` trials (a few seconds each), with
+its study in `tmp_path`. The PostgreSQL test starts a throwaway server (Debian's
+`postgresql` package) and skips when its binaries are missing.
+"""
+
+from __future__ import annotations
+
+import csv
+import glob
+import json
+import math
+import os
+import pwd
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+from optuna.trial import TrialState
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDY = "single_apf_delta_smoke"  # the default study name under debug=smoke
+PAPER = {"reward.w1": 5000.0, "reward.w2": 10.0, "reward.w3": 0.1}
+# MCAP episode logs are not part of what a sweep is tested for here; off keeps trials short
+SMOKE = ["debug=smoke", "logging.mcap=false"]
+
+optuna.logging.set_verbosity(optuna.logging.WARNING)
+
+
+def sweep_cmd(sweep_dir: Path, *overrides: str) -> list[str]:
+    return [sys.executable, "-m", "pathrl.train", "-m", "hydra/sweeper=optuna", *SMOKE,
+            f"hydra.sweep.dir={sweep_dir}", *overrides]
+
+
+def _env() -> dict:
+    return {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+
+
+def run_sweep(sweep_dir: Path, *overrides: str, timeout: float = 240) -> str:
+    proc = subprocess.run(sweep_cmd(sweep_dir, *overrides), cwd=ROOT, env=_env(), capture_output=True, text=True,
+                          timeout=timeout)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-4000:]
+    return out
+
+
+def load(sweep_dir: Path, storage: str | None = None) -> optuna.Study:
+    return optuna.load_study(study_name=STUDY, storage=storage or f"sqlite:///{sweep_dir / STUDY / 'study.db'}")
+
+
+def rows(sweep_dir: Path) -> list[dict]:
+    with open(sweep_dir / STUDY / "trials.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def feasible_area(run_dir: str | Path) -> float:
+    return json.loads((Path(run_dir) / "feasible_set.json").read_text())["feasible_area"]
+
+
+def test_search_config_only_with_the_optuna_sweeper():
+    """`python -m pathrl.train` and `-m seed=0,1,2` compose as before; `hydra/sweeper=optuna` adds the search."""
+    from hydra import compose, initialize_config_dir
+
+    import pathrl.train  # noqa: F401  registers the sweeper and the resolvers
+
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), job_name="train"):
+        basic = compose("config", overrides=["seed=1"], return_hydra_config=True)
+        tuned = compose("config", overrides=["hydra/sweeper=optuna"], return_hydra_config=True)
+    assert basic.hydra.sweeper._target_.endswith("BasicSweeper") and not basic.hydra.sweeper.params
+    assert str(basic.hydra.sweep.dir).startswith("logs/multiruns/")
+    assert tuned.hydra.sweeper._target_ == "pathrl.sweep.OptunaSweeper"
+    assert tuned.hydra.sweeper.direction == "maximize" and tuned.hydra.sweep.dir == "sweeps"
+    assert {"reward.w1", "reward.w2", "reward.w3"} <= set(tuned.hydra.sweeper.params)
+    assert all("log" in tuned.hydra.sweeper.params[k] for k in ("reward.w1", "reward.w2", "reward.w3"))
+    assert tuned.hydra.sweeper.sampler._target_ == "optuna.samplers.TPESampler"
+    assert tuned.hydra.sweeper.sampler.seed is not None
+    assert {k: float(v) for k, v in tuned.hydra.sweeper.enqueue[0].items()} == PAPER
+
+
+def test_smoke_sweep_end_to_end_then_rerun_resumes(tmp_path):
+    """Trials complete, best.yaml parses, values are the trials' feasible areas; a rerun keeps the total."""
+    t0 = time.perf_counter()
+    run_sweep(tmp_path, "hydra.sweeper.n_trials=3")
+    elapsed = time.perf_counter() - t0
+    study_dir = tmp_path / STUDY
+    study = load(tmp_path)
+    trials = study.get_trials()
+    assert [t.state for t in trials] == [TrialState.COMPLETE] * 3, elapsed
+    assert trials[0].params == PAPER  # the enqueued baseline runs first
+    for t in trials:
+        run_dir = Path(t.user_attrs["run_dir"])
+        assert run_dir == (study_dir / "trials" / str(t.number)).absolute()
+        assert (run_dir / "policy.pt2").is_file() and (run_dir / "feasible_set.png").is_file()
+        assert (run_dir / ".hydra" / "config.yaml").is_file()
+        assert t.value == pytest.approx(feasible_area(run_dir))
+        assert 0 <= t.value <= 1000.0**2
+    best = yaml.safe_load((study_dir / "best.yaml").read_text())
+    assert best["value"] == pytest.approx(max(t.value for t in trials))
+    assert best["trial"] == study.best_trial.number and best["params"] == study.best_trial.params
+    assert best["overrides"] == [f"{k}={v!r}" for k, v in study.best_trial.params.items()]
+    table = rows(tmp_path)
+    assert [int(r["number"]) for r in table] == [0, 1, 2]
+    assert [float(r["feasible_area"]) for r in table] == pytest.approx([t.value for t in trials])
+    for name in ("optimization_history", "param_importances", "slice"):
+        assert (study_dir / f"{name}.png").stat().st_size > 1000, name
+    out = subprocess.run([sys.executable, "-m", "pathrl.sweep", "best", str(study_dir)], capture_output=True,
+                         text=True, check=True).stdout
+    assert out.split() == best["overrides"]
+
+    # the same command again: the study has its 3 trials, nothing runs
+    run_sweep(tmp_path, "hydra.sweeper.n_trials=3")
+    assert len(load(tmp_path).get_trials()) == 3
+    # a larger total: only the missing trials run, at points not sampled before
+    run_sweep(tmp_path, "hydra.sweeper.n_trials=5")
+    trials = load(tmp_path).get_trials()
+    assert [t.state for t in trials] == [TrialState.COMPLETE] * 5
+    points = [tuple(sorted(t.params.items())) for t in trials]
+    assert len(set(points)) == 5, points
+    assert len(rows(tmp_path)) == 5
+
+
+def test_sigkill_mid_trial_then_resume(tmp_path):
+    """A sweep killed during a trial: the rerun keeps the completed trials and fails the stale one."""
+    db = tmp_path / STUDY / "study.db"
+    # longer trials than smoke's (8k frames): the kill lands inside one
+    longer = ["training.stages.0.frames=6144", "training.stages.1.frames=2048", "hydra.sweeper.plots=false"]
+    proc = subprocess.Popen(sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *longer), cwd=ROOT, env=_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    killed = None
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline and proc.poll() is None:
+            time.sleep(0.3)
+            if not db.is_file():
+                continue
+            try:
+                trials = load(tmp_path).get_trials()
+            except Exception:  # the study is being created
+                continue
+            done = [t for t in trials if t.state == TrialState.COMPLETE]
+            running = [t for t in trials if t.state == TrialState.RUNNING and "worker_pid" in t.user_attrs]
+            if done and running and (Path(running[0].user_attrs["run_dir"]) / ".hydra").is_dir():
+                proc.send_signal(signal.SIGKILL)
+                killed = running[0].number
+                break
+    finally:
+        if proc.poll() is None and killed is None:
+            proc.kill()
+        proc.wait()
+    assert killed is not None, "the sweep finished or stalled before a trial could be killed"
+    before = {t.number: t.value for t in load(tmp_path).get_trials() if t.state == TrialState.COMPLETE}
+    assert load(tmp_path).get_trials()[killed].state == TrialState.RUNNING
+
+    out = run_sweep(tmp_path, "hydra.sweeper.n_trials=2", *longer)
+    trials = load(tmp_path).get_trials()
+    stale = trials[killed]
+    assert stale.state == TrialState.FAIL
+    assert stale.user_attrs["fail_reason"].startswith("interrupted"), stale.user_attrs
+    assert f"trial {killed}: interrupted" in out
+    assert {t.number: t.value for t in trials if t.number in before} == before  # nothing completed is lost
+    complete = [t for t in trials if t.state == TrialState.COMPLETE]
+    assert len(complete) == 2 and len(trials) == 3  # the stale trial does not count towards n_trials
+    assert len({tuple(sorted(t.params.items())) for t in trials}) == 3
+    row = next(r for r in rows(tmp_path) if int(r["number"]) == killed)
+    assert row["state"] == "FAIL" and row["fail_reason"].startswith("interrupted") and row["counted"] == "0"
+
+
+def test_failing_trials_do_not_stop_the_sweep(tmp_path):
+    """A diverging trial (w1=1e38: inf loss) and a raising one (w1=inf: ConfigError) fail; the rest run."""
+    out = run_sweep(tmp_path, "hydra.sweeper.n_trials=3", "hydra.sweeper.plots=false",
+                    "hydra.sweeper.enqueue=[{reward.w1:1e38},{reward.w1:inf}]")
+    trials = load(tmp_path).get_trials()
+    assert [t.state for t in trials] == [TrialState.FAIL, TrialState.FAIL, TrialState.COMPLETE]
+    assert trials[0].user_attrs["fail_reason"].startswith("FloatingPointError: training diverged")
+    assert trials[1].user_attrs["fail_reason"].startswith("ConfigError: reward.w1 must be finite")
+    assert "trial 0 failed: FloatingPointError" in out and "trial 1 failed: ConfigError" in out
+    assert "trial 0 failed: FloatingPointError" in (tmp_path / STUDY / "sweep.log").read_text()
+    table = rows(tmp_path)
+    assert table[0]["fail_reason"].startswith("FloatingPointError") and table[0]["feasible_area"] == ""
+    assert table[1]["fail_reason"].startswith("ConfigError") and table[2]["fail_reason"] == ""
+    assert "FloatingPointError" in (Path(trials[0].user_attrs["run_dir"]) / "error.txt").read_text()
+    best = yaml.safe_load((tmp_path / STUDY / "best.yaml").read_text())
+    assert best["trial"] == 2 and best["n_failed"] == 2 and math.isfinite(best["value"])
+
+
+# ----------------------------------------------------------------------------- PostgreSQL
+def _postgres_bindir() -> Path | None:
+    dirs = sorted(glob.glob("/usr/lib/postgresql/*/bin"), key=lambda d: int(Path(d).parent.name)
+                  if Path(d).parent.name.isdigit() else 0)
+    for d in reversed(dirs):
+        if (Path(d) / "initdb").is_file() and (Path(d) / "pg_ctl").is_file():
+            return Path(d)
+    initdb = shutil.which("initdb")
+    return Path(initdb).parent if initdb and shutil.which("pg_ctl") else None
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def postgres_url():
+    """A throwaway PostgreSQL server on 127.0.0.1 with an empty database; stopped afterwards."""
+    bindir = _postgres_bindir()
+    if bindir is None:
+        pytest.skip("PostgreSQL server binaries (initdb, pg_ctl) not found: apt-get install -y postgresql")
+    pytest.importorskip("psycopg2", reason="psycopg2 (pip install psycopg2-binary) is needed for PostgreSQL")
+    as_user: list[str] = []
+    root = Path(tempfile.mkdtemp(prefix="pathrl-pg-"))
+    if os.geteuid() == 0:  # the server refuses to run as root
+        try:
+            pw = pwd.getpwnam("postgres")
+        except KeyError:
+            shutil.rmtree(root)
+            pytest.skip("running as root and there is no 'postgres' user to run the server")
+        os.chown(root, pw.pw_uid, pw.pw_gid)
+        as_user = ["runuser", "-u", "postgres", "--"]
+    data, port = root / "data", _free_port()
+
+    def run(*cmd):
+        proc = subprocess.run([*as_user, *map(str, cmd)], capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0, f"{cmd}: {proc.stdout}{proc.stderr}"
+
+    started = False
+    try:
+        run(bindir / "initdb", "-D", data, "-U", "postgres", "--auth=trust", "-E", "UTF8", "--locale=C")
+        run(bindir / "pg_ctl", "-D", data, "-l", root / "server.log", "-w", "-t", "30",
+            "-o", f"-p {port} -k {root} -c listen_addresses=127.0.0.1", "start")
+        started = True
+        run(bindir / "createdb", "-h", "127.0.0.1", "-p", port, "-U", "postgres", "pathrl")
+        yield f"postgresql+psycopg2://postgres@127.0.0.1:{port}/pathrl"
+    finally:
+        if started:
+            subprocess.run([*as_user, str(bindir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"],
+                           capture_output=True, timeout=60)
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def test_two_workers_on_postgresql_store_every_trial_once(tmp_path, postgres_url):
+    """`pathrl.sweep create`, then two workers on one study: n_trials trials, each stored and run once."""
+    n_trials = 6
+    common = [f"hydra.sweeper.storage={postgres_url}", f"hydra.sweeper.n_trials={n_trials}", "hydra.sweeper.plots=false"]
+    subprocess.run([sys.executable, "-m", "pathrl.sweep", "create", *SMOKE, *common], cwd=ROOT, env=_env(),
+                   check=True, capture_output=True, text=True, timeout=120)
+    workers = [subprocess.Popen(sweep_cmd(tmp_path / f"machine{i}", *common), cwd=ROOT, env=_env(),
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for i in range(2)]
+    outs = [w.communicate(timeout=400)[0] for w in workers]
+    for w, out in zip(workers, outs):
+        assert w.returncode == 0, out[-4000:]
+
+    trials = load(tmp_path, storage=postgres_url).get_trials()
+    assert [t.number for t in trials if t.state == TrialState.COMPLETE] == list(range(n_trials)), \
+        [(t.number, t.state, t.user_attrs.get("fail_reason")) for t in trials]
+    assert all(t.user_attrs.get("surplus") for t in trials if t.state != TrialState.COMPLETE)
+    pids = {w.pid for w in workers}
+    by_worker = {p: [t.number for t in trials if t.user_attrs.get("worker_pid") == p] for p in pids}
+    assert {t.user_attrs["worker_pid"] for t in trials} <= pids
+    assert all(by_worker.values()), f"both workers should have run trials: {by_worker}"
+    for t in trials:
+        if t.state != TrialState.COMPLETE:
+            continue
+        found = [d for d in (tmp_path / "machine0", tmp_path / "machine1")
+                 if (d / STUDY / "trials" / str(t.number) / "feasible_set.json").is_file()]
+        assert len(found) == 1, (t.number, found)  # run once, by one worker
+        assert t.value == pytest.approx(feasible_area(found[0] / STUDY / "trials" / str(t.number)))
+    assert len({tuple(sorted(t.params.items())) for t in trials if t.state == TrialState.COMPLETE}) == n_trials
+    # any machine can redraw the whole study's outputs from the server
+    subprocess.run([sys.executable, "-m", "pathrl.sweep", "report", *SMOKE, *common,
+                    f"hydra.sweep.dir={tmp_path / 'machine0'}"], cwd=ROOT, env=_env(), check=True,
+                   capture_output=True, timeout=120)
+    assert len([r for r in rows(tmp_path / "machine0") if r["state"] == "COMPLETE"]) == n_trials
