@@ -1,0 +1,552 @@
+"""The MCAP episode log (issue 5): round trip, dynamics, crash safety, inspector, Foxglove schema."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+
+from pathrl.env import make_env
+from pathrl.errors import ConfigError
+from pathrl.geometry import wrap_angle
+from pathrl.mcap_log import OUTCOME_NAMES, TERM_NAMES, EpisodeLogger, read_log, scene_update_schema
+from pathrl.rewards import TERM_NAMES as REWARD_TERM_NAMES
+from pathrl.rewards import Outcome
+
+torch.set_num_threads(1)
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = Path(__file__).resolve().parent / "data"
+ENV_KW = dict(num_envs=16, seed=0, reward_terms=True, max_steps=80)
+T = 240  # rollout length: several episodes a row
+BATCH = 16  # collector-like batch length: episodes span batches
+
+
+# ---------------------------------------------------------------- helpers
+class Mixed(torch.nn.Module):
+    """Even rows steer at the goal, odd rows turn at random (seeded): every outcome occurs."""
+
+    def __init__(self, goal, max_turn, seed=0):
+        super().__init__()
+        self.goal, self.max_turn = goal, max_turn
+        self.g = torch.Generator().manual_seed(seed)
+
+    def forward(self, obs):
+        d = self.goal - obs[:, :2]
+        seek = wrap_angle(torch.atan2(d[:, 1], d[:, 0]) - obs[:, 2])
+        rnd = (torch.rand(obs.shape[0], generator=self.g) * 2 - 1) * self.max_turn
+        even = torch.arange(obs.shape[0]) % 2 == 0
+        return torch.where(even, seek, rnd).clamp(-self.max_turn, self.max_turn).unsqueeze(-1)
+
+
+def make_rollout(seed=0, steps=T):
+    env = make_env("single", "apf_delta", **{**ENV_KW, "seed": seed})
+    pol = TensorDictModule(Mixed(env.scenario.goal_tensor, env.max_turn, seed), ["observation"], ["action"])
+    with torch.no_grad():
+        td = env.rollout(steps, pol, break_when_any_done=False)
+    return env, td
+
+
+def reference_episodes(td):
+    """Every complete episode of a rollout, found by a plain loop: (row, first, last) index triples."""
+    t = td["observation"][..., 3].numpy()
+    done = td["next", "done"].squeeze(-1).numpy()
+    out = []
+    for row in range(t.shape[0]):
+        start = None
+        for i in range(t.shape[1]):
+            if t[row, i] == 0:
+                start = i
+            if done[row, i] and start is not None:
+                out.append((row, start, i))
+                start = None
+    return out
+
+
+def arrays(td, row, a, e):
+    s = slice(a, e + 1)
+    nxt = td["next", "observation"][row, s].numpy()
+    return {
+        "x": nxt[:, 0], "y": nxt[:, 1], "phi": nxt[:, 2],
+        "action": td["action"][row, s, 0].numpy(), "reward": td["next", "reward"][row, s, 0].numpy(),
+        "outcome": td["next", "outcome"][row, s].numpy(),
+        "done": td["next", "done"][row, s, 0].numpy(),
+        **{k: td["next", "terms", k][row, s].numpy() for k in TERM_NAMES},
+    }
+
+
+def logged(steps, key):
+    if key in TERM_NAMES:
+        return np.array([s["terms"][key] for s in steps], dtype=np.float32)
+    dtype = {"outcome": np.int64, "done": bool}.get(key, np.float32)
+    return np.array([s[key] for s in steps], dtype=dtype)
+
+
+def write_log(path, env, td, train_every=1, **kw):
+    with EpisodeLogger.from_env(path, env, {"seed": 0, "env": {"max_steps": 80}}, train_every=train_every, **kw) as log:
+        eval_ids = log.log_rollout(td, "eval", info={"frames": 0})
+        train_ids = []
+        for part in td.split(BATCH, dim=1):
+            train_ids += log.log_rollout(part, "train")
+    return eval_ids, train_ids
+
+
+def run_cli(*args, timeout=60):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop("PATHRL_TRACEBACK", None)
+    return subprocess.run([sys.executable, "-m", "pathrl.inspect", *map(str, args)], capture_output=True,
+                          text=True, cwd=ROOT, env=env, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    env, td = make_rollout()
+    path = tmp_path_factory.mktemp("run")
+    eval_ids, train_ids = write_log(path, env, td)
+    return {"env": env, "td": td, "dir": path, "file": path / "episodes.mcap",
+            "eval_ids": eval_ids, "train_ids": train_ids, "data": read_log(path)}
+
+
+# ---------------------------------------------------------------- round trip
+def test_constants_match_rewards():
+    assert OUTCOME_NAMES == Outcome.NAMES
+    assert TERM_NAMES == REWARD_TERM_NAMES
+
+
+def test_round_trip_eval_is_each_rows_first_episode(run):
+    td, data = run["td"], run["data"]
+    ref = {}
+    for row, a, e in reference_episodes(td):
+        ref.setdefault(row, (a, e))
+    evals = [ep for ep in data.episodes if ep["stage"] == "eval"]
+    assert [ep["row"] for ep in evals] == sorted(ref)
+    assert [ep["episode"] for ep in evals] == run["eval_ids"]
+    for ep in evals:
+        a, e = ref[ep["row"]]
+        want, steps = arrays(td, ep["row"], a, e), data.steps[ep["episode"]]
+        assert ep["steps"] == e - a + 1 == len(steps)
+        assert [s["step"] for s in steps] == list(range(1, ep["steps"] + 1))
+        for key, value in want.items():
+            np.testing.assert_array_equal(logged(steps, key), value, err_msg=key)
+        x0, y0, phi0 = td["observation"][ep["row"], a, :3].tolist()
+        assert ep["start"] == [x0, y0] and ep["phi0"] == phi0
+        assert ep["outcome"] == OUTCOME_NAMES[int(want["outcome"][-1])]
+        assert ep["return"] == pytest.approx(float(want["reward"].astype(np.float64).sum()), rel=1e-9)
+        assert ep["info"] == {"frames": 0}
+
+
+def test_round_trip_train_logs_episodes_that_span_batches_whole(run):
+    td, data = run["td"], run["data"]
+    ref = sorted(reference_episodes(td), key=lambda r: (r[2], r[0]))  # logged in the order they end
+    trains = [ep for ep in data.episodes if ep["stage"] == "train"]
+    assert len(trains) == len(ref) == len(run["train_ids"])
+    assert any(a // BATCH != e // BATCH for _, a, e in ref)  # some do span batches
+    for ep, (row, a, e) in zip(trains, ref):
+        assert (ep["row"], ep["steps"]) == (row, e - a + 1)
+        want, steps = arrays(td, row, a, e), data.steps[ep["episode"]]
+        for key in ("x", "y", "phi", "action", "reward", "outcome", "attractive", "repulsive"):
+            np.testing.assert_array_equal(logged(steps, key), want[key], err_msg=key)
+
+
+def test_logged_steps_equal_the_envs_trajectory_for_the_same_seed(run):
+    """A fresh env and policy with the same seed fly the logged trajectories again, bit for bit."""
+    _, td2 = make_rollout(seed=0)
+    data = run["data"]
+    for ep in data.episodes:
+        if ep["stage"] != "eval":
+            continue
+        steps = data.steps[ep["episode"]]
+        nxt = td2["next", "observation"][ep["row"], : ep["steps"]].numpy()
+        np.testing.assert_array_equal(logged(steps, "x"), nxt[:, 0])
+        np.testing.assert_array_equal(logged(steps, "y"), nxt[:, 1])
+        np.testing.assert_array_equal(logged(steps, "reward"), td2["next", "reward"][ep["row"], : ep["steps"], 0].numpy())
+
+
+def test_replaying_logged_actions_from_logged_starts_gives_the_logged_steps(run):
+    env, data = run["env"], run["data"]
+    evals = [ep for ep in data.episodes if ep["stage"] == "eval"]
+    n = env.batch_size[0]
+    assert len(evals) == n
+    starts = torch.tensor([ep["start"] for ep in evals], dtype=torch.float32)
+    td = env.reset(TensorDict({"start": starts}, [n]))
+    np.testing.assert_array_equal(td["observation"][:, 2].numpy(), np.float32([ep["phi0"] for ep in evals]))
+    longest = max(ep["steps"] for ep in evals)
+    for k in range(longest):
+        act = [data.steps[ep["episode"]][k]["action"] if k < ep["steps"] else 0.0 for ep in evals]
+        td["action"] = torch.tensor(act, dtype=torch.float32).unsqueeze(-1)
+        out = env.step(td)["next"]
+        for i, ep in enumerate(evals):
+            if k < ep["steps"]:
+                s = data.steps[ep["episode"]][k]
+                assert out["observation"][i, :3].tolist() == pytest.approx([s["x"], s["y"], s["phi"]], abs=1e-4)
+                assert float(out["reward"][i]) == pytest.approx(s["reward"], abs=1e-3)
+                assert int(out["outcome"][i]) == s["outcome"]
+        td = out.clone()
+
+
+def test_logged_steps_obey_the_dynamics(run):
+    env, data = run["env"], run["data"]
+    sc = env.scenario
+    (wx0, wx1), (wy0, wy1) = sc.world
+    centers = np.array([z[:2] for z in sc.zones])
+    radii = np.array([z[2] for z in sc.zones])
+    seen = Counter()
+    for ep in data.episodes:
+        steps = data.steps[ep["episode"]]
+        xy = data.path_xy(ep["episode"])
+        phi = np.array([ep["phi0"]] + [s["phi"] for s in steps])
+        # each step moves speed * dt
+        np.testing.assert_allclose(np.linalg.norm(np.diff(xy, axis=0), axis=1), env.speed * env.dt, atol=2e-3)
+        # each heading change is within the bound and is the logged action
+        dphi = np.angle(np.exp(1j * np.diff(phi)))
+        assert np.all(np.abs(dphi) <= env.max_turn + 1e-5)
+        np.testing.assert_allclose(dphi, [s["action"] for s in steps], atol=1e-5)
+        # each logged outcome agrees with the geometry of its segment
+        for k, s in enumerate(steps):
+            p0, p1 = xy[k], xy[k + 1]
+            seg = p1 - p0
+            u = np.clip(((centers - p0) @ seg) / (seg @ seg), 0, 1)
+            zone_d = np.linalg.norm(p0 + u[:, None] * seg - centers, axis=1) - radii
+            ug = np.clip(((np.array(sc.goal) - p0) @ seg) / (seg @ seg), 0, 1)
+            goal_d = np.linalg.norm(p0 + ug * seg - np.array(sc.goal)) - sc.goal_radius
+            if min(abs(zone_d).min(), abs(goal_d)) < 1e-3:
+                continue  # too close to call in float32
+            if (zone_d < 0).any():
+                want = Outcome.COLLISION
+            elif goal_d < 0:
+                want = Outcome.SUCCESS
+            elif not (wx0 <= p1[0] <= wx1 and wy0 <= p1[1] <= wy1):
+                want = Outcome.OUT_OF_BOUNDS
+            elif s["step"] >= env.max_steps:
+                want = Outcome.TIMEOUT
+            else:
+                want = Outcome.RUNNING
+            assert s["outcome"] == want, (ep["episode"], s["step"])
+            assert s["done"] == (want != Outcome.RUNNING) == (k == len(steps) - 1)
+            assert s["truncated"] == (want == Outcome.TIMEOUT)
+        seen[ep["outcome"]] += 1
+        assert ep["path_length"] == pytest.approx(ep["steps"] * env.speed * env.dt, rel=1e-5)
+    assert set(seen) == {"success", "collision", "out_of_bounds", "timeout"}, seen
+
+
+def test_train_every_k_keeps_every_kth_episode_in_start_order(tmp_path):
+    env, td = make_rollout()
+    _, train_ids = write_log(tmp_path, env, td, train_every=3)
+    t = td["observation"][..., 3].numpy()
+    starts = [(i, row) for i in range(t.shape[1]) for row in range(t.shape[0]) if t[row, i] == 0]
+    kept = {starts[j] for j in range(0, len(starts), 3)}
+    ref = sorted((e, row, a) for row, a, e in reference_episodes(td) if (a, row) in kept)
+    data = read_log(tmp_path)
+    trains = [ep for ep in data.episodes if ep["stage"] == "train"]
+    assert [(ep["row"], ep["steps"]) for ep in trains] == [(row, e - a + 1) for e, row, a in ref]
+    assert [ep["index"] for ep in trains] == [starts.index((a, row)) for e, row, a in ref]
+    assert len(train_ids) == len(trains)
+
+
+def test_grid_logs_summaries_and_paths_and_only_the_first_episode_of_each_row(tmp_path):
+    env, td = make_rollout(steps=120)
+    with EpisodeLogger.from_env(tmp_path, env) as log:
+        ids = log.log_rollout(td, "grid")
+    data = read_log(tmp_path)
+    ref = {}
+    for row, a, e in reference_episodes(td):
+        ref.setdefault(row, (a, e))
+    assert len(ids) == len(data.episodes) == len(ref)
+    assert data.steps == {}  # no /step messages for grid episodes by default
+    for ep in data.episodes:
+        a, e = ref[ep["row"]]
+        assert ep["stage"] == "grid" and not ep["has_steps"] and ep["steps"] == e - a + 1
+        xy = np.concatenate([td["observation"][ep["row"], a : a + 1, :2], td["next", "observation"][ep["row"], a : e + 1, :2]])
+        np.testing.assert_allclose(data.path_xy(ep["episode"]), xy, atol=0.006)  # drawn at 0.01 units
+        want = td["next", "reward"][ep["row"], a : e + 1].double().sum().item()
+        assert ep["return"] == pytest.approx(want, rel=1e-9)
+        assert ep["outcome"] == OUTCOME_NAMES[int(td["next", "outcome"][ep["row"], e])]
+    part = read_log(tmp_path, steps=[0, 5])  # only these two paths, found in the shared window
+    assert part.steps == {} and set(part.scenes) == {0, 5}
+    for eid in (0, 5):
+        np.testing.assert_array_equal(part.path_xy(eid), data.path_xy(eid))
+
+
+def test_config_and_scenario_are_metadata(run, tmp_path):
+    from omegaconf import OmegaConf
+
+    data = run["data"]
+    assert data.config == {"seed": 0, "env": {"max_steps": 80}}
+    assert data.scenario["zones"] == [[0.0, 0.0, 240.0]] and data.scenario["name"] == "single"
+    assert data.settings["train_every"] == 1 and data.settings["dt"] == 0.25
+    cfg = OmegaConf.create({"reward": {"S1": [[1, 0], [0, 1]], "w1": 5000}, "tag": "${reward.w1}"})
+    with EpisodeLogger(tmp_path / "x.mcap", run["env"].scenario, cfg):
+        pass
+    assert read_log(tmp_path / "x.mcap").config == {"reward": {"S1": [[1, 0], [0, 1]], "w1": 5000}, "tag": 5000}
+
+
+# ---------------------------------------------------------------- crash safety
+def test_recovery_from_a_file_cut_in_the_middle(run, tmp_path):
+    full = run["data"]
+    raw = run["file"].read_bytes()
+    counts = []
+    for frac in (0.002, 0.25, 0.5, 0.75, 0.97):
+        cut = tmp_path / f"cut{frac}.mcap"
+        cut.write_bytes(raw[: int(len(raw) * frac)])
+        data = read_log(cut)
+        n = len(data.episodes)
+        assert data.recovered
+        assert data.notice.startswith(f"recovered {n} episode") and f"from a truncated file {cut}" in data.notice
+        assert data.episodes == full.episodes[:n]  # a prefix of the whole log, nothing invented
+        for ep in data.episodes:
+            assert data.steps[ep["episode"]] == full.steps[ep["episode"]]
+        if n:
+            some = read_log(cut, steps=[0, n - 1])  # the summary pass, then a search for two episodes
+            assert some.recovered and some.episodes == data.episodes
+            assert some.steps == {0: full.steps[0], n - 1: full.steps[n - 1]}
+        counts.append(n)
+    assert counts == sorted(counts) and counts[0] == 0 and 0 < counts[2] < len(full.episodes)
+
+
+def test_every_finished_rollout_is_on_disk_before_close(tmp_path):
+    env, td = make_rollout(steps=120)
+    log = EpisodeLogger.from_env(tmp_path, env, train_every=1)
+    ids = log.log_rollout(td[:, :60], "train")
+    ids += log.log_rollout(td[:, 60:], "train")
+    snapshot = tmp_path / "snapshot.mcap"
+    shutil.copyfile(log.path, snapshot)  # what a SIGKILL would leave: no footer
+    log.close()
+    data = read_log(snapshot)
+    assert data.recovered and [ep["episode"] for ep in data.episodes] == ids
+    assert data.episodes == read_log(tmp_path).episodes
+
+
+def test_a_run_killed_with_sigkill_keeps_every_finished_episode(tmp_path):
+    script = textwrap.dedent(f"""
+        import torch
+        torch.set_num_threads(1)
+        from pathrl.env import make_env
+        from pathrl.mcap_log import EpisodeLogger
+        env = make_env("single", "apf_delta", num_envs=8, seed=0, reward_terms=True, max_steps=60)
+        log = EpisodeLogger.from_env({str(tmp_path)!r}, env, train_every=1)
+        total = 0
+        while True:
+            total += len(log.log_rollout(env.rollout(60, break_when_any_done=False), "eval"))
+            print(total, flush=True)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=ROOT,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        reported = 0
+        deadline = time.monotonic() + 60
+        while reported < 24 and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            reported = int(line)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    assert reported >= 24
+    data = read_log(tmp_path)
+    assert data.recovered and len(data.episodes) >= reported
+    assert [ep["episode"] for ep in data.episodes] == list(range(len(data.episodes)))
+    assert all(len(data.steps[ep["episode"]]) == ep["steps"] for ep in data.episodes)
+
+
+# ---------------------------------------------------------------- inspector
+def expected_table(td):
+    """Counts and means by stage computed from the rollout itself, not from the log."""
+    rew = td["next", "reward"][..., 0].double().numpy()
+    out_code = td["next", "outcome"].numpy()
+    eps = reference_episodes(td)
+    first = {}
+    for row, a, e in eps:
+        first.setdefault(row, (row, a, e))
+    table = {}
+    for stage, group in (("eval", list(first.values())), ("train", eps)):
+        outcomes = Counter(OUTCOME_NAMES[out_code[r, e]] for r, a, e in group)
+        table[stage] = {
+            "episodes": len(group),
+            "outcomes": {k: outcomes.get(k, 0) for k in ("success", "collision", "out_of_bounds", "timeout")},
+            "success_rate": outcomes.get("success", 0) / len(group),
+            "mean_return": float(np.mean([rew[r, a : e + 1].sum() for r, a, e in group])),
+            "mean_steps": float(np.mean([e - a + 1 for r, a, e in group])),
+        }
+    return table
+
+
+def test_inspector_table_on_a_known_log(run, capsys):
+    from pathrl.inspect import main
+
+    want = expected_table(run["td"])
+    assert main([str(run["dir"]), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["recovered"] is False and got["scenario"] == "single" and got["train_every"] == 1
+    for stage, w in want.items():
+        g = got["stages"][stage]
+        assert g["episodes"] == w["episodes"] and g["outcomes"] == w["outcomes"]
+        assert g["success_rate"] == pytest.approx(w["success_rate"])
+        assert g["mean_return"] == pytest.approx(w["mean_return"], rel=1e-6)
+        assert g["mean_steps"] == pytest.approx(w["mean_steps"])
+    assert got["all"]["episodes"] == want["eval"]["episodes"] + want["train"]["episodes"]
+
+    assert main([str(run["file"])]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1].split()[:6] == ["stage", "episodes", "success", "collision", "out_of_bounds", "timeout"]
+    rows = {ln.split()[0]: ln.split() for ln in lines[2:]}
+    for stage, w in want.items():
+        r = rows[stage]
+        assert [int(v) for v in r[1:6]] == [w["episodes"], *w["outcomes"].values()]
+        assert r[6] == f"{100 * w['success_rate']:.1f}%"
+        assert float(r[7]) == pytest.approx(w["mean_return"], abs=0.051)
+        assert float(r[8]) == pytest.approx(w["mean_steps"], abs=0.051)
+
+
+def test_inspector_episode_table_plot_and_json(run, tmp_path, capsys):
+    from pathrl.inspect import main
+
+    data = run["data"]
+    ep = data.episodes[3]
+    assert main([str(run["dir"]), "--episode", "3"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f"episode 3 ({ep['stage']} #{ep['index']}, row {ep['row']})")
+    assert lines[1] == 'info: {"frames": 0}'  # eval episodes were logged with info
+    assert len(lines) == ep["steps"] + 3 and lines[-1].split()[-1] == ep["outcome"]
+    assert main([str(run["dir"]), "--episode", "3", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["episode"] == ep and got["steps"] == data.steps[3]
+    out = tmp_path / "paths.png"
+    assert main([str(run["dir"]), "--plot", str(out), "--episodes", "0-5,9"]) == 0
+    assert f"wrote {out} (7 episodes)" in capsys.readouterr().out
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ConfigError, match="episode 9999 is not in"):
+        read_log(run["dir"], steps=False).episode(9999)
+
+
+def test_bad_files_give_one_line_errors_and_cut_files_a_notice(run, tmp_path):
+    from mcap.writer import Writer
+
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    text = tmp_path / "notes.mcap"
+    text.write_text("not an mcap file\n")
+    other = tmp_path / "other.mcap"
+    with open(other, "wb") as f:
+        w = Writer(f)
+        w.start()
+        w.add_message(w.register_channel("/chatter", "json", 0), 1, b"{}", 1)
+        w.finish()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(run["file"].read_bytes()[: run["file"].stat().st_size // 2])
+    (tmp_path / "rundir").mkdir()
+    cases = {
+        tmp_path / "missing.mcap": "no such file",
+        empty: "is empty",
+        text: "is not an MCAP file",
+        other: "not a pathrl episode log",
+        tmp_path / "rundir": "without episodes.mcap",
+    }
+    for path, words in cases.items():
+        r = run_cli(path)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+        assert lines[0].startswith("error: ") and words in lines[0] and str(path) in lines[0]
+    r = run_cli(cut)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 0 and len(lines) == 1 and lines[0].startswith("notice: recovered "), r.stderr
+    assert "Traceback" not in r.stderr and "episodes" in r.stdout.splitlines()[0]
+    r = run_cli(run["dir"], "--episode", "100000")
+    assert r.returncode == 2 and r.stderr.startswith("error: episode 100000 is not in") and len(r.stderr.splitlines()) == 1
+
+
+# ---------------------------------------------------------------- Foxglove
+def test_scene_messages_validate_against_foxgloves_published_schema(run):
+    """Read with the ``mcap`` library itself: schema names and encodings, and every message validates."""
+    import jsonschema
+    from mcap.reader import make_reader
+
+    official = json.loads((DATA / "SceneUpdate.json").read_text())
+    validator = jsonschema.validators.validator_for(official)(official)
+    validator.check_schema(official)
+
+    def strip(d):
+        if isinstance(d, dict):
+            return {k: strip(v) for k, v in d.items() if k not in ("description", "$comment")}
+        return [strip(v) for v in d] if isinstance(d, list) else d
+
+    assert scene_update_schema() == strip(official)
+    seen = Counter()
+    own = {}
+    with open(run["file"], "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            msg = json.loads(message.data)
+            if channel.topic in ("/scene", "/world"):
+                assert schema.name == "foxglove.SceneUpdate"
+                assert json.loads(schema.data) == scene_update_schema()
+                validator.validate(msg)
+                for ent in msg["entities"]:
+                    assert ent["frame_id"] == "world"
+            else:
+                v = own.setdefault(schema.name, jsonschema.Draft202012Validator(json.loads(schema.data)))
+                v.validate(msg)
+            seen[channel.topic] += 1
+    n = len(run["data"].episodes)
+    assert seen["/scene"] == seen["/episode"] == n and seen["/world"] >= 1
+    assert seen["/step"] == sum(ep["steps"] for ep in run["data"].episodes)
+
+
+def test_each_training_episode_gets_its_own_time_window(run):
+    data = run["data"]
+    trains = [ep for ep in data.episodes if ep["stage"] == "train"]
+    dt_ns = 250_000_000
+    for a, b in zip(trains, trains[1:]):
+        assert b["t_start"] > a["t_end"]
+    for ep in trains:
+        assert ep["t_end"] - ep["t_start"] == (ep["steps"] - 1) * dt_ns
+    evals = [ep for ep in data.episodes if ep["stage"] == "eval"]
+    assert len({ep["t_start"] for ep in evals}) == 1  # side by side: one window
+    assert max(ep["t_end"] for ep in evals) < trains[0]["t_start"]
+
+
+def test_bad_arguments_raise_config_errors(run, tmp_path):
+    env = run["env"]
+    with pytest.raises(ConfigError, match="train_every"):
+        EpisodeLogger.from_env(tmp_path, env, train_every=0)
+    with EpisodeLogger.from_env(tmp_path, env) as log:
+        with pytest.raises(ConfigError, match="stage must be one of"):
+            log.log_rollout(run["td"], "test")
+    with pytest.raises(ConfigError, match="is closed"):
+        log.log_rollout(run["td"], "eval")
+
+
+def test_step_messages_are_the_bytes_json_dumps_would_write():
+    from pathrl.mcap_log import _step_messages
+
+    rng = np.random.default_rng(0)
+    n = 5
+    ep = {"xy": rng.normal(size=(n, 2)).astype(np.float32) * 300, "phi": rng.normal(size=n).astype(np.float32),
+          "action": rng.normal(size=n).astype(np.float32) * 0.1, "reward": rng.normal(size=n).astype(np.float32),
+          "terms": {k: rng.normal(size=n).astype(np.float32) for k in TERM_NAMES},
+          "outcome": np.array([0, 0, 0, 0, 2]), "done": np.array([0, 0, 0, 0, 1], bool),
+          "terminated": np.array([0, 0, 0, 0, 1], bool), "truncated": np.zeros(n, bool)}
+    got = _step_messages(7, "eval", 0.25, ep)
+    for k, data in enumerate(got):
+        want = {"episode": 7, "stage": "eval", "step": k + 1, "time": (k + 1) * 0.25,
+                "x": float(ep["xy"][k, 0]), "y": float(ep["xy"][k, 1]), "phi": float(ep["phi"][k]),
+                "action": float(ep["action"][k]), "reward": float(ep["reward"][k]),
+                "terms": {t: float(ep["terms"][t][k]) for t in TERM_NAMES}, "outcome": int(ep["outcome"][k]),
+                "done": bool(ep["done"][k]), "terminated": bool(ep["terminated"][k]), "truncated": False}
+        assert data == json.dumps(want, separators=(",", ":")).encode()
+    ep["reward"][1] = np.nan  # not JSON's business, but it must not break the log
+    assert math.isnan(json.loads(_step_messages(7, "eval", 0.25, ep)[1])["reward"])
