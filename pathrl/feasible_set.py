@@ -88,8 +88,8 @@ def fly(
         outcome = torch.where(first, new, outcome)
         steps = torch.where(running, steps + 1, steps)
         paths.append(torch.where(running.unsqueeze(-1), nxt["observation"][:, :2], paths[-1]))
-        if keep_rollout:
-            tds.append(td)
+        if keep_rollout:  # the reset's extra keys (outcome, done, ...) only on the first step: keep the common ones
+            tds.append(td.select("observation", "action", "next"))
         if (outcome != Outcome.RUNNING).all():
             break
         obs = nxt["observation"]

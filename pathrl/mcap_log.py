@@ -447,7 +447,7 @@ class EpisodeLogger:
         return cls(path, env.scenario, config, speed=env.speed, dt=env.dt, max_turn=env.max_turn, **kwargs)
 
     # ---------------------------------------------------------------- public
-    def log_rollout(self, td, stage: str, info: Mapping[str, Any] | None = None) -> list[int]:
+    def log_rollout(self, td, stage: str, info: Mapping[str, Any] | None = None, steps: bool | None = None) -> list[int]:
         """Log the finished episodes of a ``[N, T]`` (or ``[T]``) rollout; returns their ids.
 
         ``td`` is a TorchRL tensordict from the env (``env.rollout``) or a collector,
@@ -467,6 +467,8 @@ class EpisodeLogger:
           window. ``grid`` writes ``/step`` messages only with ``grid_steps=True``.
 
         ``info`` (JSON-serialisable) is stored in each summary, e.g. ``{"frames": 12000}``.
+        ``steps`` overrides whether ``eval``/``grid`` episodes get ``/step`` messages
+        (default: ``eval`` yes, ``grid`` only with ``grid_steps=True``).
         The call ends with a flush: its episodes survive a SIGKILL.
         """
         if self._closed:
@@ -479,7 +481,7 @@ class EpisodeLogger:
         if stage == "train":
             ids = self._log_train(batch, info)
         else:
-            ids = self._log_first_episodes(batch, stage, info)
+            ids = self._log_first_episodes(batch, stage, info, steps)
         if ids:
             self._writer.flush()  # closes the chunk of steps and scenes
             # summaries get chunks of their own: the inspector reads them without the steps
@@ -558,7 +560,7 @@ class EpisodeLogger:
         return ids
 
     # ---------------------------------------------------------------- eval / grid
-    def _log_first_episodes(self, b: "_Batch", stage: str, info: dict) -> list[int]:
+    def _log_first_episodes(self, b: "_Batch", stage: str, info: dict, steps: bool | None = None) -> list[int]:
         n_rows, T = b.shape
         start = b.t == 0
         has_start = start.any(1)
@@ -583,7 +585,7 @@ class EpisodeLogger:
         window = self._clock
         steps_max = int((end - first).max()) + 1
         lifetime = (steps_max + 1) * self._dt_ns  # every path of the call stays drawn for the whole window
-        with_steps = stage == "eval" or self.grid_steps
+        with_steps = (stage == "eval" or self.grid_steps) if steps is None else bool(steps)
         self._world(window)
         ids = []
         index0 = self.logged[stage]

@@ -60,7 +60,7 @@ def make_env_from_cfg(cfg, scenario, reward, num_envs: int | None = None, seed: 
 
     kw = OmegaConf.to_container(cfg.env, resolve=True)
     unknown = sorted(set(kw) - {"num_envs", "speed", "dt", "max_turn_deg", "max_steps", "smart_heading",
-                                "initial_heading", "heading_inflate"})
+                                "initial_heading", "heading_inflate", "start_mix"})
     if unknown:
         raise ConfigError(f"env.{unknown[0]} is not an env key")
     if num_envs is not None:
@@ -400,7 +400,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         buffer.extend(data.select(*TRANSITION_KEYS))
         done = data["next", "done"].reshape(-1)
         if mcap is not None:
-            mcap.log_rollout(data.reshape(env.batch_size[0], -1), "train")
+            mcap.log_rollout(data.reshape(env.batch_size[0], -1), "train", info={"frames": counters["frames"]})
         rew = data["next", "reward"].reshape(env.batch_size[0], -1)
         dn = done.reshape(env.batch_size[0], -1)
         oc = data["next", "outcome"].reshape(env.batch_size[0], -1)
@@ -438,8 +438,9 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
             next_eval = (counters["frames"] // int(cfg.evaluation.every_frames) + 1) * int(cfg.evaluation.every_frames)
             elapsed = counters["elapsed_s"] + time.perf_counter() - t_loop
             fs = evaluate(int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None)
-            if mcap is not None:
-                mcap.log_rollout(fs.rollout, "eval")
+            if mcap is not None:  # summaries and paths; per-step messages with logging.mcap_eval_steps=true
+                mcap.log_rollout(fs.rollout, "eval", info={"frames": counters["frames"]},
+                                 steps=bool(cfg.logging.get("mcap_eval_steps", False)))
             while pending_minutes and elapsed >= 60.0 * pending_minutes[0]:
                 save_best_at(pending_minutes.pop(0), elapsed)  # the best of the evaluations before this one
             if fs.coverage >= best["coverage"]:
@@ -485,7 +486,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     policy_net.load_state_dict(best["actor"])
     fs = evaluate(int(cfg.evaluation.grid), keep_rollout=mcap is not None)
     if mcap is not None:
-        mcap.log_rollout(fs.rollout, "grid")
+        mcap.log_rollout(fs.rollout, "grid", info={"frames": counters["frames"], "best_from_frame": best["frames"]})
         mcap.close()
     fs.save(run_dir / "feasible_set.json")
     plot_feasible_set(fs, scenario, run_dir / "feasible_set.png", examples=int(cfg.evaluation.examples),
@@ -501,17 +502,21 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
 
 
 def _make_mcap_logger(cfg, run_dir: Path, scenario, env):
-    """The MCAP episode logger (pathrl.mcap_log), or None when that module is unavailable."""
-    try:
-        from pathrl.mcap_log import EpisodeLogger
-    except ImportError:
-        return None
+    """The MCAP episode logger: ``episodes.mcap`` (a resumed run starts ``episodes.resume<k>.mcap``)."""
+    from pathrl.mcap_log import EpisodeLogger
+
+    path = run_dir / "episodes.mcap"
+    k = 1
+    while path.exists() and cfg.get("resume"):
+        path = run_dir / f"episodes.resume{k}.mcap"
+        k += 1
     return EpisodeLogger(
-        run_dir / "episodes.mcap",
+        path,
         scenario=scenario,
         config=OmegaConf.to_container(cfg, resolve=True),
         speed=env.speed,
         dt=env.dt,
+        max_turn=env.max_turn,
         train_every=int(cfg.logging.get("mcap_train_every", 50)),
         grid_steps=bool(cfg.logging.get("mcap_grid_steps", False)),
     )
