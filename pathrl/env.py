@@ -16,7 +16,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from pathrl.errors import ConfigError
-from pathrl.geometry import point_segment_distance, segment_hits_circle, smart_heading, wrap_angle
+from pathrl.geometry import smart_heading, wrap_angle
 from pathrl.rewards import TERM_NAMES, APFReward, Outcome
 from pathrl.scenario import Scenario
 
@@ -63,6 +63,9 @@ class PathPlanningEnv(EnvBase):
             otherwise at ``initial_heading``.
         initial_heading: ``"goal"`` (straight at the destination) or an angle in degrees.
         heading_inflate: radius factor of the circle the smart heading aims past.
+        start_mix: with ``scenario.start`` set, the fraction of random starts drawn over
+            ``scenario.start_region`` instead (0: all near the start, the paper's specialised
+            agent). Not in the paper: early episodes near the goal teach the critic its value.
         reward_terms: add the ``terms`` entry to every step's output.
         seed: seed of the private generator.
 
@@ -88,6 +91,7 @@ class PathPlanningEnv(EnvBase):
         smart_heading: bool = True,
         initial_heading: Any = 0.0,
         heading_inflate: float = 1.05,
+        start_mix: float = 0.0,
         reward_terms: bool = False,
         seed: int | None = None,
         device: Any = "cpu",
@@ -102,6 +106,9 @@ class PathPlanningEnv(EnvBase):
         self.smart_heading = bool(smart_heading)
         self.initial_heading = initial_heading
         self.heading_inflate = float(heading_inflate)
+        self.start_mix = float(start_mix)
+        if not 0.0 <= self.start_mix <= 1.0:
+            raise ConfigError(f"env.start_mix must be in [0, 1], got {start_mix!r}")
         self.reward_terms = bool(reward_terms)
         n = self.batch_size
         dev = self.device
@@ -109,9 +116,14 @@ class PathPlanningEnv(EnvBase):
         self.register_buffer("_centers", scenario.centers.to(dev), persistent=False)
         self.register_buffer("_radii", scenario.radii.to(dev), persistent=False)
         self.register_buffer("_goal", scenario.goal_tensor.to(dev), persistent=False)
-        self.register_buffer("_pos", torch.zeros(*n, 2, device=dev), persistent=False)
-        self.register_buffer("_phi", torch.zeros(*n, device=dev), persistent=False)
-        self.register_buffer("_t", torch.zeros(*n, device=dev), persistent=False)
+        # State of each agent, one contiguous [N] tensor per quantity (the step works on the
+        # components: on CPU that is several times faster than [N, 2] arithmetic).
+        # _v is the reward's potential v(P_t) at the current position (APFReward.potentials).
+        for name in ("_x", "_y", "_phi", "_t", "_v"):
+            self.register_buffer(name, torch.zeros(*n, device=dev), persistent=False)
+        # constants of the step's segment tests: (x, y, squared radius) of each zone
+        self._zone_xyr2 = [(cx, cy, r * r) for cx, cy, r in scenario.zones]
+        self._goal_r2 = scenario.goal_radius ** 2
 
         obs = Composite(
             observation=Unbounded(shape=(*n, 4), device=dev),
@@ -138,62 +150,84 @@ class PathPlanningEnv(EnvBase):
         return self.speed * self.dt
 
     def sample_starts(self, n: int) -> torch.Tensor:
-        """``n`` random starts outside every zone, from the private generator."""
+        """``n`` random starts outside every zone, from the private generator.
+
+        Rejection sampling in batches: each round draws about 1.5x the starts still
+        missing (one round is usually enough) and keeps the valid ones in draw order.
+        """
         sc = self.scenario
         if sc.start is not None:
             lo = torch.tensor(sc.start) - sc.start_spread
             hi = torch.tensor(sc.start) + sc.start_spread
+            where = f"scenario.start {list(sc.start)} +/- scenario.start_spread {sc.start_spread}"
         else:
             (x0, x1), (y0, y1) = sc.start_region
             lo, hi = torch.tensor([x0, y0]), torch.tensor([x1, y1])
-        out = lo + (hi - lo) * torch.rand(n, 2, generator=self._rng)
-        bad = sc.inside_zone(out) | ~sc.inside_world(out)
-        for _ in range(1000):  # rejection sampling: loops over redraws, not agents
-            if not bad.any():
+            where = f"scenario.start_region {sc.start_region}"
+        kept, missing = [], n
+        for _ in range(1000):  # loops over rounds of draws, not over agents
+            if missing <= 0:
                 break
-            k = int(bad.sum())
-            out[bad] = lo + (hi - lo) * torch.rand(k, 2, generator=self._rng)
-            bad = sc.inside_zone(out) | ~sc.inside_world(out)
+            draw = lo + (hi - lo) * torch.rand(missing + missing // 2 + 8, 2, generator=self._rng)
+            if sc.start is not None and self.start_mix > 0:  # env.start_mix: some starts over start_region
+                (x0, x1), (y0, y1) = sc.start_region
+                wide = torch.rand(draw.shape[0], generator=self._rng) < self.start_mix
+                rlo, rhi = torch.tensor([x0, y0]), torch.tensor([x1, y1])
+                draw[wide] = rlo + (rhi - rlo) * torch.rand(int(wide.sum()), 2, generator=self._rng)
+            ok = draw[~sc.inside_zone(draw) & sc.inside_world(draw)][:missing]
+            kept.append(ok)
+            missing -= ok.shape[0]
         else:
-            raise ConfigError("scenario.start_region has (almost) no free area outside the zones")
+            raise ConfigError(f"{where} has (almost) no free area outside the zones and inside scenario.world")
+        out = torch.empty(0, 2) if not kept else kept[0] if len(kept) == 1 else torch.cat(kept)
         return out.to(self.device)
 
     def initial_headings(self, starts: torch.Tensor) -> torch.Tensor:
-        """The heading each start begins with, ``[N]`` rad (smart or default)."""
+        """The heading each start begins with, ``[N]`` rad in ``(-pi, pi]`` (smart or default)."""
         if self.smart_heading:
-            return smart_heading(starts, self._goal, self._centers, self._radii, self.heading_inflate)
-        if self.initial_heading == "goal":
+            phi = smart_heading(starts, self._goal, self._centers, self._radii, self.heading_inflate)
+        elif self.initial_heading == "goal":
             g = self._goal
-            return torch.atan2(g[1] - starts[:, 1], g[0] - starts[:, 0])
-        return torch.full((starts.shape[0],), math.radians(float(self.initial_heading)), device=starts.device)
+            phi = torch.atan2(g[1] - starts[:, 1], g[0] - starts[:, 0])
+        else:
+            phi = torch.full((starts.shape[0],), math.radians(float(self.initial_heading)), device=starts.device)
+        return wrap_angle(phi)
 
     def _observation(self) -> torch.Tensor:
-        return torch.cat((self._pos, self._phi.unsqueeze(-1), self._t.unsqueeze(-1)), -1)
+        """A new ``[N, 4]`` tensor ``(x, y, phi, t)``: column copies (a stack along dim 1 is slower)."""
+        obs = torch.empty(*self.batch_size, 4, device=self.device)
+        for j, column in enumerate((self._x, self._y, self._phi, self._t)):
+            obs[:, j].copy_(column)
+        return obs
 
     # ---------------------------------------------------------------- EnvBase
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         n = self.batch_size[0]
-        mask = None
-        starts = None
+        mask = starts = None
         if tensordict is not None:
             mask = tensordict.get("_reset", None)
             starts = tensordict.get("start", None)
+        rows = None  # None: every row; else the indices of the rows to reset
+        if mask is not None and not bool(mask.all()):
+            rows = mask.reshape(n).nonzero().squeeze(-1)
         if starts is not None:
             starts = starts.to(self.device, torch.float32).reshape(n, 2)
-            check = starts if mask is None else starts[mask.reshape(n)]
-            self.scenario.check_starts(check.cpu(), key="start")
+            if rows is not None:
+                starts = starts[rows]
+            self.scenario.check_starts(starts.cpu(), key="start")
         else:
-            starts = self.sample_starts(n)
-        phi0 = self.initial_headings(starts)
-        if mask is None:
-            self._pos = starts
-            self._phi = phi0
-            self._t = torch.zeros_like(self._t)
-        else:
-            m = mask.reshape(n)
-            self._pos = torch.where(m.unsqueeze(-1), starts, self._pos)
-            self._phi = torch.where(m, phi0, self._phi)
-            self._t = torch.where(m, torch.zeros_like(self._t), self._t)
+            starts = self.sample_starts(n if rows is None else rows.numel())
+        if rows is None or rows.numel():
+            x0, y0 = starts[:, 0].clone(), starts[:, 1].clone()
+            phi0 = self.initial_headings(starts)
+            v0 = self.reward_fn.potentials(x0, y0)[1]
+            if rows is None:
+                self._x, self._y, self._phi, self._v = x0, y0, phi0, v0
+                self._t = torch.zeros_like(x0)
+            else:  # a partial reset: only the masked rows change
+                for state, new in ((self._x, x0), (self._y, y0), (self._phi, phi0), (self._v, v0)):
+                    state.index_copy_(0, rows, new)
+                self._t.index_fill_(0, rows, 0.0)
         out = {
             "observation": self._observation(),
             "outcome": torch.zeros(n, dtype=torch.int64, device=self.device),
@@ -207,46 +241,80 @@ class PathPlanningEnv(EnvBase):
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").reshape(-1).clamp(-self.max_turn, self.max_turn)
-        p0 = self._pos
-        phi = wrap_angle(self._phi + action)
-        p1 = p0 + self.step_length * torch.stack((torch.cos(phi), torch.sin(phi)), -1)
-        t = self._t + 1
-        outcome = self.classify(p0, p1, t)
-        terminated = (outcome == Outcome.SUCCESS) | (outcome == Outcome.COLLISION) | (outcome == Outcome.OUT_OF_BOUNDS)
-        truncated = outcome == Outcome.TIMEOUT
-        self._pos, self._phi, self._t = p1, phi, t
-        out = {
-            "observation": self._observation(),
-            "outcome": outcome,
-            "done": (terminated | truncated).unsqueeze(-1),
-            "terminated": terminated.unsqueeze(-1),
-            "truncated": truncated.unsqueeze(-1),
-        }
+        # The hot path: [N] component tensors, in-place ops where a result is private, and
+        # the reward's potential at P_t kept from the previous step (see APFReward.potentials).
+        action = tensordict.get("action").reshape(-1).to(self._phi.dtype).clamp(-self.max_turn, self.max_turn)
+        phi = self._phi + action
+        # wrap to (-pi, pi]: |A| <= pi and phi_t in (-pi, pi], so one correction suffices (and is exact)
+        phi = torch.where(phi > math.pi, phi - 2 * math.pi, phi)
+        phi = torch.where(phi <= -math.pi, phi + 2 * math.pi, phi)
+        step = self.step_length
+        dx, dy = torch.cos(phi).mul_(step), torch.sin(phi).mul_(step)
+        x0, y0 = self._x, self._y
+        x1, y1, t = x0 + dx, y0 + dy, self._t + 1
+        outcome, terminated, truncated = self._outcomes(x1, y1, dx, dy, 1.0 / (step * step), t)
+        u1, v1 = self.reward_fn.potentials(x1, y1)
+        out = {}
         if self.reward_terms:
-            terms = self.reward_fn.terms(p0, p1, action, outcome)
+            terms = self.reward_fn.terms(torch.stack((x0, y0), -1), torch.stack((x1, y1), -1), action, outcome)
             out["terms"] = terms
-            out["reward"] = sum(terms.values()).unsqueeze(-1)
+            reward = sum(terms.values())
         else:
-            out["reward"] = self.reward_fn(p0, p1, action, outcome).unsqueeze(-1)
+            reward = self.reward_fn.from_potentials(u1, self._v, action, outcome)
+        self._x, self._y, self._phi, self._t, self._v = x1, y1, phi, t, v1
+        out["observation"] = self._observation()
+        out["outcome"] = outcome
+        out["reward"] = reward.unsqueeze(-1)
+        out["done"] = (terminated | truncated).unsqueeze(-1)
+        out["terminated"] = terminated.unsqueeze(-1)
+        out["truncated"] = truncated.unsqueeze(-1)
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
     def classify(self, p0: torch.Tensor, p1: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         """Outcome code of the steps ``p0 -> p1`` ending at step count ``t``, ``[N]``."""
-        code = torch.where(t >= self.max_steps, Outcome.TIMEOUT, Outcome.RUNNING)
-        (x0, x1), (y0, y1) = self.scenario.world
-        out = (p1[:, 0] < x0) | (p1[:, 0] > x1) | (p1[:, 1] < y0) | (p1[:, 1] > y1)
-        code = torch.where(out, Outcome.OUT_OF_BOUNDS, code)
-        success = point_segment_distance(p0, p1, self._goal) <= self.scenario.goal_radius
-        code = torch.where(success, Outcome.SUCCESS, code)
-        if self._radii.numel():
-            hit = segment_hits_circle(p0, p1, self._centers, self._radii).any(-1)
-            code = torch.where(hit, Outcome.COLLISION, code)
-        return code
+        x1, y1 = p1[:, 0].contiguous(), p1[:, 1].contiguous()
+        dx, dy = x1 - p0[:, 0], y1 - p0[:, 1]
+        inv_len2 = (dx * dx + dy * dy).clamp_min(1e-12).reciprocal_()
+        return self._outcomes(x1, y1, dx, dy, inv_len2, t)[0]
+
+    def _outcomes(self, x1, y1, dx, dy, inv_len2, t):
+        """``(outcome, terminated, truncated)`` of the segments ``(x1 - dx, y1 - dy) -> (x1, y1)``.
+
+        Collision beats success beats leaving the world beats the time limit.
+        """
+        (wx0, wx1), (wy0, wy1) = self.scenario.world
+        leaves = (x1 < wx0) | (x1 > wx1) | (y1 < wy0) | (y1 > wy1)
+        gx, gy = self.scenario.goal
+        success = _segment_dist2(x1, y1, dx, dy, inv_len2, gx, gy) <= self._goal_r2
+        terminated = success | leaves
+        hit = None
+        for cx, cy, r2 in self._zone_xyr2:
+            h = _segment_dist2(x1, y1, dx, dy, inv_len2, cx, cy) < r2
+            hit = h if hit is None else hit.logical_or_(h)
+        timeout = t >= self.max_steps
+        outcome = torch.zeros(x1.shape, dtype=torch.int64, device=x1.device)
+        outcome.masked_fill_(timeout, Outcome.TIMEOUT).masked_fill_(leaves, Outcome.OUT_OF_BOUNDS)
+        outcome.masked_fill_(success, Outcome.SUCCESS)
+        if hit is not None:
+            outcome.masked_fill_(hit, Outcome.COLLISION)
+            terminated.logical_or_(hit)
+        return outcome, terminated, timeout & ~terminated
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
             self._rng.manual_seed(int(seed))
+
+
+def _segment_dist2(x1, y1, dx, dy, inv_len2, cx, cy) -> torch.Tensor:
+    """Squared distance from each segment ``(x1 - dx, y1 - dy) -> (x1, y1)`` to the point ``(cx, cy)``.
+
+    ``inv_len2`` is ``1 / (dx^2 + dy^2)`` (a float for steps of one length, or ``[N]``).
+    The closest point is ``P1 - s (dx, dy)``, ``s = clamp((P1 - C) . (dx, dy) / len^2, 0, 1)``.
+    """
+    ex, ey = x1 - cx, y1 - cy
+    s = torch.mul(ex, dx).addcmul_(ey, dy).mul_(inv_len2).clamp_(0.0, 1.0)
+    fx, fy = torch.addcmul(ex, s, dx, value=-1.0), torch.addcmul(ey, s, dy, value=-1.0)
+    return fx.mul_(fx).addcmul_(fy, fy)
 
 
 def _check_env_args(num_envs, speed, dt, max_turn_deg, max_steps, initial_heading, heading_inflate) -> None:

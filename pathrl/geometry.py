@@ -28,7 +28,7 @@ def wrap_angle(phi: torch.Tensor) -> torch.Tensor:
     """Wrap angles to ``(-pi, pi]``."""
     wrapped = torch.remainder(phi + math.pi, 2 * math.pi) - math.pi
     # remainder maps +pi to -pi; the interval is closed at +pi
-    return torch.where(wrapped == -math.pi, torch.full_like(wrapped, math.pi), wrapped)
+    return torch.where(wrapped == -math.pi, math.pi, wrapped)
 
 
 def tangent_points(p0: torch.Tensor, center: torch.Tensor, radius) -> tuple[torch.Tensor, torch.Tensor]:
@@ -63,23 +63,29 @@ def tangent_points(p0: torch.Tensor, center: torch.Tensor, radius) -> tuple[torc
     return base + off, base - off
 
 
-def _closest_fraction(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Fraction ``u in [0, 1]`` of the closest point of segment a->b to each centre.
+def _closest(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor):
+    """Per segment ``a[n] -> b[n]`` and centre ``z``: the closest fraction and the offset to it.
 
-    Returns ``(u, ab, ac)`` with ``u`` ``[N, Z]``, ``ab`` ``[N, 1, 2]``, ``ac`` ``[N, Z, 2]``.
+    Works on the x and y components separately (``[N, Z]`` each): on CPU a reduction
+    over a last dimension of size 2 costs more than the arithmetic.
+    Returns ``(u, ex, ey, proj, len2, acx, acy)``: ``u in [0, 1]`` the fraction of the
+    closest point, ``(ex, ey)`` the vector from it to the centre, ``proj`` the unclamped
+    fraction, ``len2`` the squared length ``[N, 1]``, ``(acx, acy)`` the vector ``a -> centre``.
     """
-    ab = (b - a).unsqueeze(1)  # [N, 1, 2]
-    ac = centers.unsqueeze(0) - a.unsqueeze(1)  # [N, Z, 2]
-    len2 = (ab * ab).sum(-1).clamp_min(1e-12)  # [N, 1]
-    u = ((ac * ab).sum(-1) / len2).clamp(0.0, 1.0)
-    return u, ab, ac
+    abx = (b[:, 0] - a[:, 0]).unsqueeze(1)  # [N, 1]
+    aby = (b[:, 1] - a[:, 1]).unsqueeze(1)
+    acx = centers[:, 0].unsqueeze(0) - a[:, 0].unsqueeze(1)  # [N, Z]
+    acy = centers[:, 1].unsqueeze(0) - a[:, 1].unsqueeze(1)
+    len2 = (abx * abx + aby * aby).clamp_min(1e-12)
+    proj = (acx * abx + acy * aby) / len2
+    u = proj.clamp(0.0, 1.0)
+    return u, acx - u * abx, acy - u * aby, proj, len2, acx, acy
 
 
 def segment_circle_distance(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor) -> torch.Tensor:
     """Distance from each segment ``a[n] -> b[n]`` to each centre, ``[N, Z]``."""
-    u, ab, ac = _closest_fraction(a, b, centers)
-    diff = ac - u.unsqueeze(-1) * ab
-    return torch.linalg.vector_norm(diff, dim=-1)
+    _, ex, ey, *_ = _closest(a, b, centers)
+    return torch.hypot(ex, ey)
 
 
 def point_segment_distance(a: torch.Tensor, b: torch.Tensor, point: torch.Tensor) -> torch.Tensor:
@@ -102,15 +108,12 @@ def segment_entry_fraction(a: torch.Tensor, b: torch.Tensor, centers: torch.Tens
     ``inf`` where the segment does not enter the circle. Used to find the first
     zone a straight line meets.
     """
-    ab = (b - a).unsqueeze(1)
-    ac = centers.unsqueeze(0) - a.unsqueeze(1)
-    len2 = (ab * ab).sum(-1).clamp_min(1e-12)
-    proj = (ac * ab).sum(-1) / len2  # fraction of the closest approach on the line
-    dist2 = (ac * ac).sum(-1) - proj * proj * len2
+    _, ex, ey, proj, len2, acx, acy = _closest(a, b, centers)
+    hits = torch.hypot(ex, ey) < radii  # as segment_hits_circle
+    dist2 = acx * acx + acy * acy - proj * proj * len2  # squared distance from the centre to the line
     half = torch.sqrt((radii * radii - dist2).clamp_min(0.0) / len2)
     entry = (proj - half).clamp_min(0.0)
-    hits = segment_hits_circle(a, b, centers, radii)
-    return torch.where(hits, entry, torch.full_like(entry, math.inf))
+    return torch.where(hits, entry, math.inf)
 
 
 def smart_heading(
@@ -151,11 +154,11 @@ def smart_heading(
     first_entry, first = entry.min(dim=-1)
     crosses = torch.isfinite(first_entry)
     c = centers[first]  # [N, 2]
-    d = torch.linalg.vector_norm(p0 - c, dim=-1)
+    d = torch.hypot(p0[:, 0] - c[:, 0], p0[:, 1] - c[:, 1])
     r_aim = torch.minimum(radii[first] * inflate, d * (1.0 - 1e-6))
     t1, t2 = tangent_points(p0, c, r_aim)
-    d1 = torch.linalg.vector_norm(t1 - goal, dim=-1)
-    d2 = torch.linalg.vector_norm(t2 - goal, dim=-1)
+    d1 = torch.hypot(t1[:, 0] - goal[0], t1[:, 1] - goal[1])
+    d2 = torch.hypot(t2[:, 0] - goal[0], t2[:, 1] - goal[1])
     target = torch.where((d1 <= d2).unsqueeze(-1), t1, t2)
     around = torch.atan2(target[:, 1] - p0[:, 1], target[:, 0] - p0[:, 0])
     return torch.where(crosses, around, direct)

@@ -57,10 +57,21 @@ class Outcome:
 
 
 def normalized_gaussian(points: torch.Tensor, mu: torch.Tensor, s_inv: torch.Tensor) -> torch.Tensor:
-    """``Ñ`` of ``points [N, 2]`` for each mean ``mu [M, 2]``: ``[N, M]`` in (0, 1]."""
-    diff = points.unsqueeze(1) - mu.unsqueeze(0)  # [N, M, 2]
-    q = torch.einsum("nmi,ij,nmj->nm", diff, s_inv, diff)
+    """``Ñ`` of ``points [N, 2]`` for each mean ``mu [M, 2]``: ``[N, M]`` in (0, 1].
+
+    ``s_inv`` is the inverse covariance ``[2, 2]``. The quadratic form is written out
+    per component (an einsum over the 2x2 matrix is several times slower on CPU).
+    """
+    dx = points[:, 0:1] - mu[:, 0]  # [N, M]
+    dy = points[:, 1:2] - mu[:, 1]
+    q = s_inv[0, 0] * dx * dx + (s_inv[0, 1] + s_inv[1, 0]) * dx * dy + s_inv[1, 1] * dy * dy
     return torch.exp(-0.5 * q)
+
+
+def _gaussian_coefficients(s_inv: torch.Tensor) -> tuple[float, float, float]:
+    """``(kxx, kxy, kyy)`` with ``-0.5 d^T S^-1 d = kxx dx^2 + kxy dx dy + kyy dy^2``."""
+    m = s_inv.double()
+    return -0.5 * m[0, 0].item(), -0.5 * (m[0, 1] + m[1, 0]).item(), -0.5 * m[1, 1].item()
 
 
 def _covariance(value: Any, key: str) -> torch.Tensor:
@@ -141,6 +152,29 @@ class APFReward:
         self._terminal = torch.tensor(
             [0.0, self.goal_bonus, -self.collision_penalty, -self.out_of_bounds_penalty, -self.timeout_penalty]
         )
+        self._setup_potentials(torch.linalg.inv(s1), torch.linalg.inv(s2))
+
+    def _setup_potentials(self, s1_inv: torch.Tensor, s2_inv: torch.Tensor) -> None:
+        """Constants of :meth:`potentials` and :meth:`from_potentials` (all scaled by ``scale``).
+
+        Every formula's field part is ``u(P_{t+1}) - v(P_t)`` with ``u`` and ``v`` weighted sums
+        of ``g = Ñ(P, Pf, S1)`` and ``c = sum_i Ñ(P, P_i, S2)``:
+
+        * apf_delta: ``u = v = w1 g - w2 c``;
+        * apf_multi: ``u = w1 g - w2 c``, ``v = w1 g``;
+        * apf_static: ``u = 0``, ``v = -(w1 g - w2 c)``.
+        """
+        s, w1, w2 = self.scale, self.w1, self.w2
+        self._means = [(float(self._goal[0, 0]), float(self._goal[0, 1]), _gaussian_coefficients(s1_inv))]
+        k2 = _gaussian_coefficients(s2_inv)
+        self._means += [(float(cx), float(cy), k2) for cx, cy in self._centers.tolist()]
+        weights = {"apf_delta": ((w1, -w2), (w1, -w2)), "apf_multi": ((w1, -w2), (w1, 0.0)),
+                   "apf_static": ((0.0, 0.0), (-w1, w2))}[self.name]
+        (self._ug, self._uc), (self._vg, self._vc) = ((a * s, b * s) for a, b in weights)
+        # -w3 |A[deg]|^2 = k_energy A[rad]^2
+        self._k_energy = -self.w3 * (180.0 / math.pi) ** 2 * s
+        # step penalty and terminal term by outcome code (no step penalty on success)
+        self._offsets = (self._terminal - self.step_penalty * torch.tensor([1.0, 0.0, 1.0, 1.0, 1.0])) * s
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any], goal, centers) -> "APFReward":
@@ -157,6 +191,38 @@ class APFReward:
                 raise ConfigError(f"reward.{key} is missing")
         return cls(goal=goal, centers=centers, **{k: cfg[k] for k in cfg})
 
+    # ------------------------------------------------------------ fast path (the env's step)
+    def potentials(self, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(u, v)`` at the points ``(x, y)`` (``[N]`` each), with the field part of the
+        reward of a step ``P_t -> P_{t+1}`` equal to ``u(P_{t+1}) - v(P_t)`` (scaled).
+
+        The env keeps ``v`` of each agent's position, so each step evaluates the
+        Gaussians once, at the new position. See :meth:`_setup_potentials` for ``u, v``.
+        """
+        g = c = None
+        for i, (mx, my, (kxx, kxy, kyy)) in enumerate(self._means):
+            dx, dy = x - mx, y - my
+            q = torch.mul(dx, dx).mul_(kxx).addcmul_(dx, dy, value=kxy).addcmul_(dy, dy, value=kyy).exp_()
+            if i == 0:
+                g = q
+            elif c is None:
+                c = q
+            else:
+                c += q
+        if c is None:  # no zones
+            c = torch.zeros_like(g)
+        u = torch.mul(g, self._ug).add_(c, alpha=self._uc)
+        if (self._ug, self._uc) == (self._vg, self._vc):
+            return u, u
+        return u, torch.mul(g, self._vg).add_(c, alpha=self._vc)
+
+    def from_potentials(self, u1: torch.Tensor, v0: torch.Tensor, action_rad: torch.Tensor, outcome: torch.Tensor) -> torch.Tensor:
+        """The total reward ``[N]`` from ``u(P_{t+1})``, ``v(P_t)`` (:meth:`potentials`),
+        the heading change (rad) and the outcome code; equal to :meth:`__call__`."""
+        r = torch.sub(u1, v0).addcmul_(action_rad, action_rad, value=self._k_energy)
+        return r.add_(self._offsets.to(r).index_select(0, outcome))
+
+    # ------------------------------------------------------------ reference path
     def terms(self, p0: torch.Tensor, p1: torch.Tensor, action_rad: torch.Tensor, outcome: torch.Tensor) -> dict[str, torch.Tensor]:
         """Each term of the reward for steps ``p0 -> p1``, ``[N]`` each (already scaled).
 
@@ -172,13 +238,10 @@ class APFReward:
             attractive = self.w1 * normalized_gaussian(p0, goal, s1)[:, 0]
             repulsive = -self.w2 * normalized_gaussian(p0, centers, s2).sum(-1)
         else:
-            both = torch.cat((p0, p1), 0)
-            g = normalized_gaussian(both, goal, s1)[:, 0]
-            n = p0.shape[0]
-            attractive = self.w1 * (g[n:] - g[:n])
+            attractive = self.w1 * (normalized_gaussian(p1, goal, s1)[:, 0] - normalized_gaussian(p0, goal, s1)[:, 0])
             if self.name == "apf_delta":
-                c = normalized_gaussian(both, centers, s2).sum(-1)
-                repulsive = -self.w2 * (c[n:] - c[:n])
+                repulsive = -self.w2 * (normalized_gaussian(p1, centers, s2).sum(-1)
+                                        - normalized_gaussian(p0, centers, s2).sum(-1))
             else:  # apf_multi
                 repulsive = -self.w2 * normalized_gaussian(p1, centers, s2).sum(-1)
         energy = -self.w3 * torch.rad2deg(action_rad) ** 2

@@ -140,8 +140,9 @@ class Scenario:
     def inside_zone(self, points: torch.Tensor) -> torch.Tensor:
         """``[N]`` bool: the point lies strictly inside some zone."""
         if self._radii.numel() == 0:
-            return torch.zeros(points.shape[0], dtype=torch.bool)
-        d = torch.linalg.vector_norm(points.unsqueeze(1) - self._centers.to(points), dim=-1)
+            return torch.zeros(points.shape[0], dtype=torch.bool, device=points.device)
+        c = self._centers.to(points)
+        d = torch.hypot(points[:, 0:1] - c[:, 0], points[:, 1:2] - c[:, 1])  # [N, Z]
         return (d < self._radii.to(points)).any(-1)
 
     def inside_world(self, points: torch.Tensor) -> torch.Tensor:
