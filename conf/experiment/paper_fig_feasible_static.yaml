@@ -1,0 +1,14 @@
+# @package _global_
+# Figs. feasibleArea1 and path_no_heading: the paper's baseline, an agent trained with
+# eq. e:reward2 (reward=apf_static) and without the smart initial heading. Without it every
+# start heads straight at the destination (eq. phi0a for every start, SPEC section 5).
+# The failure penalty and scale of pathrl's default reward stay (experiment=paper_reward
+# drops them: then add reward.collision_penalty=0 reward.out_of_bounds_penalty=0 reward.scale=1).
+#   python -m pathrl.train experiment=paper_fig_feasible_static seed=0 hydra.run.dir=logs/exp/static_s0
+#   python -m pathrl.figures feasible --static logs/exp/static_s0 --delta logs/exp/pen_s0
+#   python -m pathrl.figures paths --run logs/exp/static_s0        # -> docs/figures/path_no_heading.png
+defaults:
+  - override /reward: apf_static
+env:
+  smart_heading: false
+  initial_heading: goal

@@ -1,0 +1,180 @@
+"""DDPG against the reference solutions (pathrl.compare) and the paper's figures from saved outputs (pathrl.figures)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from pathrl import compare, figures
+from pathrl.baselines import TangentGraph
+from pathrl.config import CONF_DIR, load_group
+from pathrl.env import make_env
+from pathrl.scenario import Scenario
+from pathrl.train import train
+
+
+def smoke_cfg(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
+        return compose(config_name="config", overrides=["debug=smoke", "logging.mcap=false", *overrides])
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    """A finished smoke run with its config where Hydra puts it (.hydra/config.yaml)."""
+    run = tmp_path_factory.mktemp("smoke")
+    cfg = smoke_cfg()
+    train(cfg, run)
+    (run / ".hydra").mkdir(exist_ok=True)
+    OmegaConf.save(cfg, run / ".hydra" / "config.yaml")
+    return run
+
+
+@pytest.fixture(scope="module")
+def comparison(smoke_run, tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    return compare.compare_run(smoke_run, starts=5, seed=0, out=out, decisions=2, repeats=50, examples=3), out
+
+
+# ----------------------------------------------------------------------------- pathrl.compare
+def test_compare_runs_end_to_end_on_a_smoke_run(comparison):
+    cmp, out = comparison
+    for name in ("compare.md", "compare.csv", "compare_starts.csv", "compare_paths.png"):
+        assert (out / name).is_file(), name
+    assert (out / "compare_paths.png").stat().st_size < 300_000
+    rows = {r["key"]: r for r in csv.DictReader(open(out / "compare.csv"))}
+    assert set(rows) == {"ddpg_single", "ddpg_batched", "pseudo_spectral", "pseudo_spectral_heading", "tangent_graph",
+                         "policy_decision", "replan_decision"}
+    assert all(int(rows[k]["starts"]) == 6 for k in ("ddpg_batched", "pseudo_spectral", "tangent_graph"))
+    # the reference: the pseudo-spectral planner solves every start within 0.5 % of the exact optimum
+    assert float(rows["pseudo_spectral"]["success"]) == 100.0
+    assert 1.0 - 1e-6 <= float(rows["pseudo_spectral"]["ratio_max"]) < 1.005
+    # batched and one-at-a-time fly the same deterministic policy: the same outcomes
+    starts = list(csv.DictReader(open(out / "compare_starts.csv")))
+    assert len(starts) == 6 and [float(starts[-1]["x"]), float(starts[-1]["y"])] == [400.0, 400.0]
+    assert [s["ddpg_outcome"] for s in starts] == [s["ddpg_single_outcome"] for s in starts]
+    ok = [s for s in starts if s["ddpg_outcome"] == "success"]
+    assert float(rows["ddpg_batched"]["success"]) == pytest.approx(100.0 * len(ok) / 6)
+    for s in ok:  # no path is shorter than the exact optimum to the goal disc
+        assert float(s["ddpg_ratio"]) >= 1.0 - 1e-4
+    md = (out / "compare.md").read_text()
+    assert "time per decision" in md and "pseudo-spectral" in md and "to the goal disc" in md
+    assert cmp.decision["policy_s"] > 0 and cmp.decision["replans"] <= 2
+
+
+def test_several_runs_give_mean_and_std(comparison, tmp_path):
+    cmp, _ = comparison
+    compare.write_seed_table([cmp, cmp], ["a", "b"], tmp_path)
+    rows = {r["metric"]: r for r in csv.DictReader(open(tmp_path / "compare.csv"))}
+    ps = rows["ps_success"]
+    assert float(ps["a"]) == float(ps["mean"]) == 100.0 and float(ps["std"]) == 0.0
+    assert "mean ± std" in (tmp_path / "compare.md").read_text()
+
+
+def test_straight_line_success_has_length_ratio_one():
+    env_factory = lambda n: make_env("single", "apf_delta", num_envs=n, smart_heading=True)  # noqa: E731
+    sc = env_factory(1).scenario
+    start = torch.tensor([[-505.0, -400.0]])  # line of sight to the goal (-200, -400): 305 to the point
+    res = compare.fly_ddpg(lambda obs: torch.zeros(obs.shape[0], 1), env_factory, start, repeats=1)
+    assert int(res.steps[0]) == 29  # the 29th 10-unit step passes within 20 of the goal
+    opt = TangentGraph(sc).query((-505.0, -400.0))
+    assert opt.length_to_goal_disc == pytest.approx(285.0)
+    # the flown length stops where the last segment enters the goal disc: 285, not 290
+    assert res.lengths[0] / opt.length_to_goal_disc == pytest.approx(1.0, abs=1e-5)
+
+
+def test_random_starts_are_seeded_free_and_end_with_the_specialised_start():
+    sc = Scenario.from_config(load_group("scenario", "triple"))
+    a, b = compare.random_starts(sc, 50, seed=3), compare.random_starts(sc, 50, seed=3)
+    assert torch.equal(a, b) and a.shape == (51, 2)
+    assert not torch.equal(a, compare.random_starts(sc, 50, seed=4))
+    assert not sc.inside_zone(a).any()
+    assert a[:-1].abs().max() <= 500 and a[-1].tolist() == [400.0, 400.0]
+
+
+def test_compare_cli_rejects_a_bad_run_dir_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        compare.main([f"run={tmp_path / 'nope'}"])
+    assert err.value.code == 2
+    msg = capsys.readouterr().err.strip()
+    assert msg.startswith("error: run=") and "nope" in msg and "\n" not in msg
+    with pytest.raises(SystemExit):
+        compare.main([f"run={tmp_path}", "starts=zero"])
+    assert "starts" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- pathrl.figures
+def test_heatmap_is_eq_reward2_with_w3_zero_at_a_hand_checked_point(tmp_path):
+    sc = Scenario.from_config(load_group("scenario", "single"))
+    rcfg = load_group("reward", "apf_static")
+    # at the goal (-200, -400): w1 * 1 - w2 * Ñ(goal, Pc = (0, 0), S2), S2 = [[57100, 100], [100, 57100]]
+    a, c = 57100.0, 100.0
+    dx, dy = -200.0, -400.0
+    q = (a * dx * dx - 2 * c * dx * dy + a * dy * dy) / (a * a - c * c)  # d^T S2^-1 d
+    expected = 5000.0 - 10.0 * math.exp(-0.5 * q)
+    assert expected == pytest.approx(4998.26, abs=0.01)
+    assert float(figures.reward2_field(torch.tensor([[-200.0, -400.0]]), sc, rcfg)[0]) == pytest.approx(expected, rel=1e-12)
+    xs, ys, vals = figures.heatmap_grid(sc, rcfg, n=201)
+    i, j = int(np.argmin(abs(xs + 200))), int(np.argmin(abs(ys + 400)))
+    assert (xs[i], ys[j]) == (-200.0, -400.0)
+    assert vals[j, i] == pytest.approx(expected, rel=1e-12) and vals[j, i] == vals.max()
+    path = figures.plot_heatmap(tmp_path / "p1_heatmap.png", n=101)
+    assert path.is_file() and path.stat().st_size < 300_000
+
+
+def test_feasible_map_needs_only_the_json_and_the_config(smoke_run, tmp_path):
+    saved = tmp_path / "saved"
+    (saved / ".hydra").mkdir(parents=True)
+    shutil.copy(smoke_run / ".hydra" / "config.yaml", saved / ".hydra" / "config.yaml")
+    shutil.copy(smoke_run / "feasible_set.json", saved / "feasible_set.json")
+    path = figures.plot_feasible(saved, saved, tmp_path / "feasible.png")
+    assert path.is_file() and path.stat().st_size < 300_000
+    fs = json.loads((saved / "feasible_set.json").read_text())
+    img, extent = figures.outcome_image(fs)
+    n = fs["grid"]["n"]
+    assert img.shape == (n, n, 4) and int(img[..., 3].sum()) == len(fs["starts"])
+    x, y = fs["starts"][0]
+    i = round((x - extent[0]) / (extent[1] - extent[0]) * n - 0.5)
+    j = round((y - extent[2]) / (extent[3] - extent[2]) * n - 0.5)
+    assert tuple(img[j, i, :3]) == figures.OUTCOME_RGB[fs["outcomes"][0]]
+
+
+def test_example_paths_are_reflown_from_the_saved_policy(smoke_run, tmp_path):
+    path = figures.plot_paths(smoke_run, examples=2, out_dir=tmp_path)
+    assert path.name == "paths_smart_heading.png" and path.stat().st_size < 300_000
+    fs = json.loads((smoke_run / "feasible_set.json").read_text())
+    idx = figures._pick_examples(fs, 2, seed=0)
+    names, paths, _ = figures.refly(smoke_run, np.asarray(fs["starts"])[idx])
+    assert names == [fs["outcomes"][i] for i in idx]  # deterministic: the json's outcomes
+    assert [len(p) - 1 for p in paths] == [fs["steps"][i] for i in idx]
+
+
+def test_three_zone_map_from_a_saved_json(tmp_path):
+    from pathrl.feasible_set import evaluate_feasible_set, random_policy
+    from pathrl.train import make_env_from_cfg, make_reward, make_scenario
+
+    cfg = smoke_cfg("scenario=triple", "scenario.start=[400,400]", "scenario.start_spread=100")
+    sc = make_scenario(cfg)
+    rw = make_reward(cfg, sc)
+    fs = evaluate_feasible_set(random_policy(math.radians(15), seed=0),
+                               lambda n: make_env_from_cfg(cfg, sc, rw, num_envs=n), grid=9)
+    (tmp_path / ".hydra").mkdir()
+    OmegaConf.save(cfg, tmp_path / ".hydra" / "config.yaml")
+    fs.save(tmp_path / "feasible_set.json")
+    path = figures.plot_triple(tmp_path, tmp_path / "training4.png")  # no policy.pt2: no example paths
+    assert path.is_file() and path.stat().st_size < 300_000
+
+
+def test_figures_cli_rejects_a_bad_run_dir_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        figures.main(["paths", "--run", str(tmp_path / "nope"), "--out", str(tmp_path)])
+    assert err.value.code == 2
+    msg = capsys.readouterr().err.strip()
+    assert msg.startswith("error: run=") and "\n" not in msg
