@@ -124,6 +124,18 @@ class PathPlanningEnv(EnvBase):
         # constants of the step's segment tests: (x, y, squared radius) of each zone
         self._zone_xyr2 = [(cx, cy, r * r) for cx, cy, r in scenario.zones]
         self._goal_r2 = scenario.goal_radius ** 2
+        # where random starts are drawn: boxes (low corner, size) around scenario.start and over
+        # scenario.start_region, and whether a draw can fall outside the world
+        (wx0, wx1), (wy0, wy1) = scenario.world
+        boxes = [scenario.start_region]
+        if scenario.start is not None:
+            (sx, sy), w = scenario.start, scenario.start_spread
+            boxes.insert(0, ((sx - w, sx + w), (sy - w, sy + w)))
+        self._start_boxes = [(torch.tensor([x0, y0]), torch.tensor([x1 - x0, y1 - y0])) for (x0, x1), (y0, y1) in boxes]
+        self._starts_check_world = any(not (wx0 <= x0 and x1 <= wx1 and wy0 <= y0 and y1 <= wy1)
+                                       for (x0, x1), (y0, y1) in boxes[: 1 if self.start_mix == 0 else 2])
+        self._starts_from = (f"scenario.start {list(scenario.start)} +/- scenario.start_spread {scenario.start_spread}"
+                             if scenario.start is not None else f"scenario.start_region {scenario.start_region}")
 
         obs = Composite(
             observation=Unbounded(shape=(*n, 4), device=dev),
@@ -156,42 +168,36 @@ class PathPlanningEnv(EnvBase):
         missing (one round is usually enough) and keeps the valid ones in draw order.
         """
         sc = self.scenario
-        if sc.start is not None:
-            lo = torch.tensor(sc.start) - sc.start_spread
-            hi = torch.tensor(sc.start) + sc.start_spread
-            where = f"scenario.start {list(sc.start)} +/- scenario.start_spread {sc.start_spread}"
-        else:
-            (x0, x1), (y0, y1) = sc.start_region
-            lo, hi = torch.tensor([x0, y0]), torch.tensor([x1, y1])
-            where = f"scenario.start_region {sc.start_region}"
+        lo, span = self._start_boxes[0]
         kept, missing = [], n
         for _ in range(1000):  # loops over rounds of draws, not over agents
             if missing <= 0:
                 break
-            draw = lo + (hi - lo) * torch.rand(missing + missing // 2 + 8, 2, generator=self._rng)
+            draw = torch.rand(missing + missing // 2 + 8, 2, generator=self._rng).mul_(span).add_(lo)
             if sc.start is not None and self.start_mix > 0:  # env.start_mix: some starts over start_region
-                (x0, x1), (y0, y1) = sc.start_region
                 wide = torch.rand(draw.shape[0], generator=self._rng) < self.start_mix
-                rlo, rhi = torch.tensor([x0, y0]), torch.tensor([x1, y1])
-                draw[wide] = rlo + (rhi - rlo) * torch.rand(int(wide.sum()), 2, generator=self._rng)
-            ok = draw[~sc.inside_zone(draw) & sc.inside_world(draw)][:missing]
-            kept.append(ok)
-            missing -= ok.shape[0]
+                rlo, rspan = self._start_boxes[1]
+                draw[wide] = torch.rand(int(wide.sum()), 2, generator=self._rng).mul_(rspan).add_(rlo)
+            ok = ~sc.inside_zone(draw)
+            if self._starts_check_world:
+                ok &= sc.inside_world(draw)
+            draw = draw[ok][:missing]
+            kept.append(draw)
+            missing -= draw.shape[0]
         else:
-            raise ConfigError(f"{where} has (almost) no free area outside the zones and inside scenario.world")
+            raise ConfigError(f"{self._starts_from} has (almost) no free area outside the zones and inside scenario.world")
         out = torch.empty(0, 2) if not kept else kept[0] if len(kept) == 1 else torch.cat(kept)
         return out.to(self.device)
 
     def initial_headings(self, starts: torch.Tensor) -> torch.Tensor:
         """The heading each start begins with, ``[N]`` rad in ``(-pi, pi]`` (smart or default)."""
         if self.smart_heading:
-            phi = smart_heading(starts, self._goal, self._centers, self._radii, self.heading_inflate)
-        elif self.initial_heading == "goal":
+            return smart_heading(starts, self._goal, self._centers, self._radii, self.heading_inflate)
+        if self.initial_heading == "goal":
             g = self._goal
-            phi = torch.atan2(g[1] - starts[:, 1], g[0] - starts[:, 0])
-        else:
-            phi = torch.full((starts.shape[0],), math.radians(float(self.initial_heading)), device=starts.device)
-        return wrap_angle(phi)
+            return wrap_angle(torch.atan2(g[1] - starts[:, 1], g[0] - starts[:, 0]))
+        phi = wrap_angle(torch.tensor(math.radians(float(self.initial_heading)), dtype=torch.float64)).item()
+        return torch.full((starts.shape[0],), phi, device=starts.device)
 
     def _observation(self) -> torch.Tensor:
         """A new ``[N, 4]`` tensor ``(x, y, phi, t)``: column copies (a stack along dim 1 is slower)."""

@@ -132,6 +132,13 @@ def smart_heading(
     radius is inflated by ``inflate`` (capped just below the start's distance)
     so that flying the heading does not graze the circle (SPEC section 5).
 
+    The tangent points are those of :func:`tangent_points`, taken in angle form (fewer
+    operations): seen from ``P0`` they lie at ``theta_c -/+ asin(r / d)``, ``theta_c``
+    the direction to the centre, ``P1`` (the ``+`` sign) at ``theta_c - asin(r / d)``.
+    Both are ``sqrt(d^2 - r^2)`` away, so the one nearer the goal is the one whose
+    direction is nearer the goal's: ``P1`` when the centre lies at or to the left of the
+    line to the goal, else ``P2``.
+
     Args:
         p0: start points ``[N, 2]``.
         goal: destination ``[2]``.
@@ -139,26 +146,37 @@ def smart_heading(
         radii: zone radii ``[Z]``.
         inflate: factor on the radius of the circle that is aimed past.
 
+    Returns:
+        headings ``[N]`` in ``(-pi, pi]``.
+
     Examples:
         >>> h = smart_heading(torch.tensor([[0., 500.]]), torch.tensor([0., -500.]),
         ...                   torch.zeros(1, 2), torch.tensor([240.]), inflate=1.0)
-        >>> round(math.degrees(h.item()), 2)  # left tangent, both equally near: P1
+        >>> round(math.degrees(h.item()), 2)  # both tangent points equally near: P1
         -118.69
     """
     p0 = torch.as_tensor(p0)
     goal = torch.as_tensor(goal, dtype=p0.dtype)
-    direct = torch.atan2(goal[1] - p0[:, 1], goal[0] - p0[:, 0])
+    x0, y0 = p0[:, 0], p0[:, 1]
+    direct = torch.atan2(goal[1] - y0, goal[0] - x0)
     if centers.numel() == 0:
-        return direct
-    entry = segment_entry_fraction(p0, goal.expand_as(p0), centers, radii)  # [N, Z]
-    first_entry, first = entry.min(dim=-1)
-    crosses = torch.isfinite(first_entry)
-    c = centers[first]  # [N, 2]
-    d = torch.hypot(p0[:, 0] - c[:, 0], p0[:, 1] - c[:, 1])
-    r_aim = torch.minimum(radii[first] * inflate, d * (1.0 - 1e-6))
-    t1, t2 = tangent_points(p0, c, r_aim)
-    d1 = torch.hypot(t1[:, 0] - goal[0], t1[:, 1] - goal[1])
-    d2 = torch.hypot(t2[:, 0] - goal[0], t2[:, 1] - goal[1])
-    target = torch.where((d1 <= d2).unsqueeze(-1), t1, t2)
-    around = torch.atan2(target[:, 1] - p0[:, 1], target[:, 0] - p0[:, 0])
-    return torch.where(crosses, around, direct)
+        return wrap_angle(direct)
+    centers, radii = centers.to(p0), radii.to(p0)
+    if centers.shape[0] == 1:  # one zone: whether the segment crosses it is all we need
+        crosses = segment_hits_circle(p0, goal.expand_as(p0), centers, radii)[:, 0]
+        cx, cy, r = centers[0, 0], centers[0, 1], radii[0]
+    else:
+        entry = segment_entry_fraction(p0, goal.expand_as(p0), centers, radii)  # [N, Z]
+        first_entry, first = entry.min(dim=-1)
+        crosses = torch.isfinite(first_entry)
+        cx, cy, r = centers[first, 0], centers[first, 1], radii[first]
+    vx, vy = cx - x0, cy - y0
+    d = torch.hypot(vx, vy)
+    r_aim = torch.minimum(r * inflate, d * (1.0 - 1e-6))
+    half = torch.asin((r_aim / d).clamp(max=1.0))
+    toward = torch.atan2(vy, vx)
+    # P1 (at toward - half) is nearer the goal iff |delta - half| <= |delta + half|, i.e. delta >= 0,
+    # with delta the angle from the goal's direction to the centre's (|delta| <= pi/2 when crossing)
+    delta = wrap_angle(toward - direct)
+    around = torch.where(delta >= 0, toward - half, toward + half)
+    return wrap_angle(torch.where(crosses, around, direct))

@@ -285,6 +285,16 @@ def test_fixed_start_with_spread():
     assert xy.std(0).min() > 5.0  # spread, not a single point
 
 
+def test_start_mix_draws_some_starts_over_the_start_region():
+    scenario = Scenario("spec", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0), start=(400.0, 400.0), start_spread=25.0)
+    env = make_env(scenario, "apf_delta", num_envs=2000, seed=0, start_mix=0.5)
+    xy = env.reset()["observation"][:, :2]
+    near = ((xy - torch.tensor([400.0, 400.0])).abs() <= 25.0).all(-1)
+    # about half near the fixed start (plus the few wide draws that land there), the rest over the square
+    assert 0.4 < near.float().mean().item() < 0.6
+    assert (xy.abs() <= 500).all() and not env.scenario.inside_zone(xy).any()
+
+
 def test_same_seed_gives_the_same_starts():
     a = make_env("single", "apf_delta", num_envs=32, seed=7)
     b = make_env("single", "apf_delta", num_envs=32, seed=7)

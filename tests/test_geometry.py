@@ -148,6 +148,53 @@ def test_smart_heading_with_inflation_clears_the_zone():
     assert abs(wrap_angle(h[:1] - angle_to_centre).item()) == pytest.approx(math.asin(252.0 / math.hypot(400, 400)))
 
 
+def ref_smart_heading(p0, goal, zones, inflate):
+    """Plain-Python smart heading: first zone the segment enters, paper's tangent formula, nearer point."""
+    (x0, y0), (gx, gy) = p0, goal
+    ux, uy = gx - x0, gy - y0
+    len2 = ux * ux + uy * uy
+    first, first_entry = None, math.inf
+    for cx, cy, r in zones:
+        ax, ay = cx - x0, cy - y0
+        proj = (ax * ux + ay * uy) / len2
+        u = min(1.0, max(0.0, proj))
+        if math.hypot(ax - u * ux, ay - u * uy) < r:
+            line2 = ax * ax + ay * ay - proj * proj * len2
+            entry = max(0.0, proj - math.sqrt(max(0.0, r * r - line2) / len2))
+            if entry < first_entry:
+                first, first_entry = (cx, cy, r), entry
+    if first is None:
+        return math.atan2(uy, ux)
+    cx, cy, r = first
+    d2 = (x0 - cx) ** 2 + (y0 - cy) ** 2
+    r = min(r * inflate, math.sqrt(d2) * (1 - 1e-6))
+    k, m = r * r / d2, r / d2 * math.sqrt(d2 - r * r)
+    px, py = -(y0 - cy), x0 - cx
+    t1 = (cx + k * (x0 - cx) + m * px, cy + k * (y0 - cy) + m * py)
+    t2 = (cx + k * (x0 - cx) - m * px, cy + k * (y0 - cy) - m * py)
+    t = t1 if math.hypot(t1[0] - gx, t1[1] - gy) <= math.hypot(t2[0] - gx, t2[1] - gy) else t2
+    return math.atan2(t[1] - y0, t[0] - x0)
+
+
+@pytest.mark.parametrize("inflate", [1.0, 1.05])
+@pytest.mark.parametrize("zones", [[(0.0, 0.0, 240.0)], [(0.0, 0.0, 240.0), (200.0, -400.0, 150.0), (-300.0, 200.0, 100.0)]],
+                         ids=["single", "triple"])
+def test_smart_heading_matches_a_plain_python_version(zones, inflate):
+    gen = torch.Generator().manual_seed(1)
+    starts = (torch.rand(3000, 2, generator=gen, dtype=torch.float64) - 0.5) * 1000
+    inside = torch.zeros(3000, dtype=torch.bool)
+    for cx, cy, r in zones:
+        inside |= torch.hypot(starts[:, 0] - cx, starts[:, 1] - cy) < r
+    starts = starts[~inside]
+    centers = torch.tensor([z[:2] for z in zones], dtype=torch.float64)
+    radii = torch.tensor([z[2] for z in zones], dtype=torch.float64)
+    got = smart_heading(starts, GOAL, centers, radii, inflate=inflate)
+    ref = torch.tensor([ref_smart_heading(p, (-200.0, -400.0), zones, inflate) for p in starts.tolist()],
+                       dtype=torch.float64)
+    assert wrap_angle(got - ref).abs().max() < 1e-6
+    assert ((got > -math.pi) & (got <= math.pi)).all()
+
+
 # ---------------------------------------------------------------- angles
 def test_wrap_angle_hand_values():
     x = t(0.0, math.pi, -math.pi, 1.5 * math.pi, -1.5 * math.pi, 7.0, -7.0)
