@@ -112,6 +112,13 @@ class APFReward:
         goal_bonus, collision_penalty, out_of_bounds_penalty, timeout_penalty:
             terminal terms (not in the paper), added (bonus) or subtracted (penalties).
         scale: multiplies every term.
+        shaping_gamma: ``None`` (the paper) or a discount ``gamma``: the difference
+            terms become ``gamma * Ñ(P_{t+1}) - Ñ(P_t)``, i.e. potential-based shaping
+            (Ng, Harada, Russell 1999). With the paper's plain difference and a
+            discounted critic, each step near the goal earns about ``(1 - gamma) w1``
+            (50 a step for w1 = 5000, gamma = 0.99), more than the step penalty:
+            agents learn to circle the goal before entering it. With ``gamma``
+            equal to the critic's discount the field terms no longer reward lingering.
 
     Examples:
         >>> r = APFReward("apf_delta", 5000, 10, 0.1, [[57600, 100], [100, 57600]],
@@ -136,6 +143,7 @@ class APFReward:
     out_of_bounds_penalty: float = 0.0
     timeout_penalty: float = 0.0
     scale: float = 1.0
+    shaping_gamma: float | None = None
 
     def __post_init__(self) -> None:
         if self.name not in REWARD_NAMES:
@@ -143,6 +151,14 @@ class APFReward:
         for key in ("w1", "w2", "w3", "step_penalty", "goal_bonus", "collision_penalty",
                     "out_of_bounds_penalty", "timeout_penalty", "scale"):
             setattr(self, key, _finite(getattr(self, key), f"reward.{key}"))
+        if self.shaping_gamma is not None:
+            g = _finite(self.shaping_gamma, "reward.shaping_gamma")
+            if not 0.0 < g <= 1.0:
+                raise ConfigError(f"reward.shaping_gamma must be in (0, 1] or null, got {self.shaping_gamma!r}")
+            if self.name == "apf_static":
+                raise ConfigError("reward.shaping_gamma applies to the difference rewards (apf_delta, apf_multi), not apf_static")
+            self.shaping_gamma = g
+        self._gamma1 = 1.0 if self.shaping_gamma is None else self.shaping_gamma
         s1 = _covariance(self.S1, "reward.S1")
         s2 = _covariance(self.S2, "reward.S2")
         self._s1_inv = torch.linalg.inv(s1).float()
@@ -160,15 +176,16 @@ class APFReward:
         Every formula's field part is ``u(P_{t+1}) - v(P_t)`` with ``u`` and ``v`` weighted sums
         of ``g = Ñ(P, Pf, S1)`` and ``c = sum_i Ñ(P, P_i, S2)``:
 
-        * apf_delta: ``u = v = w1 g - w2 c``;
-        * apf_multi: ``u = w1 g - w2 c``, ``v = w1 g``;
+        * apf_delta: ``u = v = w1 g - w2 c`` (``u = gamma (w1 g - w2 c)`` with ``shaping_gamma``);
+        * apf_multi: ``u = w1 g - w2 c``, ``v = w1 g`` (``u = gamma w1 g - w2 c`` with ``shaping_gamma``);
         * apf_static: ``u = 0``, ``v = -(w1 g - w2 c)``.
         """
         s, w1, w2 = self.scale, self.w1, self.w2
         self._means = [(float(self._goal[0, 0]), float(self._goal[0, 1]), _gaussian_coefficients(s1_inv))]
         k2 = _gaussian_coefficients(s2_inv)
         self._means += [(float(cx), float(cy), k2) for cx, cy in self._centers.tolist()]
-        weights = {"apf_delta": ((w1, -w2), (w1, -w2)), "apf_multi": ((w1, -w2), (w1, 0.0)),
+        k = self._gamma1
+        weights = {"apf_delta": ((k * w1, -k * w2), (w1, -w2)), "apf_multi": ((k * w1, -w2), (w1, 0.0)),
                    "apf_static": ((0.0, 0.0), (-w1, w2))}[self.name]
         (self._ug, self._uc), (self._vg, self._vc) = ((a * s, b * s) for a, b in weights)
         # -w3 |A[deg]|^2 = k_energy A[rad]^2
@@ -180,7 +197,7 @@ class APFReward:
     def from_config(cls, cfg: Mapping[str, Any], goal, centers) -> "APFReward":
         """Build from the ``reward`` config group and the scenario's goal and zone centres."""
         known = {"name", "w1", "w2", "w3", "S1", "S2", "step_penalty", "goal_bonus", "collision_penalty",
-                 "out_of_bounds_penalty", "timeout_penalty", "scale"}
+                 "out_of_bounds_penalty", "timeout_penalty", "scale", "shaping_gamma"}
         unknown = sorted(set(cfg) - known)
         if unknown:
             raise ConfigError(f"reward.{unknown[0]} is not a reward key (known: {', '.join(sorted(known))})")
@@ -238,9 +255,10 @@ class APFReward:
             attractive = self.w1 * normalized_gaussian(p0, goal, s1)[:, 0]
             repulsive = -self.w2 * normalized_gaussian(p0, centers, s2).sum(-1)
         else:
-            attractive = self.w1 * (normalized_gaussian(p1, goal, s1)[:, 0] - normalized_gaussian(p0, goal, s1)[:, 0])
+            k = self._gamma1  # 1 (the paper) or shaping_gamma
+            attractive = self.w1 * (k * normalized_gaussian(p1, goal, s1)[:, 0] - normalized_gaussian(p0, goal, s1)[:, 0])
             if self.name == "apf_delta":
-                repulsive = -self.w2 * (normalized_gaussian(p1, centers, s2).sum(-1)
+                repulsive = -self.w2 * (k * normalized_gaussian(p1, centers, s2).sum(-1)
                                         - normalized_gaussian(p0, centers, s2).sum(-1))
             else:  # apf_multi
                 repulsive = -self.w2 * normalized_gaussian(p1, centers, s2).sum(-1)
