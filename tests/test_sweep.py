@@ -32,6 +32,8 @@ STUDY = "single_apf_delta_smoke"  # the default study name under debug=smoke
 PAPER = {"reward.w1": 5000.0, "reward.w2": 10.0, "reward.w3": 0.1}
 # MCAP episode logs are not part of what a sweep is tested for here; off keeps trials short
 SMOKE = ["debug=smoke", "logging.mcap=false"]
+# shorter still, where only the sweep's bookkeeping is tested: 1.5k frames, no plots
+TINY = ["training.stages.0.frames=1024", "training.stages.1.frames=512", "hydra.sweeper.plots=false"]
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
@@ -117,10 +119,10 @@ def test_smoke_sweep_end_to_end_then_rerun_resumes(tmp_path):
     assert out.split() == best["overrides"]
 
     # the same command again: the study has its 3 trials, nothing runs
-    run_sweep(tmp_path, "hydra.sweeper.n_trials=3")
+    run_sweep(tmp_path, "hydra.sweeper.n_trials=3", "hydra.sweeper.plots=false")
     assert len(load(tmp_path).get_trials()) == 3
     # a larger total: only the missing trials run, at points not sampled before
-    run_sweep(tmp_path, "hydra.sweeper.n_trials=5")
+    run_sweep(tmp_path, "hydra.sweeper.n_trials=5", "hydra.sweeper.plots=false")
     trials = load(tmp_path).get_trials()
     assert [t.state for t in trials] == [TrialState.COMPLETE] * 5
     points = [tuple(sorted(t.params.items())) for t in trials]
@@ -176,7 +178,7 @@ def test_sigkill_mid_trial_then_resume(tmp_path):
 
 def test_failing_trials_do_not_stop_the_sweep(tmp_path):
     """A diverging trial (w1=1e38: inf loss) and a raising one (w1=inf: ConfigError) fail; the rest run."""
-    out = run_sweep(tmp_path, "hydra.sweeper.n_trials=3", "hydra.sweeper.plots=false",
+    out = run_sweep(tmp_path, "hydra.sweeper.n_trials=3", *TINY,
                     "hydra.sweeper.enqueue=[{reward.w1:1e38},{reward.w1:inf}]")
     trials = load(tmp_path).get_trials()
     assert [t.state for t in trials] == [TrialState.FAIL, TrialState.FAIL, TrialState.COMPLETE]
@@ -250,7 +252,7 @@ def postgres_url():
 def test_two_workers_on_postgresql_store_every_trial_once(tmp_path, postgres_url):
     """`pathrl.sweep create`, then two workers on one study: n_trials trials, each stored and run once."""
     n_trials = 6
-    common = [f"hydra.sweeper.storage={postgres_url}", f"hydra.sweeper.n_trials={n_trials}", "hydra.sweeper.plots=false"]
+    common = [f"hydra.sweeper.storage={postgres_url}", f"hydra.sweeper.n_trials={n_trials}", *TINY]
     subprocess.run([sys.executable, "-m", "pathrl.sweep", "create", *SMOKE, *common], cwd=ROOT, env=_env(),
                    check=True, capture_output=True, text=True, timeout=120)
     workers = [subprocess.Popen(sweep_cmd(tmp_path / f"machine{i}", *common), cwd=ROOT, env=_env(),

@@ -110,12 +110,15 @@ class SweeperImpl(OptunaSweeperImpl):
         return f"{self.study_name}/trials/{number}"
 
     def _claim(self, trial: optuna.Trial) -> None:
-        """Mark a trial as this process's: what tells a stale trial from a running one."""
-        trial.set_user_attr("worker_host", HOST)
+        """Mark a trial as this process's: what tells a stale trial from a running one.
+
+        ``worker_host`` is written last: another worker reads a trial as claimed only once it is there.
+        """
         trial.set_user_attr("worker_pid", os.getpid())
         trial.set_user_attr("worker_start", process_start(os.getpid()))
         trial.set_user_attr("run_dir", str(Path(str(self.config.hydra.sweep.dir)).absolute()
                                            / self._trial_subdir(trial.number)))
+        trial.set_user_attr("worker_host", HOST)
 
     # ------------------------------------------------------------------ the sweep
     def search_space(self, arguments: list[str]) -> tuple[dict, dict, list]:
@@ -192,8 +195,20 @@ class SweeperImpl(OptunaSweeperImpl):
             overrides = self._configure_trials(trials, space, fixed_params, fixed_overrides)
             overrides = [tuple(o) + (f"hydra.sweep.subdir={self._trial_subdir(t.number)}",)
                          for o, t in zip(overrides, trials)]
-            with studies.heartbeats(storage, [t._trial_id for t in trials], self.heartbeat_interval, log=log):
-                returns = self.launcher.launch(overrides, initial_job_idx=trials[0].number)
+            try:
+                with studies.heartbeats(storage, [t._trial_id for t in trials], self.heartbeat_interval, log=log):
+                    returns = self.launcher.launch(overrides, initial_job_idx=trials[0].number)
+            except KeyboardInterrupt:  # Ctrl-C: the batch did not finish; a rerun resumes
+                for trial in trials:
+                    studies.fail_interrupted(study, trial, "interrupted: the sweep was stopped (KeyboardInterrupt)")
+                raise
+            except Exception as err:  # the launcher itself failed, e.g. a joblib worker killed for memory
+                reason = f"the launcher failed: {type(err).__name__}: {str(err).strip().splitlines()[0][:300]}"
+                for trial in trials:
+                    trial.set_user_attr("fail_reason", reason)
+                    study.tell(trial, state=TrialState.FAIL)
+                    log.warning(f"trial {trial.number} failed: {reason}; the sweep goes on")
+                returns = []
             for trial, ret in zip(trials, returns):
                 self._tell(study, trial, ret)
             self._write_outputs(study)

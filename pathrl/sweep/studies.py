@@ -29,7 +29,7 @@ from optuna.trial import FrozenTrial, TrialState
 from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start
 
-__all__ = ["make_storage", "load_or_create", "derive_seed", "fail_stale", "counted_trials", "is_counted",
+__all__ = ["make_storage", "load_or_create", "derive_seed", "fail_stale", "fail_interrupted", "counted_trials", "is_counted",
            "fail_reason", "heartbeats", "summary", "safe_url"]
 
 _log = logging.getLogger("pathrl.sweep")
@@ -153,6 +153,11 @@ def _fail(storage, trial: FrozenTrial, reason: str, **attrs) -> bool:
         return False  # another worker got there first
 
 
+def fail_interrupted(study: optuna.Study, trial, reason: str) -> None:
+    """Close a trial this process will not finish as failed and ``interrupted`` (it does not count)."""
+    _fail(study._storage, trial, reason, interrupted=True)
+
+
 def fail_stale(study: optuna.Study, log: logging.Logger = _log) -> int:
     """Mark the trials left RUNNING by a dead sweep as failed (``interrupted``); return how many.
 
@@ -163,7 +168,7 @@ def fail_stale(study: optuna.Study, log: logging.Logger = _log) -> int:
     n = 0
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         host, pid = t.user_attrs.get("worker_host"), t.user_attrs.get("worker_pid")
-        if host is None:  # killed between asking for the trial and claiming it
+        if host is None or pid is None:  # killed between asking for the trial and claiming it
             age = (datetime.datetime.now() - t.datetime_start).total_seconds() if t.datetime_start else 0.0
             if age < UNCLAIMED_AFTER_S:
                 continue
