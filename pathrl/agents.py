@@ -153,7 +153,8 @@ def make_loss(agent_cfg, actor, critic, action_spec):
         loss = TD3Loss(
             actor,
             critic,
-            action_spec=action_spec,
+            # one agent's bound: the env's spec is batched ([N, 1]), the loss clamps [B, 1] target actions
+            action_spec=action_spec[(0,) * (len(action_spec.shape) - 1)],
             num_qvalue_nets=2,
             loss_function=agent_cfg.get("loss_function", "l2"),
             policy_noise=math.radians(float(agent_cfg.get("policy_noise_deg", 3.0))),

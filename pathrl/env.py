@@ -124,6 +124,7 @@ class PathPlanningEnv(EnvBase):
         # constants of the step's segment tests: (x, y, squared radius) of each zone
         self._zone_xyr2 = [(cx, cy, r * r) for cx, cy, r in scenario.zones]
         self._goal_r2 = scenario.goal_radius ** 2
+        self.register_buffer("_outcome_by_key", _outcome_table().to(dev), persistent=False)
         # where random starts are drawn: boxes (low corner, size) around scenario.start and over
         # scenario.start_region, and whether a draw can fall outside the world
         (wx0, wx1), (wy0, wy1) = scenario.world
@@ -298,17 +299,32 @@ class PathPlanningEnv(EnvBase):
             h = _segment_dist2(x1, y1, dx, dy, inv_len2, cx, cy) < r2
             hit = h if hit is None else hit.logical_or_(h)
         timeout = t >= self.max_steps
-        outcome = torch.zeros(x1.shape, dtype=torch.int64, device=x1.device)
-        outcome.masked_fill_(timeout, Outcome.TIMEOUT).masked_fill_(leaves, Outcome.OUT_OF_BOUNDS)
-        outcome.masked_fill_(success, Outcome.SUCCESS)
+        # the code from a 4-bit key (timeout, leaves, success, hit) and a table: one lookup is
+        # cheaper than four masked fills
+        key = torch.add(timeout.view(torch.uint8), leaves.view(torch.uint8), alpha=2)
+        key.add_(success.view(torch.uint8), alpha=4)
         if hit is not None:
-            outcome.masked_fill_(hit, Outcome.COLLISION)
+            key.add_(hit.view(torch.uint8), alpha=8)
             terminated.logical_or_(hit)
+        outcome = self._outcome_by_key.index_select(0, key.long())
         return outcome, terminated, timeout & ~terminated
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
             self._rng.manual_seed(int(seed))
+
+
+def _outcome_table() -> torch.Tensor:
+    """Outcome code by key ``timeout + 2 leaves + 4 success + 8 hit``, ``[16]`` int64.
+
+    Collision beats success beats leaving the world beats the time limit.
+    """
+    codes = []
+    for key in range(16):
+        timeout, leaves, success, hit = ((key >> bit) & 1 for bit in range(4))
+        codes.append(Outcome.COLLISION if hit else Outcome.SUCCESS if success else
+                     Outcome.OUT_OF_BOUNDS if leaves else Outcome.TIMEOUT if timeout else Outcome.RUNNING)
+    return torch.tensor(codes, dtype=torch.int64)
 
 
 def _segment_dist2(x1, y1, dx, dy, inv_len2, cx, cy) -> torch.Tensor:

@@ -443,8 +443,9 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
                                  steps=bool(cfg.logging.get("mcap_eval_steps", False)))
             while pending_minutes and elapsed >= 60.0 * pending_minutes[0]:
                 save_best_at(pending_minutes.pop(0), elapsed)  # the best of the evaluations before this one
-            if fs.coverage >= best["coverage"]:
-                best = {"coverage": fs.coverage, "frames": counters["frames"],
+            score = _keep_best_score(cfg, scenario, fs)
+            if score >= best.get("score", best["coverage"]):
+                best = {"coverage": fs.coverage, "score": score, "frames": counters["frames"],
                         "actor": copy.deepcopy(policy_net.state_dict())}
             metrics = dict(loss_vals)
             metrics.update({"eval/coverage": fs.coverage, "eval/best_coverage": best["coverage"],
@@ -499,6 +500,22 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     print(f"feasible set: coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f}; "
           f"best policy from frame {best['frames']}; {counters['updates']} updates; {total_s:.0f} s; run dir {run_dir}")
     return float(fs.feasible_area)
+
+
+def _keep_best_score(cfg, scenario, fs) -> float:
+    """The score by which the periodic evaluation keeps the best policy (``evaluation.keep_best``).
+
+    ``coverage`` (the default): the coarse grid's coverage. ``start`` (the specialised agent):
+    success from the grid point nearest ``scenario.start`` counts 100 more than any coverage,
+    so the kept policy flies from the start to the goal whenever one evaluated policy did.
+    """
+    mode = cfg.evaluation.get("keep_best", "coverage")
+    if mode == "coverage":
+        return fs.coverage
+    if mode != "start" or scenario.start is None:
+        raise ConfigError(f"evaluation.keep_best must be 'coverage' or 'start' (with scenario.start set), got {mode!r}")
+    i = int(torch.linalg.vector_norm(fs.starts - torch.tensor(scenario.start), dim=-1).argmin())
+    return 100.0 * float(fs.feasible[i]) + fs.coverage
 
 
 def _make_mcap_logger(cfg, run_dir: Path, scenario, env):

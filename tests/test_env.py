@@ -186,6 +186,10 @@ def test_classify_takes_any_segments():
     t = torch.tensor([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 10.0])
     assert env.classify(p0, p1, t).tolist() == [Outcome.COLLISION, Outcome.RUNNING, Outcome.SUCCESS, Outcome.COLLISION,
                                                 Outcome.SUCCESS, Outcome.OUT_OF_BOUNDS, Outcome.TIMEOUT]
+    # at the step limit every other outcome still wins over the timeout
+    assert env.classify(p0, p1, torch.full((7,), 10.0)).tolist() == [
+        Outcome.COLLISION, Outcome.TIMEOUT, Outcome.SUCCESS, Outcome.COLLISION, Outcome.SUCCESS, Outcome.OUT_OF_BOUNDS,
+        Outcome.TIMEOUT]
 
 
 def test_terminal_penalty_and_bonus_are_paid_on_the_last_step():

@@ -1,0 +1,18 @@
+# TD3 (Fujimoto et al. 2018): TorchRL's TD3Loss beside DDPG, same env, collector, buffer and evaluation.
+#   python -m pathrl.train agent=td3
+# Twin critics (the target takes their minimum), target policy smoothing (clipped Gaussian
+# noise on the target actor's action) and delayed actor updates: the actor's Adam step and
+# the soft update of both targets happen every policy_delay-th gradient step (pathrl/train.py,
+# make_td3_update). The defaults are Stable-Baselines3's TD3 defaults in pathrl's units
+# (SB3's 0.2 and 0.5 of the [-1, 1] action: 3 and 7.5 deg of the 15-deg bound).
+name: td3
+hidden: [128, 128]          # both MLPs (twin critics: two copies of the critic), as for DDPG
+actor_lr: 1.0e-3
+critic_lr: 1.0e-3
+gamma: 0.99
+tau: 0.005                  # soft update of the targets after every actor step
+batch_size: 256
+loss_function: l2
+policy_noise_deg: 3.0       # target policy smoothing: sigma of the noise on the target action
+noise_clip_deg: 7.5         # ... clipped to +/- this
+policy_delay: 2             # one actor (and target) update per this many critic updates

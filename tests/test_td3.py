@@ -1,0 +1,131 @@
+"""agent=td3: TorchRL's TD3Loss beside DDPG — smoke run, target updates, delayed actor steps."""
+
+from __future__ import annotations
+
+import copy
+import json
+import warnings
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from pathrl.config import CONF_DIR
+from pathrl.errors import ConfigError
+from pathrl.train import train
+
+
+def td3_cfg(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
+        return compose(config_name="config", overrides=["debug=smoke", "logging.mcap=false", "agent=td3", *overrides])
+
+
+def td3_parts(policy_delay: int = 2):
+    from pathrl.agents import FastSoftUpdate, make_actor, make_critic, make_loss
+    from pathrl.train import (TRANSITION_KEYS, make_env_from_cfg, make_optimizers, make_replay_buffer, make_reward,
+                              make_scenario, make_td3_update)
+
+    cfg = td3_cfg()
+    scenario = make_scenario(cfg)
+    env = make_env_from_cfg(cfg, scenario, make_reward(cfg, scenario), seed=0)
+    torch.manual_seed(0)
+    loss = make_loss(cfg.agent, make_actor(env, [16]), make_critic(env, [16]), env.action_spec)
+    buffer = make_replay_buffer(cfg)
+    buffer.extend(env.rollout(20, break_when_any_done=False).reshape(-1).select(*TRANSITION_KEYS))
+    target_updater = FastSoftUpdate(loss, tau=0.1)
+    optim_actor, optim_critic = make_optimizers(cfg, loss)
+    update = make_td3_update(loss, buffer, optim_actor, optim_critic, target_updater, policy_delay)
+    return loss, update
+
+
+def snapshot(params) -> dict:
+    return {k: v.detach().clone() for k, v in params.items(True, True) if v.requires_grad or v.dtype.is_floating_point}
+
+
+def changed(before: dict, params) -> bool:
+    return any(not torch.equal(before[k], params.get(k)) for k in before)
+
+
+@pytest.fixture(scope="module")
+def td3_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("td3")
+    # a checkpoint early in the run, and one after its end (the final best stands for it)
+    area = train(td3_cfg("+evaluation.checkpoint_minutes=[0.001,100]"), run)
+    return run, area
+
+
+def test_td3_smoke_run_writes_every_artifact(td3_run):
+    run, area = td3_run
+    for name in ("feasible_set.json", "policy.pt2", "checkpoints/last.pt", "checkpoints/best_at_0.001min.pt",
+                 "checkpoints/best_at_100min.pt"):
+        assert (run / name).exists(), name
+    for metric in ("eval/coverage", "loss/value", "loss/actor", "time/updates_per_s"):
+        assert (run / "metrics" / "scalars" / f"{metric}.csv").is_file(), metric
+    fs = json.loads((run / "feasible_set.json").read_text())
+    assert area == pytest.approx(fs["feasible_area"])
+    state = torch.load(run / "checkpoints" / "last.pt", weights_only=False)
+    assert state["config"]["agent"]["name"] == "td3"
+    assert state["counters"]["updates"] > 0
+    # the twin critics: stacked parameters with a leading dim of 2
+    assert state["loss"]["qvalue_network_params.module.mlp.0.weight"].shape[0] == 2
+    late = torch.load(run / "checkpoints" / "best_at_100min.pt", weights_only=False)
+    assert late["best"]["coverage"] == state["best"]["coverage"]
+    early = torch.load(run / "checkpoints" / "best_at_0.001min.pt", weights_only=False)
+    assert early["counters"]["frames"] <= late["counters"]["frames"]
+
+
+def test_fast_soft_update_moves_td3_targets_like_torchrl_soft_update():
+    from torchrl.objectives import SoftUpdate
+
+    from pathrl.agents import FastSoftUpdate
+
+    loss, _ = td3_parts()
+    ref = copy.deepcopy(loss)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fast, slow = FastSoftUpdate(loss, tau=0.1), SoftUpdate(ref, tau=0.1)
+    with torch.no_grad():  # move the sources away from the targets, identically in both copies
+        for lm in (loss, ref):
+            g = torch.Generator().manual_seed(1)
+            for name in ("actor_network_params", "qvalue_network_params"):
+                for v in getattr(lm, name).values(True, True):
+                    if v.requires_grad:
+                        v.add_(torch.randn(v.shape, generator=g))
+    before = {n: snapshot(getattr(loss, n)) for n in ("target_actor_network_params", "target_qvalue_network_params")}
+    for _ in range(3):
+        fast.step()
+        slow.step()
+    for name in before:
+        mine, theirs = getattr(loss, name), getattr(ref, name)
+        assert changed(before[name], mine), name  # the targets moved ...
+        for k, v in mine.items(True, True):  # ... exactly as TorchRL's SoftUpdate moves them
+            assert torch.allclose(v, theirs.get(k), atol=1e-6), (name, k)
+
+
+def test_td3_update_delays_the_actor_and_the_targets():
+    loss, update = td3_parts(policy_delay=2)
+    w = loss.qvalue_network_params["module", "mlp", "0", "weight"]
+    assert not torch.equal(w[0], w[1])  # two independently initialised critics
+    names = ("actor_network_params", "qvalue_network_params", "target_actor_network_params",
+             "target_qvalue_network_params")
+    moved = []
+    for _ in range(4):
+        before = {n: snapshot(getattr(loss, n)) for n in names}
+        losses = update()
+        assert torch.isfinite(losses["loss_actor"]) and torch.isfinite(losses["loss_value"])
+        moved.append({n: changed(before[n], getattr(loss, n)) for n in names})
+    # calls 1 and 3 step the actor and soft-update both targets; calls 2 and 4 step the critics only
+    for i, m in enumerate(moved):
+        actor_step = i % 2 == 0
+        assert m["qvalue_network_params"], i
+        assert m["actor_network_params"] == actor_step, i
+        assert m["target_actor_network_params"] == actor_step, i
+        assert m["target_qvalue_network_params"] == actor_step, i
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, "2"])
+def test_a_bad_policy_delay_is_a_config_error(bad):
+    from pathrl.train import make_td3_update
+
+    with pytest.raises(ConfigError, match="agent.policy_delay"):
+        make_td3_update(None, None, None, None, None, bad)
