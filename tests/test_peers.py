@@ -1,0 +1,110 @@
+"""The peer benchmark: SB3 sees pathrl's world step by step, and the benchmark's table."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("gymnasium")
+
+from pathrl.env import make_env  # noqa: E402
+from pathrl.rewards import Outcome  # noqa: E402
+from pathrl.sb3_wrapper import PathPlanningVecEnv, sb3_policy_kwargs  # noqa: E402
+
+N, T, MAX_STEPS = 8, 90, 30
+
+
+def test_the_wrapper_gives_sb3_pathrls_observations_rewards_and_outcomes():
+    """Same seed, same actions: SB3's view equals pathrl's env (its own auto-reset) at every step."""
+    ref = make_env("single", "apf_delta", num_envs=N, max_steps=MAX_STEPS, seed=3)
+    venv = PathPlanningVecEnv(make_env("single", "apf_delta", num_envs=N, max_steps=MAX_STEPS, seed=99))
+    venv.seed(3)  # what SB3 does with the model's seed: reseeds the env at the next reset
+    g = torch.Generator().manual_seed(0)
+    actions = (torch.rand(T, N, 1, generator=g) * 2 - 1) * ref.max_turn
+    it = iter(actions)
+    roll = ref.rollout(T, policy=lambda td: td.set("action", next(it)), break_when_any_done=False)
+
+    obs = venv.reset()
+    assert obs.dtype == np.float32 and obs.shape == (N, 4)
+    np.testing.assert_array_equal(obs, roll[:, 0]["observation"].numpy())
+    seen = set()
+    for k in range(T):
+        obs, reward, done, infos = venv.step(actions[k].numpy())
+        nxt = roll[:, k]["next"]
+        np.testing.assert_array_equal(reward, nxt["reward"].reshape(-1).numpy())
+        np.testing.assert_array_equal(done, nxt["done"].reshape(-1).numpy())
+        for i in range(N):
+            if not done[i]:
+                assert infos[i] == {}
+                continue
+            info = infos[i]
+            outcome = Outcome.name(int(nxt["outcome"][i]))
+            seen.add(outcome)
+            assert info["outcome"] == outcome
+            assert info["is_success"] == (outcome == "success")
+            # a timeout is a truncation: SB3 bootstraps through it, as pathrl's critic does
+            assert info["TimeLimit.truncated"] == bool(nxt["truncated"][i]) == (outcome == "timeout")
+            np.testing.assert_array_equal(info["terminal_observation"], nxt["observation"][i].numpy())
+        if k + 1 < T:  # after a done, the row holds the next episode's first observation
+            np.testing.assert_array_equal(obs, roll[:, k + 1]["observation"].numpy())
+    assert "timeout" in seen and len(seen) >= 2, seen  # the rollout crossed episode ends of several kinds
+
+
+def test_sb3_networks_see_pathrls_inputs_and_bound():
+    """pathrl's actor weights in SB3's actor give pathrl's actions (scaled observation, tanh, bound)."""
+    from stable_baselines3 import TD3
+
+    from pathrl.agents import PolicyNet
+
+    env = make_env("single", "apf_delta", num_envs=4, seed=0)
+    venv = PathPlanningVecEnv(env)
+    assert venv.action_space.high[0] == pytest.approx(env.max_turn)
+    model = TD3("MlpPolicy", venv, policy_kwargs=sb3_policy_kwargs(env, [16, 16]), device="cpu", seed=0)
+    net = PolicyNet(500.0, env.max_steps, env.max_turn, hidden=(16, 16))
+    linears = [m for m in model.actor.mu if isinstance(m, torch.nn.Linear)]
+    with torch.no_grad():
+        for mine, theirs in zip([m for m in net.mlp if isinstance(m, torch.nn.Linear)], linears, strict=True):
+            theirs.weight.copy_(mine.weight)
+            theirs.bias.copy_(mine.bias)
+    obs = np.array([[400.0, 400.0, 0.3, 0.0], [-300.0, 100.0, -2.0, 17.0], [0.0, -450.0, 3.1, 299.0],
+                    [-600.0, 20.0, 1.0, 150.0]], dtype=np.float32)
+    sb3_action, _ = model.predict(obs, deterministic=True)
+    with torch.no_grad():
+        ours = net(torch.from_numpy(obs)).numpy()
+    np.testing.assert_allclose(sb3_action, ours, atol=1e-6)
+    assert np.abs(sb3_action).max() <= env.max_turn + 1e-6
+
+
+def test_a_quick_sb3_run_is_evaluated_on_pathrls_grid(tmp_path):
+    from pathrl.bench import run_method
+
+    res = run_method("sb3-ddpg", 0, tmp_path, [0.01, 0.02], grid=7, quick=True)
+    assert [c["minutes"] for c in res["checkpoints"]] == [0.01, 0.02]
+    for c in res["checkpoints"]:
+        assert 0.0 <= c["coverage"] <= 100.0
+    assert res["updates"] > 0 and res["frames"] > 0 and res["updates_per_s"] > 0
+    assert (tmp_path / "sb3-ddpg_s0" / "result.json").is_file()
+
+
+def test_the_table_reports_time_to_coverage_and_medians():
+    from pathrl.bench import markdown_table, summarize
+
+    def result(seed, covs):
+        cps = [{"minutes": m, "coverage": c} for m, c in zip((0.5, 1.0, 1.5, 3.0), covs)]
+        return {"method": "sb3-td3", "seed": seed, "checkpoints": cps, "updates_per_s": 200.0, "frames_per_s": 3200.0}
+
+    results = [result(0, [50, 96, 99.5, 100]), result(1, [97, 99, 100, 100]), result(2, [10, 20, 30, 40])]
+    rows = summarize(results, [1.0, 3.0])
+    assert [r["seed"] for r in rows] == ["0", "1", "2", "median"]
+    assert (rows[0]["t95"], rows[0]["t99"]) == (1.0, 1.5)
+    assert (rows[1]["t95"], rows[1]["t99"]) == (0.5, 1.0)
+    assert rows[2]["t99"] is None  # never reached
+    med = rows[3]
+    assert med[1.0] == 96 and med[3.0] == 100 and med["t99"] == 1.5 and med["t95"] == 1.0
+    table = markdown_table(rows, [1.0, 3.0], 3.0)
+    assert "| sb3-td3 | 2 | 20.0 | 40.0 | > 3 | > 3 | 200 | 3200 |" in table
+    assert math.isclose(med["updates_per_s"], 200.0)
