@@ -1,0 +1,15 @@
+# @package _global_
+# A generalist on the three-zone scenario (not in the paper): random starts over the whole
+# square [-500, 500]^2, one agent that plans from anywhere.
+#   python -m pathrl.train experiment=triple_generalist
+#   python -m pathrl.train -m experiment=triple_generalist seed=0,1,2
+# Beyond the paper (measured in docs/results_triple.md): reward.w2 = 30 instead of eq. e:reward1's
+# 120 (its static repulsion makes every path past a zone expensive); failure penalty 1000 and
+# scale 0.01 are pathrl's defaults (conf/reward/apf_multi.yaml).
+defaults:
+  - override /scenario: triple
+  - override /reward: apf_multi
+reward:
+  w2: 30
+training:
+  max_minutes: 20

@@ -1,0 +1,18 @@
+# @package _global_
+# The paper's three-zone experiment (section 4) exactly as printed: the specialised agent
+# from (400, 400), eq. e:reward1 with its weights (w2 = 120, S = 40000 I) and no terminal
+# terms, no scaling. It does not learn the path through the passage (docs/results_triple.md):
+# under eq. e:reward1 that path scores worse than leaving the world.
+#   python -m pathrl.train experiment=triple_paper
+defaults:
+  - override /scenario: triple
+  - override /reward: apf_multi
+scenario:
+  start: [400, 400]
+  start_spread: 100          # starts drawn uniformly within +/- 100 of (400, 400)
+reward:
+  goal_bonus: 0
+  collision_penalty: 0
+  out_of_bounds_penalty: 0
+  timeout_penalty: 0
+  scale: 1.0

@@ -1,0 +1,26 @@
+# @package _global_
+# The paper's specialised three-zone agent (section 4, Fig. training4): starts near (400, 400),
+# the path through the 57-unit passage between the zones at (0, 0) and (200, -400) to (-200, -400).
+#   python -m pathrl.train experiment=triple_specialised
+#   python -m pathrl.train -m experiment=triple_specialised seed=0,1,2
+# Beyond the paper (each measured in docs/results_triple.md; the paper as printed: experiment=triple_paper):
+#   reward.w2 = 30 instead of 120: eq. e:reward1's repulsion is static (paid on every step near a
+#     zone), and with w2 = 120 the path through the passage scores worse than leaving the world;
+#   env.start_mix = 0.5: half the training starts are drawn over the whole start square, so the
+#     critic learns the value near the goal early (with 0, no run found the goal through the passage);
+#   evaluation.keep_best = start: keep the evaluated policy that flies from (400, 400) to the goal.
+# The failure penalty (1000) and scale (0.01) are pathrl's defaults (conf/reward/apf_multi.yaml).
+defaults:
+  - override /scenario: triple
+  - override /reward: apf_multi
+scenario:
+  start: [400, 400]
+  start_spread: 100          # starts drawn uniformly within +/- 100 of (400, 400), as the paper
+reward:
+  w2: 30
+env:
+  start_mix: 0.5
+evaluation:
+  keep_best: start
+training:
+  max_minutes: 8

@@ -1,0 +1,59 @@
+"""The three-zone overlays (issue 7): each composes and trains on the smoke config; the
+specialised agent, trained with its overlay, flies from (400, 400) to the goal."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from pathrl.config import CONF_DIR
+from pathrl.train import make_env_from_cfg, make_reward, make_scenario, train
+
+OVERLAYS = ("triple_specialised", "triple_generalist", "triple_paper")
+
+
+def overlay_cfg(name: str, *overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
+        return compose(config_name="config", overrides=[f"experiment={name}", "logging.mcap=false", *overrides])
+
+
+@pytest.mark.parametrize("name", OVERLAYS)
+def test_overlay_composes_the_triple_scenario(name):
+    cfg = overlay_cfg(name)
+    assert cfg.scenario.name == "triple" and len(cfg.scenario.zones) == 3
+    assert cfg.reward.name == "apf_multi"
+    if name == "triple_generalist":
+        assert cfg.scenario.start is None
+    else:
+        assert list(cfg.scenario.start) == [400, 400]
+
+
+@pytest.mark.parametrize("name", OVERLAYS)
+def test_overlay_smoke_run_completes(name, tmp_path):
+    area = train(overlay_cfg(name, "debug=smoke"), tmp_path)
+    fs = json.loads((tmp_path / "feasible_set.json").read_text())
+    assert area == pytest.approx(fs["feasible_area"])
+    assert (tmp_path / "policy.pt2").is_file() and (tmp_path / "feasible_set.png").is_file()
+
+
+@pytest.mark.slow
+def test_specialised_agent_flies_from_400_400_to_the_goal(tmp_path):
+    """The paper's section 4 result: the deterministic path from (400, 400) reaches the goal
+    without entering a zone (training with the overlay, a few minutes on 2 CPU cores)."""
+    from pathrl.feasible_set import fly
+    from pathrl.rewards import Outcome
+
+    cfg = overlay_cfg("triple_specialised", "logging.progress=false", "evaluation.grid=31")
+    train(cfg, tmp_path)
+    scenario = make_scenario(cfg)
+    env = make_env_from_cfg(cfg, scenario, make_reward(cfg, scenario), num_envs=1, seed=0)
+    policy = torch.export.load(str(tmp_path / "policy.pt2")).module()
+    outcome, steps, _, paths, _ = fly(policy, env, torch.tensor([[400.0, 400.0]]))
+    assert Outcome.name(int(outcome[0])) == "success"
+    path = paths[: int(steps[0]) + 1, 0]
+    # no point of the path inside a zone (the env also tests every segment)
+    d = torch.cdist(path, scenario.centers)
+    assert (d >= scenario.radii).all()
