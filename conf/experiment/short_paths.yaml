@@ -1,0 +1,12 @@
+# @package _global_
+# Beyond the paper: the default (eq. e:reward, smart heading, failure penalty) with the
+# potential-based form of the difference terms, gamma N(P_{t+1}) - N(P_t) with gamma the
+# critic's discount. With the paper's plain difference a discounted critic earns about
+# (1 - gamma) w1 N a step for lingering near the goal, and the agents circle the goal before
+# entering it (docs/results.md, "Why the paths are long").
+#   python -m pathrl.train experiment=short_paths
+#   python -m pathrl.compare run=logs/runs/<run>
+defaults:
+  - override /reward: apf_delta
+reward:
+  shaping_gamma: 0.99        # = agent.gamma
