@@ -506,8 +506,8 @@ def _keep_best_score(cfg, scenario, fs) -> float:
     """The score by which the periodic evaluation keeps the best policy (``evaluation.keep_best``).
 
     ``coverage`` (the default): the coarse grid's coverage. ``start`` (the specialised agent):
-    success from the grid point nearest ``scenario.start`` counts 100 more than any coverage,
-    so the kept policy flies from the start to the goal whenever one evaluated policy did.
+    the path from the grid point nearest ``scenario.start`` first (success, then fewer steps:
+    the shorter path, e.g. through the passage rather than around a zone), then coverage.
     """
     mode = cfg.evaluation.get("keep_best", "coverage")
     if mode == "coverage":
@@ -515,7 +515,10 @@ def _keep_best_score(cfg, scenario, fs) -> float:
     if mode != "start" or scenario.start is None:
         raise ConfigError(f"evaluation.keep_best must be 'coverage' or 'start' (with scenario.start set), got {mode!r}")
     i = int(torch.linalg.vector_norm(fs.starts - torch.tensor(scenario.start), dim=-1).argmin())
-    return 100.0 * float(fs.feasible[i]) + fs.coverage
+    if not bool(fs.feasible[i]):
+        return fs.coverage  # <= 100: below every policy that succeeds from the start
+    steps_left = int(cfg.env.max_steps) - int(fs.steps[i])  # >= 0
+    return 1000.0 * (steps_left + 1) + fs.coverage
 
 
 def _make_mcap_logger(cfg, run_dir: Path, scenario, env):

@@ -57,3 +57,32 @@ def test_specialised_agent_flies_from_400_400_to_the_goal(tmp_path):
     # no point of the path inside a zone (the env also tests every segment)
     d = torch.cdist(path, scenario.centers)
     assert (d >= scenario.radii).all()
+
+
+def test_keep_best_start_ranks_success_then_shorter_path_then_coverage():
+    """evaluation.keep_best=start: a policy that succeeds from the start beats any that does not,
+    whatever the coverage; among those that succeed the shorter path from the start wins."""
+    from pathrl.feasible_set import FeasibleSet
+    from pathrl.rewards import Outcome
+    from pathrl.train import _keep_best_score
+
+    cfg = overlay_cfg("triple_specialised")
+    scenario = make_scenario(cfg)
+    starts = torch.tensor([[400.0, 400.0], [0.0, 400.0], [-400.0, 0.0], [400.0, -100.0]])
+    S, C = Outcome.SUCCESS, Outcome.COLLISION
+
+    def fs(outcomes, steps):
+        return FeasibleSet(starts, torch.zeros(4), torch.tensor(outcomes), torch.tensor(steps), {}, 1.0)
+
+    fails_from_start_full_elsewhere = fs([C, S, S, S], [5, 100, 100, 100])        # coverage 75
+    around_the_zone = fs([S, C, C, C], [180, 5, 5, 5])                             # coverage 25, 180 steps
+    through_the_passage = fs([S, C, C, C], [110, 5, 5, 5])                         # coverage 25, 110 steps
+    through_the_passage_wider = fs([S, S, C, C], [110, 100, 5, 5])                 # coverage 50
+    score = [_keep_best_score(cfg, scenario, f) for f in (fails_from_start_full_elsewhere, around_the_zone,
+                                                            through_the_passage, through_the_passage_wider)]
+    assert score == sorted(score) and len(set(score)) == 4
+    assert score[0] == 75.0
+    # the coverage mode ranks by coverage alone
+    plain = overlay_cfg("triple_specialised", "evaluation.keep_best=coverage")
+    assert _keep_best_score(plain, scenario, fails_from_start_full_elsewhere) == 75.0
+    assert _keep_best_score(plain, scenario, around_the_zone) == 25.0

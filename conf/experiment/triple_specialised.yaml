@@ -8,7 +8,8 @@
 #     zone), and with w2 = 120 the path through the passage scores worse than leaving the world;
 #   env.start_mix = 0.5: half the training starts are drawn over the whole start square, so the
 #     critic learns the value near the goal early (with 0, no run found the goal through the passage);
-#   evaluation.keep_best = start: keep the evaluated policy that flies from (400, 400) to the goal.
+#   evaluation.keep_best = start: keep the evaluated policy whose path from (400, 400) reaches the goal
+#     in the fewest steps (the passage is ~106 steps, around the lower-right zone ~170), then coverage.
 # The failure penalty (1000) and scale (0.01) are pathrl's defaults (conf/reward/apf_multi.yaml).
 defaults:
   - override /scenario: triple
