@@ -8,8 +8,9 @@ S1: [[57600, 100], [100, 57600]]
 S2: [[57100, 100], [100, 57100]]
 step_penalty: 0            # eq. e:reward2 has no step penalty
 # Terminal terms are not in the paper (SPEC section 4). pathrl's default adds a failure
-# penalty: with it training is much steadier across seeds and checkpoints; without it coverage
-# swings (docs/results.md). The paper's reward exactly: experiment=paper_reward.
+# penalty: a collision is then never cheaper than flying on (no "die early"); on one zone it halves
+# the training time to the same coverage; on three it takes leaving the world from -321 to -1025
+# (docs/results.md). The paper's reward exactly: experiment=paper_reward.
 goal_bonus: 0
 collision_penalty: 1000    # subtracted when a step enters a zone
 out_of_bounds_penalty: 1000  # subtracted when a step leaves scenario.world
