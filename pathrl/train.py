@@ -505,15 +505,23 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
 def _keep_best_score(cfg, scenario, fs) -> float:
     """The score by which the periodic evaluation keeps the best policy (``evaluation.keep_best``).
 
-    ``coverage`` (the default): the coarse grid's coverage. ``start`` (the specialised agent):
+    ``coverage`` (the default): the coarse grid's coverage. ``coverage_then_steps``: coverage
+    minus the mean steps of the successful starts over ``env.max_steps`` (worth less than 1 % of
+    coverage: it decides between policies of about the same coverage, for the shorter paths).
+    ``start`` (the specialised agent):
     the path from the grid point nearest ``scenario.start`` first (success, then fewer steps:
     the shorter path, e.g. through the passage rather than around a zone), then coverage.
     """
     mode = cfg.evaluation.get("keep_best", "coverage")
     if mode == "coverage":
         return fs.coverage
+    if mode == "coverage_then_steps":
+        ok = fs.feasible
+        mean_steps = float(fs.steps[ok].float().mean()) if bool(ok.any()) else float(cfg.env.max_steps)
+        return fs.coverage - mean_steps / float(cfg.env.max_steps)  # the steps term is worth < 1 % of coverage
     if mode != "start" or scenario.start is None:
-        raise ConfigError(f"evaluation.keep_best must be 'coverage' or 'start' (with scenario.start set), got {mode!r}")
+        raise ConfigError("evaluation.keep_best must be 'coverage', 'coverage_then_steps' or 'start' "
+                          f"(with scenario.start set), got {mode!r}")
     i = int(torch.linalg.vector_norm(fs.starts - torch.tensor(scenario.start), dim=-1).argmin())
     if not bool(fs.feasible[i]):
         return fs.coverage  # <= 100: below every policy that succeeds from the start

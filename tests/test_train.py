@@ -149,3 +149,30 @@ def test_evaluate_reevaluates_a_saved_run_on_another_scenario(smoke_run, tmp_pat
     assert (tmp_path / "feasible_set.png").is_file()
     # three zones remove more grid points than one
     assert len(fs["starts"]) < 81 - 4
+
+
+def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_coverage():
+    """evaluation.keep_best=coverage_then_steps: coverage decides; between equal coverages the
+    policy whose successful paths take fewer steps on average wins; a 1 % coverage gain beats
+    any path length."""
+    from pathrl.feasible_set import FeasibleSet
+    from pathrl.rewards import Outcome
+    from pathrl.train import _keep_best_score, make_scenario
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
+        cfg = compose(config_name="config", overrides=["evaluation.keep_best=coverage_then_steps"])
+    scenario = make_scenario(cfg)
+    S, C = Outcome.SUCCESS, Outcome.COLLISION
+    starts = torch.zeros(100, 2)
+
+    def fs(n_success, steps):
+        outcomes = torch.tensor([S] * n_success + [C] * (100 - n_success))
+        return FeasibleSet(starts, torch.zeros(100), outcomes, torch.full((100,), steps), {}, 1.0)
+
+    long99, short99, long100, short100 = fs(99, 290), fs(99, 40), fs(100, 290), fs(100, 40)
+    score = {k: _keep_best_score(cfg, scenario, v) for k, v in
+             {"long99": long99, "short99": short99, "long100": long100, "short100": short100}.items()}
+    # by hand: coverage - mean steps / max_steps (300)
+    assert score["short100"] == pytest.approx(100 - 40 / 300)
+    assert score["long99"] == pytest.approx(99 - 290 / 300)
+    assert score["long99"] < score["short99"] < score["long100"] < score["short100"]

@@ -7,3 +7,4 @@ max_steps: 300             # episode limit: a timeout is a truncation
 smart_heading: true        # the paper's smart initial heading (SPEC section 5)
 initial_heading: 0         # without smart heading: degrees, or "goal" (straight at the destination)
 heading_inflate: 1.05      # smart heading aims past a circle this much wider than the zone
+start_mix: 0.0             # with scenario.start set: this fraction of training starts is drawn over the whole start square
