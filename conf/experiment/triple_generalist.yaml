@@ -3,7 +3,7 @@
 # square [-500, 500]^2, one agent that plans from anywhere.
 #   python -m pathrl.train experiment=triple_generalist
 #   python -m pathrl.train -m experiment=triple_generalist seed=0,1,2
-# Beyond the paper (measured in docs/results_triple.md): reward.w2 = 30 instead of eq. e:reward1's
+# Beyond the paper (measured in docs/results.md, three zones): reward.w2 = 30 instead of eq. e:reward1's
 # 120 (its static repulsion makes every path past a zone expensive); failure penalty 1000 and
 # scale 0.01 are pathrl's defaults (conf/reward/apf_multi.yaml).
 defaults:

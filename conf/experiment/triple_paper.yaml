@@ -1,7 +1,7 @@
 # @package _global_
 # The paper's three-zone experiment (section 4) exactly as printed: the specialised agent
 # from (400, 400), eq. e:reward1 with its weights (w2 = 120, S = 40000 I) and no terminal
-# terms, no scaling. It does not learn the path through the passage (docs/results_triple.md):
+# terms, no scaling. It does not learn the path through the passage (docs/results.md, three zones):
 # under eq. e:reward1 that path scores worse than leaving the world.
 #   python -m pathrl.train experiment=triple_paper
 defaults:

@@ -3,7 +3,7 @@
 # the path through the 57-unit passage between the zones at (0, 0) and (200, -400) to (-200, -400).
 #   python -m pathrl.train experiment=triple_specialised
 #   python -m pathrl.train -m experiment=triple_specialised seed=0,1,2
-# Beyond the paper (each measured in docs/results_triple.md; the paper as printed: experiment=triple_paper):
+# Beyond the paper (each measured in docs/results.md, three zones; the paper as printed: experiment=triple_paper):
 #   reward.w2 = 30 instead of 120: eq. e:reward1's repulsion is static (paid on every step near a
 #     zone), and with w2 = 120 the path through the passage scores worse than leaving the world;
 #   env.start_mix = 0.5: half the training starts are drawn over the whole start square, so the
