@@ -6,8 +6,9 @@
 # Beyond the paper (each measured in docs/results.md, three zones; the paper as printed: experiment=triple_paper):
 #   reward.w2 = 30 instead of 120: eq. e:reward1's repulsion is static (paid on every step near a
 #     zone), and with w2 = 120 the path through the passage scores worse than leaving the world;
-#   env.start_mix = 0.5: half the training starts are drawn over the whole start square, so the
-#     critic learns the value near the goal early (with 0, no run found the goal through the passage);
+#   env.start_mix = 0.8: 80 % of the training starts are drawn over the whole start square, so the
+#     critic learns the value near the goal early (with 0 the agent leaves the world; with 0.5 it
+#     went through the passage on 2 seeds of 3, with 0.8 on 3 of 3);
 #   evaluation.keep_best = start: keep the evaluated policy whose path from (400, 400) reaches the goal
 #     in the fewest steps (the passage is ~106 steps, around the lower-right zone ~170), then coverage.
 # The failure penalty (1000) and scale (0.01) are pathrl's defaults (conf/reward/apf_multi.yaml).
@@ -20,7 +21,7 @@ scenario:
 reward:
   w2: 30
 env:
-  start_mix: 0.5
+  start_mix: 0.8
 evaluation:
   keep_best: start
 training:
