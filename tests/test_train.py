@@ -176,3 +176,14 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
     assert score["short100"] == pytest.approx(100 - 40 / 300)
     assert score["long99"] == pytest.approx(99 - 290 / 300)
     assert score["long99"] < score["short99"] < score["long100"] < score["short100"]
+
+
+def test_short_paths_overlay_composes_and_its_smoke_run_completes(tmp_path):
+    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
+        cfg = compose(config_name="config", overrides=["experiment=short_paths"])
+        smoke = compose(config_name="config", overrides=["experiment=short_paths", "debug=smoke", "logging.mcap=false"])
+    assert cfg.reward.name == "apf_delta" and cfg.reward.shaping_gamma == cfg.agent.gamma == 0.99
+    assert [s.sigma_deg for s in cfg.training.stages] == [5.0, 2.0, 0.5]
+    assert cfg.evaluation.keep_best == "coverage_then_steps"
+    area = train(smoke, tmp_path)
+    assert area == pytest.approx(json.loads((tmp_path / "feasible_set.json").read_text())["feasible_area"])

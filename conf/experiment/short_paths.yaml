@@ -5,16 +5,19 @@
 # (1 - gamma) w1 N a step for lingering near the goal, and the agents circle the goal before
 # entering it (docs/results.md, "Why the paths are long").
 #   python -m pathrl.train experiment=short_paths
-# It also trains longer (the retraining stage's full budget) and keeps, among the evaluated
-# policies of about the best coverage, the one with the shortest paths.
+# It also trains longer (the retraining stage's full budget, then a low-noise stage) and keeps,
+# among the evaluated policies of about the best coverage, the one with the shortest paths.
+# Measured (docs/results.md): median path 1.046 x the exact optimum over 3 seeds, coverage >= 99.95 %,
+# 5-6 minutes of training.
 #   python -m pathrl.compare run=logs/runs/<run>
 defaults:
   - override /reward: apf_delta
 reward:
   shaping_gamma: 0.99        # = agent.gamma
 training:
-  stages:                    # the retraining stage runs its whole budget (no until_coverage stop)
+  stages:                    # longer than the default, and a third stage with little noise
     - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
-    - {name: retrain, frames: 800000, sigma_deg: 2.0}
+    - {name: retrain, frames: 600000, sigma_deg: 2.0}    # its whole budget: no until_coverage stop
+    - {name: refine, frames: 400000, sigma_deg: 0.5}     # little noise (seed 0 kept a policy from this stage)
 evaluation:
   keep_best: coverage_then_steps   # between policies of about the same coverage, the shorter paths
