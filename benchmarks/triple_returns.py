@@ -54,19 +54,15 @@ VARIANTS = [
 
 
 def resample(polyline: np.ndarray, step: float) -> np.ndarray:
-    """Points every ``step`` units of arc length along ``polyline`` (the last point if it falls short)."""
+    """Points every ``step`` units of arc length along ``polyline``, and one step past its end
+    along the last segment (that step reaches the goal disc)."""
     seg = np.diff(polyline, axis=0)
     cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(seg, axis=1))])
     s = np.arange(0.0, cum[-1] + step, step)
-    s[-1] = min(s[-1], cum[-1] + step)  # one step past the end: it reaches the goal disc
-    x = np.interp(s, cum, polyline[:, 0], right=None)
-    y = np.interp(s, cum, polyline[:, 1], right=None)
-    # extend the last segment's direction past the end
-    d = seg[-1] / np.linalg.norm(seg[-1])
+    xy = np.stack([np.interp(s, cum, polyline[:, 0]), np.interp(s, cum, polyline[:, 1])], axis=1)
     past = s > cum[-1]
-    x[past] = polyline[-1, 0] + d[0] * (s[past] - cum[-1])
-    y[past] = polyline[-1, 1] + d[1] * (s[past] - cum[-1])
-    return np.stack([x, y], axis=1)
+    xy[past] = polyline[-1] + (seg[-1] / np.linalg.norm(seg[-1])) * (s[past] - cum[-1])[:, None]
+    return xy
 
 
 def behaviours(scenario) -> dict[str, np.ndarray]:

@@ -23,6 +23,7 @@ import torch
 from omegaconf import OmegaConf
 
 from pathrl.baselines.tangent_graph import shortest_path
+from pathrl.compare import flown_lengths
 from pathrl.feasible_set import fly
 from pathrl.rewards import Outcome
 from pathrl.train import make_env_from_cfg, make_reward, make_scenario
@@ -54,17 +55,9 @@ def row(run: Path) -> dict:
     u = (c1 - c0) / np.linalg.norm(c1 - c0)
     gate = (c0 + r0 * u, c1 - r1 * u)  # the passage: the gap between the facing points
     success = Outcome.name(int(outcome[0])) == "success"
-    length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
-    if success:  # cut the last step where it enters the goal disc, as pathrl.compare does
-        g = np.asarray(scenario.goal)
-        a, b = path[-2], path[-1]
-        d = b - a
-        # smallest s in [0, 1] with |a + s d - g| = goal_radius
-        qa, qb, qc = d @ d, 2 * d @ (a - g), (a - g) @ (a - g) - scenario.goal_radius ** 2
-        disc = max(qb * qb - 4 * qa * qc, 0.0)
-        s = min(max((-qb - disc ** 0.5) / (2 * qa), 0.0), 1.0)
-        length -= (1 - s) * float(np.linalg.norm(d))
+    length = float(flown_lengths(paths, steps, outcome, scenario.goal, scenario.goal_radius)[0])  # as pathrl.compare
     opt = shortest_path(START, scenario).length_to_goal_disc
+
     def last(name: str) -> tuple[int, float] | None:  # (frames, value) of a metric's last row
         f = run / "metrics" / "scalars" / f"{name}.csv"
         if not f.is_file():

@@ -99,7 +99,7 @@ def _evaluate(cfg, policy, grid: int) -> float:
 def _run_pathrl(cfg, run_dir: Path, minutes: list[float]) -> dict:
     from omegaconf import open_dict
 
-    from pathrl.agents import PolicyNet
+    from pathrl.agents import make_actor
     from pathrl.train import make_env_from_cfg, make_reward, make_scenario, train
 
     with open_dict(cfg):
@@ -108,8 +108,7 @@ def _run_pathrl(cfg, run_dir: Path, minutes: list[float]) -> dict:
     last = torch.load(run_dir / "checkpoints" / "last.pt", map_location="cpu", weights_only=False)
     scenario = make_scenario(cfg)
     env = make_env_from_cfg(cfg, scenario, make_reward(cfg, scenario), num_envs=1)
-    (x0, x1), (y0, y1) = env.scenario.start_region
-    net = PolicyNet(max(x1 - x0, y1 - y0) / 2.0, env.max_steps, env.max_turn, list(cfg.agent.hidden)).eval()
+    net = make_actor(env, list(cfg.agent.hidden)).module.eval()  # the PolicyNet that train() built
     checkpoints = []
     for m in minutes:
         st = torch.load(run_dir / "checkpoints" / f"best_at_{m:g}min.pt", map_location="cpu", weights_only=False)
@@ -152,12 +151,10 @@ def _batch_gaussian_noise(n: int, sigma: float):
 
 
 def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
-    import numpy as np
     from omegaconf import OmegaConf
     from stable_baselines3 import DDPG, TD3
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from pathrl.feasible_set import evaluate_feasible_set
     from pathrl.sb3_wrapper import PathPlanningVecEnv, sb3_policy_kwargs
     from pathrl.train import make_env_from_cfg, make_reward, make_scenario
 
@@ -192,11 +189,8 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
     def policy(obs):
         return model.actor(obs) * max_turn
 
-    def coarse_eval() -> float:
-        with torch.no_grad():
-            fs = evaluate_feasible_set(policy, lambda k: make_env_from_cfg(cfg, scenario, reward, num_envs=k, seed=int(cfg.seed) + 1),
-                                       grid=int(cfg.evaluation.periodic_grid), keep_paths=False)
-        return fs.coverage
+    def coarse_eval() -> float:  # the evaluation pathrl's runs get (same grid, same env seed)
+        return _evaluate(cfg, policy, int(cfg.evaluation.periodic_grid))
 
     every = int(cfg.evaluation.every_frames)
     history = []

@@ -40,7 +40,7 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv
 
-from pathrl.agents import ObservationScaler
+from pathrl.agents import ObservationScaler, _scales
 from pathrl.env import PathPlanningEnv
 from pathrl.rewards import Outcome
 
@@ -133,9 +133,9 @@ class ScaledObservation(BaseFeaturesExtractor):
 
 def sb3_policy_kwargs(env: PathPlanningEnv, hidden: Sequence[int]) -> dict:
     """``policy_kwargs`` for SB3's DDPG/TD3: pathrl's MLP sizes on pathrl's scaled observation."""
-    (x0, x1), (y0, y1) = env.scenario.start_region
+    length_scale, max_steps, _ = _scales(env)  # the scales of pathrl's own networks
     return {
         "net_arch": list(hidden),
         "features_extractor_class": ScaledObservation,
-        "features_extractor_kwargs": {"length_scale": max(x1 - x0, y1 - y0) / 2.0, "max_steps": env.max_steps},
+        "features_extractor_kwargs": {"length_scale": length_scale, "max_steps": max_steps},
     }

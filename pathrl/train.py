@@ -18,7 +18,7 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import hydra
 import torch
@@ -26,6 +26,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from pathrl.errors import ConfigError
 import pathrl.sweep  # noqa: F401  registers pathrl's Optuna sweeper with Hydra (-m hydra/sweeper=optuna)
+
+if TYPE_CHECKING:
+    from pathrl.feasible_set import FeasibleSet
 
 __all__ = ["main", "train", "make_scenario", "make_reward", "make_env_from_cfg"]
 
@@ -302,7 +305,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
 
     # --- counters, possibly from a checkpoint
     counters = {"frames": 0, "updates": 0, "episodes": 0, "elapsed_s": 0.0, "stage": 0, "stage_start": 0}
-    best = {"coverage": -1.0, "frames": 0, "actor": copy.deepcopy(policy_net.state_dict())}
+    keep_best_score = make_keep_best_score(cfg, scenario)  # a bad evaluation.keep_best fails here, before training
+    best = {"coverage": -1.0, "score": -math.inf, "frames": 0, "actor": copy.deepcopy(policy_net.state_dict())}
     if resume_state is not None:
         loss_module.load_state_dict(resume_state["loss"])
         optim_actor.load_state_dict(resume_state["optim_actor"])
@@ -443,8 +447,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
                                  steps=bool(cfg.logging.get("mcap_eval_steps", False)))
             while pending_minutes and elapsed >= 60.0 * pending_minutes[0]:
                 save_best_at(pending_minutes.pop(0), elapsed)  # the best of the evaluations before this one
-            score = _keep_best_score(cfg, scenario, fs)
-            if score >= best.get("score", best["coverage"]):
+            score = keep_best_score(fs)
+            if score >= best["score"]:
                 best = {"coverage": fs.coverage, "score": score, "frames": counters["frames"],
                         "actor": copy.deepcopy(policy_net.state_dict())}
             metrics = dict(loss_vals)
@@ -502,31 +506,38 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     return float(fs.feasible_area)
 
 
-def _keep_best_score(cfg, scenario, fs) -> float:
-    """The score by which the periodic evaluation keeps the best policy (``evaluation.keep_best``).
+def make_keep_best_score(cfg, scenario) -> Callable[[FeasibleSet], float]:
+    """The score by which the periodic evaluation keeps the best policy (``evaluation.keep_best``);
+    a higher score wins, ties go to the newer policy.
 
     ``coverage`` (the default): the coarse grid's coverage. ``coverage_then_steps``: coverage
     minus the mean steps of the successful starts over ``env.max_steps`` (worth less than 1 % of
     coverage: it decides between policies of about the same coverage, for the shorter paths).
-    ``start`` (the specialised agent):
-    the path from the grid point nearest ``scenario.start`` first (success, then fewer steps:
-    the shorter path, e.g. through the passage rather than around a zone), then coverage.
+    ``start`` (the specialised agent): the path from the grid point nearest ``scenario.start``
+    first (success, then fewer steps: the shorter path, e.g. through the passage rather than
+    around a zone), then coverage.
     """
     mode = cfg.evaluation.get("keep_best", "coverage")
+    max_steps = int(cfg.env.max_steps)
     if mode == "coverage":
-        return fs.coverage
+        return lambda fs: fs.coverage
     if mode == "coverage_then_steps":
-        ok = fs.feasible
-        mean_steps = float(fs.steps[ok].float().mean()) if bool(ok.any()) else float(cfg.env.max_steps)
-        return fs.coverage - mean_steps / float(cfg.env.max_steps)  # the steps term is worth < 1 % of coverage
+        def score(fs: FeasibleSet) -> float:
+            ok = fs.feasible
+            mean_steps = float(fs.steps[ok].float().mean()) if bool(ok.any()) else float(max_steps)
+            return fs.coverage - mean_steps / max_steps
+        return score
     if mode != "start" or scenario.start is None:
         raise ConfigError("evaluation.keep_best must be 'coverage', 'coverage_then_steps' or 'start' "
                           f"(with scenario.start set), got {mode!r}")
-    i = int(torch.linalg.vector_norm(fs.starts - torch.tensor(scenario.start), dim=-1).argmin())
-    if not bool(fs.feasible[i]):
-        return fs.coverage  # <= 100: below every policy that succeeds from the start
-    steps_left = int(cfg.env.max_steps) - int(fs.steps[i])  # >= 0
-    return 1000.0 * (steps_left + 1) + fs.coverage
+    start = torch.tensor(scenario.start, dtype=torch.float32)
+
+    def score(fs: FeasibleSet) -> float:
+        i = int(torch.linalg.vector_norm(fs.starts - start, dim=-1).argmin())
+        if not bool(fs.feasible[i]):
+            return fs.coverage  # <= 100: below every policy that succeeds from the start
+        return 1000.0 * (max_steps - int(fs.steps[i]) + 1) + fs.coverage
+    return score
 
 
 def _make_mcap_logger(cfg, run_dir: Path, scenario, env):

@@ -157,7 +157,7 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
     any path length."""
     from pathrl.feasible_set import FeasibleSet
     from pathrl.rewards import Outcome
-    from pathrl.train import _keep_best_score, make_scenario
+    from pathrl.train import make_keep_best_score, make_scenario
 
     with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
         cfg = compose(config_name="config", overrides=["evaluation.keep_best=coverage_then_steps"])
@@ -170,7 +170,7 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
         return FeasibleSet(starts, torch.zeros(100), outcomes, torch.full((100,), steps), {}, 1.0)
 
     long99, short99, long100, short100 = fs(99, 290), fs(99, 40), fs(100, 290), fs(100, 40)
-    score = {k: _keep_best_score(cfg, scenario, v) for k, v in
+    score = {k: make_keep_best_score(cfg, scenario)(v) for k, v in
              {"long99": long99, "short99": short99, "long100": long100, "short100": short100}.items()}
     # by hand: coverage - mean steps / max_steps (300)
     assert score["short100"] == pytest.approx(100 - 40 / 300)

@@ -64,7 +64,7 @@ def test_keep_best_start_ranks_success_then_shorter_path_then_coverage():
     whatever the coverage; among those that succeed the shorter path from the start wins."""
     from pathrl.feasible_set import FeasibleSet
     from pathrl.rewards import Outcome
-    from pathrl.train import _keep_best_score
+    from pathrl.train import make_keep_best_score
 
     cfg = overlay_cfg("triple_specialised")
     scenario = make_scenario(cfg)
@@ -78,11 +78,11 @@ def test_keep_best_start_ranks_success_then_shorter_path_then_coverage():
     around_the_zone = fs([S, C, C, C], [180, 5, 5, 5])                             # coverage 25, 180 steps
     through_the_passage = fs([S, C, C, C], [110, 5, 5, 5])                         # coverage 25, 110 steps
     through_the_passage_wider = fs([S, S, C, C], [110, 100, 5, 5])                 # coverage 50
-    score = [_keep_best_score(cfg, scenario, f) for f in (fails_from_start_full_elsewhere, around_the_zone,
+    score = [make_keep_best_score(cfg, scenario)(f) for f in (fails_from_start_full_elsewhere, around_the_zone,
                                                             through_the_passage, through_the_passage_wider)]
     assert score == sorted(score) and len(set(score)) == 4
     assert score[0] == 75.0
     # the coverage mode ranks by coverage alone
     plain = overlay_cfg("triple_specialised", "evaluation.keep_best=coverage")
-    assert _keep_best_score(plain, scenario, fails_from_start_full_elsewhere) == 75.0
-    assert _keep_best_score(plain, scenario, around_the_zone) == 25.0
+    assert make_keep_best_score(plain, scenario)(fails_from_start_full_elsewhere) == 75.0
+    assert make_keep_best_score(plain, scenario)(around_the_zone) == 25.0
