@@ -149,7 +149,8 @@ def test_sigkill_mid_trial_then_resume(tmp_path):
             except Exception:  # the study is being created
                 continue
             done = [t for t in trials if t.state == TrialState.COMPLETE]
-            running = [t for t in trials if t.state == TrialState.RUNNING and "worker_pid" in t.user_attrs]
+            # worker_host is the last claim attribute stored; polling may land between two of them
+            running = [t for t in trials if t.state == TrialState.RUNNING and "worker_host" in t.user_attrs]
             if done and running and (Path(running[0].user_attrs["run_dir"]) / ".hydra").is_dir():
                 proc.send_signal(signal.SIGKILL)
                 killed = running[0].number
