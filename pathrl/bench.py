@@ -113,7 +113,8 @@ def _run_pathrl(cfg, run_dir: Path, minutes: list[float]) -> dict:
     for m in minutes:
         st = torch.load(run_dir / "checkpoints" / f"best_at_{m:g}min.pt", map_location="cpu", weights_only=False)
         checkpoints.append({"minutes": m, "actor": st["best"]["actor"], "coarse_best": st["best"]["coverage"],
-                            "frames": st["counters"]["frames"], "updates": st["counters"]["updates"],
+                            "policy_frames": st["best"]["frames"], "frames": st["counters"]["frames"],
+                            "updates": st["counters"]["updates"],
                             "elapsed_s": st["saved_at_elapsed_s"]})
 
     def policy_of(state):
@@ -208,8 +209,8 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
 
         def _save(self, m: float) -> None:
             checkpoints.append({"minutes": m, "actor": self.best["actor"], "coarse_best": self.best["coverage"],
-                                "frames": int(model.num_timesteps), "updates": int(model._n_updates),
-                                "elapsed_s": self.elapsed})
+                                "policy_frames": self.best["frames"], "frames": int(model.num_timesteps),
+                                "updates": int(model._n_updates), "elapsed_s": self.elapsed})
 
         def _on_rollout_start(self) -> None:  # after the previous batch's gradient steps
             frames = int(model.num_timesteps)
@@ -292,6 +293,16 @@ def time_to(result: dict, level: float) -> float | None:
     return None
 
 
+def frames_to(result: dict, level: float) -> int | None:
+    """Frames collected when the policy reported at the first checkpoint reaching ``level`` % was
+    snapshotted (its periodic evaluation), or None. With one config for every method (same frames
+    per gradient step) this compares learning per update, apart from updates per second."""
+    for c in result["checkpoints"]:
+        if c["coverage"] >= level - 1e-9:
+            return c.get("policy_frames")
+    return None
+
+
 def summarize(results: list[dict], minutes: list[float]) -> list[dict]:
     """One row per method and seed, then a median row per method."""
     rows = []
@@ -302,7 +313,7 @@ def summarize(results: list[dict], minutes: list[float]) -> list[dict]:
         for r in mine:
             cov = {c["minutes"]: c["coverage"] for c in r["checkpoints"]}
             rows.append({"method": method, "seed": str(r["seed"]), **{m: cov.get(m) for m in minutes},
-                         "t95": time_to(r, 95.0), "t99": time_to(r, 99.0),
+                         "t95": time_to(r, 95.0), "t99": time_to(r, 99.0), "f99": frames_to(r, 99.0),
                          "updates_per_s": r["updates_per_s"], "frames_per_s": r["frames_per_s"]})
         if len(mine) > 1:
             seeds = rows[-len(mine):]
@@ -310,7 +321,7 @@ def summarize(results: list[dict], minutes: list[float]) -> list[dict]:
             for k in [*minutes, "updates_per_s", "frames_per_s"]:
                 vals = [s[k] for s in seeds if s[k] is not None]
                 med[k] = statistics.median(vals) if vals else None
-            for k in ("t95", "t99"):  # a seed that never got there counts as infinitely late
+            for k in ("t95", "t99", "f99"):  # a seed that never got there counts as infinitely late
                 vals = [math.inf if s[k] is None else s[k] for s in seeds]
                 m = statistics.median(vals)
                 med[k] = None if math.isinf(m) else m
@@ -325,10 +336,14 @@ def markdown_table(rows: list[dict], minutes: list[float], last: float) -> str:
     def tt(v):
         return f"> {last:g}" if v is None else f"{v:g}"
 
-    head = ["method", "seed", *[f"{m:g} min" for m in minutes], "t95 (min)", "t99 (min)", "updates/s", "env steps/s"]
+    def kf(v):
+        return "—" if v is None else f"{v / 1000:.0f}"
+
+    head = ["method", "seed", *[f"{m:g} min" for m in minutes], "t95 (min)", "t99 (min)", "k-frames to 99 %",
+            "updates/s", "env steps/s"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [r["method"], r["seed"], *[cov(r[m]) for m in minutes], tt(r["t95"]), tt(r["t99"]),
+        cells = [r["method"], r["seed"], *[cov(r[m]) for m in minutes], tt(r["t95"]), tt(r["t99"]), kf(r.get("f99")),
                  "—" if r["updates_per_s"] is None else f"{r['updates_per_s']:.0f}",
                  "—" if r["frames_per_s"] is None else f"{r['frames_per_s']:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
@@ -406,13 +421,13 @@ def peers(args) -> list[dict]:
 def write_outputs(out: Path, results, minutes, every, loads, uptime0, uptime1, wall, command) -> None:
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["method", "seed", "minutes", "coverage", "coarse_best", "frames", "updates", "elapsed_s",
-                    "updates_per_s", "frames_per_s", "grid"])
+        w.writerow(["method", "seed", "minutes", "coverage", "coarse_best", "policy_frames", "frames", "updates",
+                    "elapsed_s", "updates_per_s", "frames_per_s", "grid"])
         for r in sorted(results, key=lambda r: (r["method"], r["seed"])):
             for c in r["checkpoints"]:
                 w.writerow([r["method"], r["seed"], c["minutes"], f"{c['coverage']:.3f}", f"{c['coarse_best']:.3f}",
-                            c["frames"], c["updates"], f"{c['elapsed_s']:.1f}", f"{r['updates_per_s']:.1f}",
-                            f"{r['frames_per_s']:.1f}", r["grid"]])
+                            c.get("policy_frames", ""), c["frames"], c["updates"], f"{c['elapsed_s']:.1f}",
+                            f"{r['updates_per_s']:.1f}", f"{r['frames_per_s']:.1f}", r["grid"]])
     rows = summarize(results, minutes)
     grids = sorted({r["grid"] for r in results})
     text = [

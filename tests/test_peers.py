@@ -94,7 +94,8 @@ def test_the_table_reports_time_to_coverage_and_medians():
     from pathrl.bench import markdown_table, summarize
 
     def result(seed, covs):
-        cps = [{"minutes": m, "coverage": c} for m, c in zip((0.5, 1.0, 1.5, 3.0), covs)]
+        cps = [{"minutes": m, "coverage": c, "policy_frames": f}
+               for m, c, f in zip((0.5, 1.0, 1.5, 3.0), covs, (20480, 40960, 53248, 98304))]
         return {"method": "sb3-td3", "seed": seed, "checkpoints": cps, "updates_per_s": 200.0, "frames_per_s": 3200.0}
 
     results = [result(0, [50, 96, 99.5, 100]), result(1, [97, 99, 100, 100]), result(2, [10, 20, 30, 40])]
@@ -102,9 +103,11 @@ def test_the_table_reports_time_to_coverage_and_medians():
     assert [r["seed"] for r in rows] == ["0", "1", "2", "median"]
     assert (rows[0]["t95"], rows[0]["t99"]) == (1.0, 1.5)
     assert (rows[1]["t95"], rows[1]["t99"]) == (0.5, 1.0)
-    assert rows[2]["t99"] is None  # never reached
+    assert rows[2]["t99"] is None and rows[2]["f99"] is None  # never reached
+    assert (rows[0]["f99"], rows[1]["f99"]) == (53248, 40960)  # the 99 % policy's frames, not the checkpoint's
     med = rows[3]
-    assert med[1.0] == 96 and med[3.0] == 100 and med["t99"] == 1.5 and med["t95"] == 1.0
+    assert med[1.0] == 96 and med[3.0] == 100 and med["t99"] == 1.5 and med["t95"] == 1.0 and med["f99"] == 53248
     table = markdown_table(rows, [1.0, 3.0], 3.0)
-    assert "| sb3-td3 | 2 | 20.0 | 40.0 | > 3 | > 3 | 200 | 3200 |" in table
+    assert "| sb3-td3 | 2 | 20.0 | 40.0 | > 3 | > 3 | — | 200 | 3200 |" in table
+    assert "| sb3-td3 | 0 | 96.0 | 100.0 | 1 | 1.5 | 53 | 200 | 3200 |" in table
     assert math.isclose(med["updates_per_s"], 200.0)
