@@ -19,7 +19,8 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.objectives import SoftUpdate
 
-__all__ = ["ObservationScaler", "PolicyNet", "QNet", "make_actor", "make_critic", "make_loss", "FastSoftUpdate"]
+__all__ = ["ObservationScaler", "PolicyNet", "QNet", "make_actor", "make_critic", "make_loss", "FastSoftUpdate",
+           "network_scales"]
 
 
 class DirectTensorDictModule(TensorDictModule):
@@ -123,20 +124,22 @@ class QNet(nn.Module):
         return self.mlp(torch.cat((self.scaler(obs), action * self.inv_turn), -1))
 
 
-def _scales(env) -> tuple[float, int, float]:
+def network_scales(env) -> tuple[float, int, float]:
+    """``(L, T, max_turn)`` that pathrl's networks scale by: half the start square's width, the
+    episode limit, the action bound (rad). Other libraries' networks (pathrl.sb3_wrapper) use them too."""
     (x0, x1), (y0, y1) = env.scenario.start_region
     return max(x1 - x0, y1 - y0) / 2.0, env.max_steps, env.max_turn
 
 
 def make_actor(env, hidden: Sequence[int] = (128, 128)) -> TensorDictModule:
     """The actor as a TensorDictModule reading ``observation`` and writing ``action``."""
-    length, steps, turn = _scales(env)
+    length, steps, turn = network_scales(env)
     return DirectTensorDictModule(PolicyNet(length, steps, turn, hidden), in_keys=["observation"], out_keys=["action"])
 
 
 def make_critic(env, hidden: Sequence[int] = (128, 128)) -> TensorDictModule:
     """The critic reading ``observation``, ``action`` and writing ``state_action_value``."""
-    length, steps, turn = _scales(env)
+    length, steps, turn = network_scales(env)
     return DirectTensorDictModule(
         QNet(length, steps, turn, hidden), in_keys=["observation", "action"], out_keys=["state_action_value"]
     )

@@ -15,7 +15,9 @@ the coarse grid (``evaluation.periodic_grid``) every ``evaluation.every_frames``
 frames keeps the best policy so far (ties go to the newer one). At each wall-clock
 checkpoint (``--minutes``, and every ``--every`` minutes for the time-to-coverage
 columns) the best policy so far is saved; training time excludes the periodic
-evaluations. The last noise stage runs until the last checkpoint. After training,
+evaluations. The last noise stage has no frame budget: a run ends at the last checkpoint,
+or earlier when a periodic evaluation reaches that stage's ``until_coverage`` (the best
+policy then stands for the later checkpoints). After training,
 each saved policy is evaluated on the feasible-set grid (``--grid``, default
 ``evaluation.grid``), outside the clock.
 
@@ -47,7 +49,7 @@ import torch
 __all__ = ["METHODS", "bench_cfg", "checkpoint_minutes", "run_method", "summarize", "markdown_table"]
 
 METHODS = ("pathrl-ddpg", "pathrl-td3", "sb3-ddpg", "sb3-td3")
-LONG_STAGE = 10**9  # frames of the last noise stage: it runs until the last checkpoint
+LONG_STAGE = 10**9  # frames of the last noise stage: no budget (the last checkpoint or until_coverage ends it)
 
 
 # ----------------------------------------------------------------------------- config

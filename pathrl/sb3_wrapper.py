@@ -40,7 +40,7 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv
 
-from pathrl.agents import ObservationScaler, _scales
+from pathrl.agents import ObservationScaler, network_scales
 from pathrl.env import PathPlanningEnv
 from pathrl.rewards import Outcome
 
@@ -133,7 +133,7 @@ class ScaledObservation(BaseFeaturesExtractor):
 
 def sb3_policy_kwargs(env: PathPlanningEnv, hidden: Sequence[int]) -> dict:
     """``policy_kwargs`` for SB3's DDPG/TD3: pathrl's MLP sizes on pathrl's scaled observation."""
-    length_scale, max_steps, _ = _scales(env)  # the scales of pathrl's own networks
+    length_scale, max_steps, _ = network_scales(env)  # the scales of pathrl's own networks
     return {
         "net_arch": list(hidden),
         "features_extractor_class": ScaledObservation,
