@@ -21,15 +21,16 @@ from pathlib import Path
 
 from scipy.stats import mannwhitneyu
 
+from pathrl.bench import frames_to, time_to
+
 
 def runs(dirs: list[Path], method: str) -> list[dict]:
     out = {}
     for d in dirs:
         for f in sorted(d.glob(f"{method}_s*/result.json")):
             r = json.loads(f.read_text())
-            hit = next((c for c in r["checkpoints"] if c["coverage"] >= 99.0 - 1e-9), None)
-            out[r["seed"]] = {"t99": hit["minutes"] if hit else math.inf,
-                              "f99": hit.get("policy_frames", math.inf) if hit else math.inf,
+            t99, f99 = time_to(r, 99.0), frames_to(r, 99.0)
+            out[r["seed"]] = {"t99": math.inf if t99 is None else t99, "f99": math.inf if f99 is None else f99,
                               "ups": r["updates_per_s"]}
     return [out[s] for s in sorted(out)]
 

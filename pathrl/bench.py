@@ -46,7 +46,8 @@ from pathlib import Path
 
 import torch
 
-__all__ = ["METHODS", "bench_cfg", "checkpoint_minutes", "run_method", "summarize", "markdown_table"]
+__all__ = ["METHODS", "bench_cfg", "checkpoint_minutes", "run_method", "time_to", "frames_to", "summarize",
+           "markdown_table"]
 
 METHODS = ("pathrl-ddpg", "pathrl-td3", "sb3-ddpg", "sb3-td3")
 LONG_STAGE = 10**9  # frames of the last noise stage: no budget (the last checkpoint or until_coverage ends it)
@@ -287,22 +288,23 @@ def run_method(method: str, seed: int, out: Path, minutes: list[float], grid: in
 
 
 # ----------------------------------------------------------------------------- the table
+def _first_reaching(result: dict, level: float) -> dict | None:
+    """The first checkpoint whose reported (best-so-far) policy reaches ``level`` % on the grid."""
+    return next((c for c in result["checkpoints"] if c["coverage"] >= level - 1e-9), None)
+
+
 def time_to(result: dict, level: float) -> float | None:
     """Minutes until the reported (best-so-far) policy first reaches ``level`` % on the grid, or None."""
-    for c in result["checkpoints"]:
-        if c["coverage"] >= level - 1e-9:
-            return c["minutes"]
-    return None
+    c = _first_reaching(result, level)
+    return None if c is None else c["minutes"]
 
 
 def frames_to(result: dict, level: float) -> int | None:
     """Frames collected when the policy reported at the first checkpoint reaching ``level`` % was
     snapshotted (its periodic evaluation), or None. With one config for every method (same frames
     per gradient step) this compares learning per update, apart from updates per second."""
-    for c in result["checkpoints"]:
-        if c["coverage"] >= level - 1e-9:
-            return c.get("policy_frames")
-    return None
+    c = _first_reaching(result, level)
+    return None if c is None else c.get("policy_frames")
 
 
 def summarize(results: list[dict], minutes: list[float]) -> list[dict]:
