@@ -9,7 +9,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pathrl.errors import ConfigError
 
-__all__ = ["CONF_DIR", "load_group", "to_dict"]
+__all__ = ["CONF_DIR", "compose", "load_group", "to_dict"]
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
@@ -28,3 +28,13 @@ def load_group(group: str, name: str) -> dict:
         options = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
         raise ConfigError(f"{group}={name} is not a known {group} (choose from {', '.join(options)})")
     return to_dict(OmegaConf.load(path))
+
+
+def compose(overrides=(), config_name: str = "config"):
+    """The root config composed from ``conf/`` as ``python -m pathrl.train OVERRIDES`` would, without
+    running anything (no run directory, no ``hydra`` node). For tests, tools and notebooks."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="pathrl"):
+        return hydra_compose(config_name=config_name, overrides=list(overrides))

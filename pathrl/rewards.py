@@ -34,26 +34,12 @@ from typing import Any, Mapping, Sequence
 import torch
 
 from pathrl.errors import ConfigError
+from pathrl.outcomes import Outcome  # noqa: F401  (re-exported: pathrl.rewards.Outcome)
 
 __all__ = ["APFReward", "REWARD_NAMES", "TERM_NAMES", "Outcome", "normalized_gaussian"]
 
 REWARD_NAMES = ("apf_delta", "apf_static", "apf_multi")
 TERM_NAMES = ("attractive", "repulsive", "energy", "step", "terminal")
-
-
-class Outcome:
-    """Integer outcome codes carried by the env (``0`` while an episode runs)."""
-
-    RUNNING = 0
-    SUCCESS = 1
-    COLLISION = 2
-    OUT_OF_BOUNDS = 3
-    TIMEOUT = 4
-    NAMES = ("running", "success", "collision", "out_of_bounds", "timeout")
-
-    @classmethod
-    def name(cls, code: int) -> str:
-        return cls.NAMES[int(code)]
 
 
 def normalized_gaussian(points: torch.Tensor, mu: torch.Tensor, s_inv: torch.Tensor) -> torch.Tensor:
