@@ -21,7 +21,7 @@ from tensordict import TensorDict
 from pathrl.env import PathPlanningEnv
 from pathrl.rewards import Outcome
 
-__all__ = ["grid_starts", "fly", "FeasibleSet", "evaluate_feasible_set", "random_policy"]
+__all__ = ["grid_starts", "fly", "FeasibleSet", "evaluate_feasible_set", "evaluate_policy", "random_policy"]
 
 
 def grid_starts(scenario, n: int) -> tuple[torch.Tensor, dict]:
@@ -196,6 +196,20 @@ OUTCOME_COLORS = {
     "out_of_bounds": "#9467bd",
     "timeout": "#ff7f0e",
 }
+
+
+def evaluate_policy(policy_net: torch.nn.Module, env_factory: Callable[[int], PathPlanningEnv], grid: int,
+                    keep_rollout: bool = False) -> FeasibleSet:
+    """:func:`evaluate_feasible_set` of a training actor: in eval mode, without gradients, deterministic
+    (TorchRL's ``ExplorationType.DETERMINISTIC``), keeping the paths; back in train mode afterwards."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    policy_net.eval()
+    try:
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            return evaluate_feasible_set(policy_net, env_factory, grid=grid, keep_paths=True, keep_rollout=keep_rollout)
+    finally:
+        policy_net.train()
 
 
 def draw_world(ax, scenario, start_region: bool = True) -> None:

@@ -1,0 +1,235 @@
+"""One owner of a run directory: every file of a run is read and written through :class:`RunDir`.
+
+A run directory (``logs/runs/<date>_<scenario>_<reward>_s<seed>/``, Hydra's output dir) holds:
+
+==================================  =====================================================
+``.hydra/config.yaml``              the resolved config (written by Hydra)
+``feasible_set.json`` / ``.png``    the final feasible set of the best policy (SPEC section 7)
+``policy.pt2``                      the best deterministic actor, ``torch.export``-ed (SPEC section 9)
+``checkpoints/last.pt``             the training state: ``resume=<run dir>`` continues from it
+``checkpoints/best_at_<m>min.pt``   the best policy as of ``m`` minutes (``evaluation.checkpoint_minutes``)
+``metrics/scalars/<ns>/<name>.csv`` metrics (TorchRL's ``CSVLogger``; docs/metrics.md)
+``episodes.mcap``                   the episode log (docs/mcap.md)
+``eval/<tag>/``                     re-evaluations by ``pathrl.evaluate`` (never over the run's own files)
+==================================  =====================================================
+
+Every write is atomic (a temporary file renamed over the target), so a kill never leaves a
+half-written file.
+
+Examples:
+    >>> import tempfile
+    >>> run = RunDir(tempfile.mkdtemp())
+    >>> run.feasible_set_path.name, run.checkpoint_path.relative_to(run.path).as_posix()
+    ('feasible_set.json', 'checkpoints/last.pt')
+    >>> run.is_finished
+    False
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pathrl.errors import ConfigError
+
+__all__ = ["RunDir", "atomic_write", "load_policy", "register_resolvers", "CHECKPOINT_FORMAT"]
+
+CHECKPOINT_FORMAT = "pathrl-checkpoint-1"
+
+
+def atomic_write(path: Path, data: bytes | str) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same directory, then rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data.encode() if isinstance(data, str) else data)
+        f.flush()
+        os.fsync(f.fileno())
+    tmp.replace(path)
+    return path
+
+
+class RunDir:
+    """The files of one run directory (see the module docstring for the layout)."""
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"
+
+    def __fspath__(self) -> str:
+        return str(self.path)
+
+    # --- paths
+    @property
+    def config_path(self) -> Path:
+        return self.path / ".hydra" / "config.yaml"
+
+    @property
+    def feasible_set_path(self) -> Path:
+        return self.path / "feasible_set.json"
+
+    @property
+    def figure_path(self) -> Path:
+        return self.path / "feasible_set.png"
+
+    @property
+    def policy_path(self) -> Path:
+        return self.path / "policy.pt2"
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.path / "checkpoints"
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.checkpoint_dir / "last.pt"
+
+    def best_at_path(self, minutes: float) -> Path:
+        return self.checkpoint_dir / f"best_at_{minutes:g}min.pt"
+
+    @property
+    def mcap_path(self) -> Path:
+        return self.path / "episodes.mcap"
+
+    @property
+    def metrics_dir(self) -> Path:
+        return self.path / "metrics" / "scalars"
+
+    def eval_dir(self, overrides=()) -> Path:
+        """``eval/<tag>``: where ``pathrl.evaluate`` writes a re-evaluation with these overrides."""
+        tag = re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(overrides)) or "default"
+        return self.path / "eval" / tag
+
+    @property
+    def is_finished(self) -> bool:
+        """Training ended and its outputs are written (``feasible_set.json`` and ``policy.pt2``)."""
+        return self.feasible_set_path.is_file() and self.policy_path.is_file()
+
+    # --- reading
+    def _require_dir(self, key: str = "run") -> None:
+        if not self.path.is_dir():
+            raise ConfigError(f"{key}={self.path}: no such run directory")
+
+    def load_config(self, key: str = "run") -> DictConfig:
+        """The run's resolved config (``.hydra/config.yaml``)."""
+        self._require_dir(key)
+        if not self.config_path.is_file():
+            raise ConfigError(f"{key}={self.path}: no .hydra/config.yaml (not a pathrl run directory)")
+        try:
+            cfg = OmegaConf.load(self.config_path)
+        except Exception as err:  # yaml errors of a damaged file
+            raise ConfigError(f"{self.config_path}: cannot read the config ({type(err).__name__})") from None
+        if not isinstance(cfg, DictConfig):
+            raise ConfigError(f"{self.config_path}: not a pathrl config")
+        return cfg
+
+    def require_finished(self, key: str = "run") -> None:
+        self._require_dir(key)
+        if not (self.config_path.is_file() and self.policy_path.is_file()):
+            raise ConfigError(f"{key}={self.path}: not a finished pathrl run (needs .hydra/config.yaml and policy.pt2)")
+
+    def load_policy(self) -> torch.nn.Module:
+        """``policy.pt2`` as a module: raw observation ``[N, 4]`` -> heading change ``[N, 1]`` rad."""
+        return load_policy(self.policy_path)
+
+    def load_feasible_set(self, keys=("starts", "outcomes", "grid", "coverage")) -> dict:
+        """``feasible_set.json`` as a mapping, checked for ``keys``."""
+        from pathrl.feasible_set import FeasibleSet
+
+        fs = FeasibleSet.load(self.feasible_set_path)
+        if not isinstance(fs, dict):
+            raise ConfigError(f"{self.feasible_set_path}: not a feasible_set.json")
+        for key in keys:
+            if key not in fs:
+                raise ConfigError(f"{self.feasible_set_path}: no {key!r} (not a feasible_set.json)")
+        return fs
+
+    def load_checkpoint(self, path: Path | None = None, key: str = "resume") -> dict:
+        """``checkpoints/last.pt`` (or ``path``), checked to be a pathrl checkpoint."""
+        self._require_dir(key)
+        path = self.checkpoint_path if path is None else Path(path)
+        if not path.is_file():
+            raise ConfigError(f"{key}={self.path}: not a pathrl run directory (no {path.relative_to(self.path)})")
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=False)
+        except Exception as err:  # a corrupt or foreign file
+            raise ConfigError(f"{path}: cannot read the checkpoint ({type(err).__name__}: {err})") from None
+        if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+            raise ConfigError(f"{path}: not a pathrl checkpoint")
+        return state
+
+    def new_mcap_path(self, resumed: bool) -> Path:
+        """``episodes.mcap``; a resumed run that already has one starts ``episodes.resume<k>.mcap``."""
+        path, k = self.mcap_path, 1
+        while resumed and path.exists():
+            path = self.path / f"episodes.resume{k}.mcap"
+            k += 1
+        return path
+
+    def load_best_at(self, minutes: float) -> dict:
+        return torch.load(self.best_at_path(minutes), map_location="cpu", weights_only=False)
+
+    # --- writing
+    def _torch_save(self, obj: Any, path: Path) -> Path:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        torch.save(obj, tmp)
+        tmp.replace(path)  # atomic: a kill during the save keeps the previous file
+        return path
+
+    def save_checkpoint(self, state: dict) -> Path:
+        return self._torch_save({"format": CHECKPOINT_FORMAT, **state}, self.checkpoint_path)
+
+    def save_best_at(self, minutes: float, state: dict) -> Path:
+        return self._torch_save(state, self.best_at_path(minutes))
+
+    def save_feasible_set(self, fs, out: Path | None = None) -> Path:
+        """``fs`` (a :class:`~pathrl.feasible_set.FeasibleSet`) as ``feasible_set.json`` in the run or ``out``."""
+        return atomic_write((out or self.path) / "feasible_set.json", json.dumps(fs.to_json()))
+
+    def plot_feasible_set(self, fs, scenario, title: str, examples: int, out: Path | None = None) -> Path:
+        from pathrl.feasible_set import plot_feasible_set
+
+        return plot_feasible_set(fs, scenario, (out or self.path) / "feasible_set.png", title=title, examples=examples)
+
+    def export_policy(self, policy_net: torch.nn.Module) -> Path:
+        """``policy.pt2``: the deterministic actor via ``torch.export`` (SPEC section 9).
+
+        Loadable with ``torch.export.load(path).module()`` without pathrl; maps a float32
+        ``[N, 4]`` raw observation to a ``[N, 1]`` heading change in rad within the bound.
+        """
+        net = copy.deepcopy(policy_net).eval()
+        example = torch.zeros(2, 4)
+        batch = torch.export.Dim("batch", min=1)
+        program = torch.export.export(net, (example,), dynamic_shapes={"obs": {0: batch}})
+        tmp = self.policy_path.with_name(".policy.tmp.pt2")
+        torch.export.save(program, str(tmp))
+        tmp.replace(self.policy_path)
+        return self.policy_path
+
+
+def register_resolvers() -> None:
+    """``${pathrl_run_dir:${resume},<new dir>}`` (``hydra.run.dir``): a ``resume=<run dir>`` continues in that
+    directory, else a new one."""
+    if not OmegaConf.has_resolver("pathrl_run_dir"):
+        OmegaConf.register_resolver(
+            "pathrl_run_dir", lambda resume, default: resume if resume and Path(resume).is_dir() else default
+        )
+
+
+def load_policy(path: str | os.PathLike) -> torch.nn.Module:
+    """An exported ``policy.pt2`` as a module (any path)."""
+    try:
+        return torch.export.load(str(path)).module()
+    except Exception as err:
+        raise ConfigError(f"{path}: cannot load the exported policy ({type(err).__name__})") from None

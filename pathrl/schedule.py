@@ -1,0 +1,219 @@
+"""The training loop's rules and state: the paper's stages, the best-policy keeper, one ``TrainState``.
+
+The paper trains in two stages (SPEC section 6): exploration with a larger noise sigma until
+a threshold or a budget, then retraining with a smaller one, from the same networks and
+buffer. :class:`Schedule` holds those rules (a stage ends when its frame budget is spent or
+at a periodic evaluation whose coverage reaches its ``until_coverage``; an evaluation every
+``evaluation.every_frames``), :class:`BestKeeper` keeps the best evaluated policy by
+``evaluation.keep_best``, and :class:`TrainState` is everything the loop changes. Both
+``pathrl.train`` and the Stable-Baselines3 benchmark (``pathrl.peers``) drive these objects,
+so the two follow the same rules.
+
+Examples:
+    >>> s = Schedule([Stage("explore", 2048, 5.0, 98.0), Stage("retrain", 1024, 2.0)], every_frames=1024)
+    >>> state = TrainState()
+    >>> state.frames = 1024
+    >>> s.evaluation_due(state), s.stage(state).name
+    (True, 'explore')
+    >>> s.after_evaluation(state, coverage=99.0)   # 99 % >= until_coverage: the retrain stage starts
+    'stage explore ends at frame 1024: periodic coverage 99.0% >= until_coverage 98.0'
+    >>> s.stage(state).name, state.stage_start, state.next_eval, state.done
+    ('retrain', 1024, 2048, False)
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable
+
+import torch
+from omegaconf import OmegaConf
+
+from pathrl.errors import ConfigError
+
+if TYPE_CHECKING:
+    from pathrl.feasible_set import FeasibleSet
+
+__all__ = ["Stage", "Schedule", "BestKeeper", "EpisodeStats", "TrainState", "KEEP_BEST"]
+
+KEEP_BEST = ("coverage", "coverage_then_steps", "start")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One noise stage: ``frames`` to collect at ``sigma_deg``; ends early at ``until_coverage`` (%)."""
+
+    name: str
+    frames: int
+    sigma_deg: float
+    until_coverage: float | None = None
+
+
+@dataclass
+class EpisodeStats:
+    """Training episodes finished since the last evaluation (success rate, mean return), and the
+    running return of each agent's current episode."""
+
+    running_return: torch.Tensor
+    episodes: int = 0
+    success: int = 0
+    return_sum: float = 0.0
+
+    def add_batch(self, reward: torch.Tensor, done: torch.Tensor, outcome: torch.Tensor, success_code: int) -> int:
+        """Add a collector batch (``[N, T]`` each); returns the number of episodes that ended in it."""
+        ended_total = 0
+        for k in range(reward.shape[1]):  # loops over the batch's few time steps, not over agents
+            self.running_return += reward[:, k]
+            ended = done[:, k]
+            if ended.any():
+                n = int(ended.sum())
+                ended_total += n
+                self.episodes += n
+                self.success += int((outcome[:, k][ended] == success_code).sum())
+                self.return_sum += float(self.running_return[ended].sum())
+                self.running_return[ended] = 0.0
+        return ended_total
+
+    def metrics(self) -> dict[str, float]:
+        """``train/success_rate`` (%) and ``train/episode_return`` over the window, then a new window."""
+        if not self.episodes:
+            return {}
+        out = {
+            "train/success_rate": 100.0 * self.success / self.episodes,
+            "train/episode_return": self.return_sum / self.episodes,
+        }
+        self.episodes, self.success, self.return_sum = 0, 0, 0.0
+        return out
+
+
+@dataclass
+class TrainState:
+    """Everything the training loop changes; a checkpoint saves it and a resume restores it."""
+
+    frames: int = 0  # frames collected
+    updates: int = 0  # gradient steps
+    episodes: int = 0  # training episodes finished
+    elapsed_s: float = 0.0  # training time (periodic evaluations included), seconds
+    stage: int = 0  # index into the schedule's stages
+    stage_start: int = 0  # frames at the start of the current stage
+    next_eval: int = 0  # frames at which the next periodic evaluation is due (0: set by the schedule)
+    done: bool = False  # the last stage has ended
+    best: dict[str, Any] = field(default_factory=dict)  # the keeper's best: coverage, score, frames, actor
+    loss: dict[str, float] = field(default_factory=lambda: {"loss/actor": math.nan, "loss/value": math.nan})
+
+    def counters(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in ("frames", "updates", "episodes", "elapsed_s", "stage", "stage_start")}
+
+
+class Schedule:
+    """The stages and the evaluation cadence (``training.stages``, ``evaluation.every_frames``)."""
+
+    def __init__(self, stages: list[Stage], every_frames: int) -> None:
+        if not stages:
+            raise ConfigError("training.stages must list at least one stage {name, frames, sigma_deg}")
+        self.stages = list(stages)
+        self.every_frames = int(every_frames)
+
+    @classmethod
+    def from_config(cls, cfg) -> "Schedule":
+        raw = OmegaConf.to_container(cfg.training.stages, resolve=True) if OmegaConf.is_config(
+            cfg.training.stages) else list(cfg.training.stages)
+        stages = [Stage(str(s["name"]), int(s["frames"]), float(s["sigma_deg"]),
+                        None if s.get("until_coverage") is None else float(s["until_coverage"])) for s in raw]
+        return cls(stages, int(cfg.evaluation.every_frames))
+
+    def stage(self, state: TrainState) -> Stage:
+        return self.stages[state.stage]
+
+    def start(self, state: TrainState) -> None:
+        """Set ``next_eval`` and, on resume, hand over a stage that had spent its budget."""
+        while (state.stage + 1 < len(self.stages)
+               and state.frames - state.stage_start >= self.stages[state.stage].frames):
+            state.stage += 1
+            state.stage_start = state.frames
+        state.next_eval = self._next_eval(state.frames)
+
+    def remaining_frames(self, state: TrainState) -> int:
+        """Frames still to collect: the rest of this stage's budget and the later stages' budgets."""
+        budget = state.stage_start + sum(s.frames for s in self.stages[state.stage:])
+        return max(0, budget - state.frames)
+
+    def _next_eval(self, frames: int) -> int:
+        return (frames // self.every_frames + 1) * self.every_frames
+
+    def stage_spent(self, state: TrainState) -> bool:
+        return state.frames - state.stage_start >= self.stage(state).frames
+
+    def evaluation_due(self, state: TrainState) -> bool:
+        """A periodic evaluation after this batch: its cadence, or the end of the stage's budget."""
+        return state.frames >= state.next_eval or self.stage_spent(state)
+
+    def after_evaluation(self, state: TrainState, coverage: float) -> str | None:
+        """Advance after a periodic evaluation of ``coverage`` %: the next evaluation, and the hand-over
+        to the next stage (or ``state.done`` after the last). Returns the hand-over's message, or None."""
+        state.next_eval = self._next_eval(state.frames)
+        st = self.stage(state)
+        if self.stage_spent(state):
+            reason = f"its budget of {st.frames} frames is spent"
+        elif st.until_coverage is not None and coverage >= st.until_coverage:
+            reason = f"periodic coverage {coverage:.1f}% >= until_coverage {st.until_coverage}"
+        else:
+            return None
+        message = f"stage {st.name} ends at frame {state.frames}: {reason}"
+        if state.stage + 1 >= len(self.stages):
+            state.done = True
+        else:
+            state.stage += 1
+            state.stage_start = state.frames
+        return message
+
+
+class BestKeeper:
+    """Keeps the best evaluated policy by ``evaluation.keep_best``; a higher score wins, ties go to the
+    newer policy.
+
+    ``coverage`` (the default): the coarse grid's coverage. ``coverage_then_steps``: coverage
+    minus the mean steps of the successful starts over ``env.max_steps`` (worth less than 1 % of
+    coverage: it decides between policies of about the same coverage, for the shorter paths).
+    ``start`` (the specialised agent): the path from the grid point nearest ``scenario.start``
+    first (success, then fewer steps: the shorter path, e.g. through the passage rather than
+    around a zone), then coverage.
+    """
+
+    def __init__(self, mode: str, max_steps: int, start=None) -> None:
+        if mode not in KEEP_BEST or (mode == "start" and start is None):
+            raise ConfigError("evaluation.keep_best must be 'coverage', 'coverage_then_steps' or 'start' "
+                              f"(with scenario.start set), got {mode!r}")
+        self.mode = mode
+        self.max_steps = int(max_steps)
+        self.start = None if start is None else torch.tensor(start, dtype=torch.float32)
+
+    @classmethod
+    def from_config(cls, cfg, scenario) -> "BestKeeper":
+        return cls(cfg.evaluation.keep_best, int(cfg.env.max_steps), scenario.start)
+
+    def score(self, fs: FeasibleSet) -> float:
+        if self.mode == "coverage":
+            return fs.coverage
+        if self.mode == "coverage_then_steps":
+            ok = fs.feasible
+            mean_steps = float(fs.steps[ok].float().mean()) if bool(ok.any()) else float(self.max_steps)
+            return fs.coverage - mean_steps / self.max_steps
+        i = int(torch.linalg.vector_norm(fs.starts - self.start, dim=-1).argmin())
+        if not bool(fs.feasible[i]):
+            return fs.coverage  # <= 100: below every policy that succeeds from the start
+        return 1000.0 * (self.max_steps - int(fs.steps[i]) + 1) + fs.coverage
+
+    @staticmethod
+    def initial(actor_state: dict) -> dict[str, Any]:
+        """The best before any evaluation: the initial actor, beaten by every evaluation."""
+        return {"coverage": -1.0, "score": -math.inf, "frames": 0, "actor": copy.deepcopy(actor_state)}
+
+    def offer(self, best: dict[str, Any], fs: FeasibleSet, frames: int, actor_state: Callable[[], dict]) -> dict:
+        """The new best after an evaluation ``fs`` at ``frames`` (``actor_state()`` is copied only if it wins)."""
+        score = self.score(fs)
+        if score >= best["score"]:
+            return {"coverage": fs.coverage, "score": score, "frames": frames, "actor": copy.deepcopy(actor_state())}
+        return best
