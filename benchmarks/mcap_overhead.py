@@ -1,4 +1,4 @@
-"""How much the MCAP episode log costs, and how fast ``pathrl.inspect`` reads a big one (issue 5).
+"""How much the MCAP episode log costs, and how fast ``pathrl.inspect`` reads a big one (``docs/mcap.md``).
 
 Usage::
 
@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 
 from pathrl.env import make_env  # noqa: E402
 from pathrl.geometry import wrap_angle  # noqa: E402
-from pathrl.mcap_log import DEFAULT_TRAIN_EVERY, EpisodeLogger, read_log  # noqa: E402
+from pathrl.mcap import DEFAULT_TRAIN_EVERY, EpisodeLogger, read_log  # noqa: E402
 
 
 class Seek(torch.nn.Module):
@@ -93,7 +93,8 @@ def train_stage(tmp: Path, batches: int, rounds: int, ks, updates: int) -> None:
     episodes = {v: [0, 0] for v in variants}
     for r in range(rounds):
         for v in variants:
-            log = None if v is None else EpisodeLogger.from_env(tmp / f"train_k{v}_{updates}_{r}.mcap", env, train_every=v)
+            log = None if v is None else EpisodeLogger.from_env(
+                tmp / f"train_k{v}_{updates}_{r}.mcap", env, train_every=v)
             t0 = time.perf_counter()
             for _ in range(batches):
                 batch = next(it)
@@ -181,9 +182,9 @@ def inspect_stage(path: Path, tmp: Path) -> None:
         g.write(f.read(path.stat().st_size // 2))
     cases = [
         ("summary table", (path,)),
-        ("summary --json", (path, "--json")),
-        (f"--episode {mid}", (path, "--episode", mid)),
-        ("--plot (last 20)", (path, "--plot", tmp / "plot.png")),
+        ("summary json=true", (path, "json=true")),
+        (f"episode={mid}", (path, f"episode={mid}")),
+        ("plot= (last 20)", (path, f"plot={tmp / 'plot.png'}")),
         ("summary of a copy cut at 50%", (cut,)),
     ]
     print(f"python -m pathrl.inspect on it (wall clock, Python start-up included):")

@@ -165,30 +165,20 @@ class PathPlanningEnv(EnvBase):
     def sample_starts(self, n: int) -> torch.Tensor:
         """``n`` random starts outside every zone, from the private generator.
 
-        Rejection sampling in batches: each round draws about 1.5x the starts still
-        missing (one round is usually enough) and keeps the valid ones in draw order.
+        :meth:`Scenario.sample_free_starts` (rejection sampling: each round draws about 1.5x
+        the starts still missing, one round is usually enough) over the env's start box, with
+        ``env.start_mix`` of the draws redrawn over ``scenario.start_region``.
         """
-        sc = self.scenario
-        lo, span = self._start_boxes[0]
-        kept, missing = [], n
-        for _ in range(1000):  # loops over rounds of draws, not over agents
-            if missing <= 0:
-                break
-            draw = torch.rand(missing + missing // 2 + 8, 2, generator=self._rng).mul_(span).add_(lo)
-            if sc.start is not None and self.start_mix > 0:  # env.start_mix: some starts over start_region
-                wide = torch.rand(draw.shape[0], generator=self._rng) < self.start_mix
-                rlo, rspan = self._start_boxes[1]
-                draw[wide] = torch.rand(int(wide.sum()), 2, generator=self._rng).mul_(rspan).add_(rlo)
-            ok = ~sc.inside_zone(draw)
-            if self._starts_check_world:
-                ok &= sc.inside_world(draw)
-            draw = draw[ok][:missing]
-            kept.append(draw)
-            missing -= draw.shape[0]
-        else:
-            raise ConfigError(f"{self._starts_from} has (almost) no free area outside the zones and inside scenario.world")
-        out = torch.empty(0, 2) if not kept else kept[0] if len(kept) == 1 else torch.cat(kept)
-        return out.to(self.device)
+        wide = self.scenario.start is not None and self.start_mix > 0
+        return self.scenario.sample_free_starts(
+            n,
+            self._rng,
+            box=self._start_boxes[0],
+            wide_box=self._start_boxes[1] if wide else None,
+            wide_fraction=self.start_mix if wide else 0.0,
+            check_world=self._starts_check_world,
+            where=self._starts_from,
+        ).to(self.device)
 
     def initial_headings(self, starts: torch.Tensor) -> torch.Tensor:
         """The heading each start begins with, ``[N]`` rad in ``(-pi, pi]`` (smart or default)."""

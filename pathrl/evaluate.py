@@ -7,13 +7,13 @@
 The run's own config (``.hydra/config.yaml``) is the base; ``group=name`` replaces a
 whole config group (``scenario=triple`` loads ``conf/scenario/triple.yaml``) and
 ``a.b=value`` sets one key. The policy is the run's ``policy.pt2`` (the exported
-best policy), so nothing is retrained. Writes ``feasible_set.json`` and
-``feasible_set.png`` to ``out`` (default ``<run>/eval/<overrides>``).
+best policy), so nothing is retrained. Writes ``feasible_set.json``,
+``feasible_set.png`` and ``overrides.yaml`` to ``out`` (default ``<run>/eval/<overrides>``),
+never over the run's own files.
 """
 
 from __future__ import annotations
 
-import re
 import sys
 from pathlib import Path
 
@@ -21,8 +21,10 @@ import torch
 import yaml
 from omegaconf import OmegaConf
 
+from pathrl.cli import Arg, parse, wants_help
 from pathrl.config import CONF_DIR, load_group
 from pathrl.errors import ConfigError, one_line_errors
+from pathrl.run_dir import RunDir, atomic_write
 
 __all__ = ["load_run", "load_policy", "evaluate_run", "main"]
 
@@ -30,22 +32,17 @@ GROUPS = ("scenario", "reward", "env", "agent", "training", "evaluation", "loggi
 
 
 def load_run(run: str | Path):
-    """The resolved config of a run directory (``.hydra/config.yaml``)."""
-    run = Path(run)
-    if not run.is_dir():
-        raise ConfigError(f"run={run}: no such run directory")
-    path = run / ".hydra" / "config.yaml"
-    if not path.is_file() or not (run / "policy.pt2").is_file():
-        raise ConfigError(f"run={run}: not a finished pathrl run (needs .hydra/config.yaml and policy.pt2)")
-    return OmegaConf.load(path)
+    """The resolved config of a finished run directory (``.hydra/config.yaml``, ``policy.pt2``)."""
+    rd = RunDir(run)
+    rd.require_finished()
+    return rd.load_config()
 
 
 def load_policy(path: str | Path) -> torch.nn.Module:
     """``policy.pt2`` as a module: raw observation ``[N, 4]`` -> heading change ``[N, 1]`` rad."""
-    try:
-        return torch.export.load(str(path)).module()
-    except Exception as err:
-        raise ConfigError(f"{path}: cannot load the exported policy ({type(err).__name__})") from None
+    from pathrl.run_dir import load_policy as _load
+
+    return _load(path)
 
 
 def apply_overrides(cfg, overrides: list[str]):
@@ -70,52 +67,39 @@ def apply_overrides(cfg, overrides: list[str]):
 
 
 def evaluate_run(run: str | Path, overrides: list[str] = (), out: str | Path | None = None):
-    """Evaluate ``run``'s policy on the feasible-set grid; returns the :class:`FeasibleSet`."""
-    from pathrl.feasible_set import evaluate_feasible_set, plot_feasible_set
-    from pathrl.train import make_env_from_cfg, make_reward, make_scenario
+    """Evaluate ``run``'s policy on the feasible-set grid; returns ``(FeasibleSet, out dir)``."""
+    from pathrl.build import eval_env_factory, make_env, make_reward, make_scenario
+    from pathrl.feasible_set import evaluate_feasible_set
 
-    run = Path(run)
-    cfg = apply_overrides(load_run(run), list(overrides))
+    rd = RunDir(run)
+    cfg = apply_overrides(load_run(rd.path), list(overrides))
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
-    make_env_from_cfg(cfg, scenario, reward, num_envs=1)  # validates env keys before any work
-    policy = load_policy(run / "policy.pt2")
-    torch.set_num_threads(int(cfg.get("threads", 1)))
-    if out is None:
-        tag = re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(overrides)) or "default"
-        out = run / "eval" / tag
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    make_env(cfg, scenario, reward, num_envs=1)  # validates env keys before any work
+    policy = rd.load_policy()
+    torch.set_num_threads(int(cfg.threads))
+    out = rd.eval_dir(overrides) if out is None else Path(out)
     with torch.no_grad():
-        fs = evaluate_feasible_set(
-            policy, lambda n: make_env_from_cfg(cfg, scenario, reward, num_envs=n, seed=int(cfg.seed) + 1),
-            grid=int(cfg.evaluation.grid),
-        )
-    fs.save(out / "feasible_set.json")
-    plot_feasible_set(fs, scenario, out / "feasible_set.png", examples=int(cfg.evaluation.examples),
-                      title=f"{run.name} on {scenario.name}: coverage {fs.coverage:.1f}%")
-    (out / "overrides.yaml").write_text(yaml.safe_dump({"run": str(run), "overrides": list(overrides)}))
+        fs = evaluate_feasible_set(policy, eval_env_factory(cfg, scenario, reward), grid=int(cfg.evaluation.grid))
+    out.mkdir(parents=True, exist_ok=True)
+    rd.save_feasible_set(fs, out)
+    rd.plot_feasible_set(fs, scenario, out=out, examples=int(cfg.evaluation.examples),
+                         title=f"{rd.path.name} on {scenario.name}: coverage {fs.coverage:.1f}%")
+    atomic_write(out / "overrides.yaml", yaml.safe_dump({"run": str(rd.path), "overrides": list(overrides)}))
     return fs, out
+
+
+ARGS = (Arg("run", str, help="the run directory"), Arg("out", str, None, help="output directory"))
 
 
 @one_line_errors
 def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("-h", "--help"):
+    if not argv or wants_help(argv):
         print(__doc__)
         return
-    run = out = None
-    rest = []
-    for a in argv:
-        if a.startswith("run="):
-            run = a[4:]
-        elif a.startswith("out="):
-            out = a[4:]
-        else:
-            rest.append(a)
-    if run is None:
-        raise ConfigError("run=<run dir> is required")
-    fs, out = evaluate_run(run, rest, out)
+    args, rest = parse(argv, ARGS, tool="pathrl.evaluate", overrides=True)
+    fs, out = evaluate_run(args["run"], rest, args["out"])
     print(f"coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f} -> {out}")
 
 

@@ -190,12 +190,9 @@ def evaluate_feasible_set(
     )
 
 
-OUTCOME_COLORS = {
-    "success": "#2ca02c",
-    "collision": "#d62728",
-    "out_of_bounds": "#9467bd",
-    "timeout": "#ff7f0e",
-}
+from pathrl.outcomes import OUTCOMES as _OUTCOMES, PALETTE as _PALETTE  # noqa: E402  (move to the imports above)
+
+OUTCOME_COLORS = {k: _PALETTE[k] for k in _OUTCOMES}  # the project's one palette (pathrl.outcomes)
 
 
 def evaluate_policy(policy_net: torch.nn.Module, env_factory: Callable[[int], PathPlanningEnv], grid: int,

@@ -1,16 +1,19 @@
 """The paper's figures, redrawn from saved outputs (configs, ``feasible_set.json``, ``policy.pt2``).
 
     python -m pathrl.figures heatmap                               # Fig. p1, from the shipped config
-    python -m pathrl.figures feasible --static RUN --delta RUN     # Figs. feasibleArea1 / feasibleArea2
-    python -m pathrl.figures paths --run RUN [--run RUN ...]       # Figs. path_no_heading / paths_smart_heading
-    python -m pathrl.figures triple --run RUN                      # Fig. training4 (three zones)
-    python -m pathrl.figures all --static RUN --delta RUN [--triple RUN]
+    python -m pathrl.figures feasible static=RUN delta=RUN         # Figs. feasibleArea1 / feasibleArea2
+    python -m pathrl.figures paths run=RUN[,RUN...]                # Figs. path_no_heading / paths_smart_heading
+    python -m pathrl.figures triple run=RUN                        # Fig. training4 (three zones)
+    python -m pathrl.figures all static=RUN delta=RUN [triple=RUN]
+
+Arguments are ``key=value`` (:mod:`pathrl.cli`; ``python -m pathrl.figures <figure> help`` lists a
+figure's); the ``--run RUN`` spellings of earlier versions still work, with a deprecation note.
 
 Nothing is retrained:
 
 * ``heatmap``: eq. e:reward2 with ``w3 = 0``, ``w1 Ñ(P, Pf, S1) - w2 sum_i Ñ(P, P_i, S2)``, over
   the start square, from a config only (the shipped ``scenario/single`` and
-  ``reward/apf_static``, or ``--run``'s scenario and weights). In the paper's units
+  ``reward/apf_static``, or ``run``'s scenario and weights). In the paper's units
   (the reward's ``scale`` is not applied).
 * ``feasible``: the outcome maps of two runs side by side, read from their
   ``feasible_set.json`` and ``.hydra/config.yaml`` only (the paper's baseline,
@@ -23,12 +26,11 @@ Nothing is retrained:
   shortest path from that start and re-flown example paths in green with their smart
   initial headings in pink (Fig. training4).
 
-PNGs go to ``docs/figures/`` (``--out`` to change), named after the paper's figure labels.
+PNGs go to ``docs/figures/`` (``out=`` to change), named after the paper's figure labels.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 from pathlib import Path
 from typing import Sequence
@@ -37,6 +39,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
+from pathrl import cli
 from pathrl.config import CONF_DIR, load_group, to_dict
 from pathrl.errors import ConfigError, one_line_errors
 
@@ -81,7 +84,7 @@ def load_feasible_set(run: str | Path) -> dict:
 
 
 def _scenario(cfg):
-    from pathrl.train import make_scenario
+    from pathrl.build import make_scenario
 
     return make_scenario(cfg)
 
@@ -253,16 +256,16 @@ def _pick_examples(fs: dict, k: int, seed: int) -> list[int]:
 @torch.no_grad()
 def refly(run: str | Path, starts: np.ndarray):
     """Re-fly ``starts [K, 2]`` with the run's ``policy.pt2`` in its env: ``(outcome names, paths, headings0)``."""
+    from pathrl.build import make_eval_env, make_reward
     from pathrl.evaluate import load_policy, load_run
     from pathrl.feasible_set import fly
     from pathrl.rewards import Outcome
-    from pathrl.train import make_env_from_cfg, make_reward
 
     cfg = load_run(run)
     scenario = _scenario(cfg)
     reward = make_reward(cfg, scenario)
     policy = load_policy(Path(run) / "policy.pt2")
-    env = make_env_from_cfg(cfg, scenario, reward, num_envs=len(starts), seed=int(cfg.seed) + 1)
+    env = make_eval_env(cfg, scenario, reward, num_envs=len(starts))
     outcomes, steps, headings0, paths, _ = fly(policy, env, torch.as_tensor(starts, dtype=torch.float32))
     per = [paths[: int(steps[i]) + 1, i].numpy() for i in range(len(starts))]
     return [Outcome.name(c) for c in outcomes.tolist()], per, headings0.numpy()

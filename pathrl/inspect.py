@@ -1,59 +1,99 @@
-"""Inspect a run's MCAP episode log from the command line (issue 5).
+"""Inspect a run's MCAP episode log from the command line (``docs/mcap.md``, "Inspect it from the command line").
 
-Usage::
+Usage (``key=value``, the convention of every pathrl tool, :mod:`pathrl.cli`)::
 
-    python -m pathrl.inspect logs/<run>                    # summary table by stage and outcome
-    python -m pathrl.inspect logs/<run> --episode 12       # the step table of episode 12
-    python -m pathrl.inspect logs/<run> --plot paths.png --episodes 0-9,42
-    python -m pathrl.inspect logs/<run>/episodes.mcap --stage eval --json
+    python -m pathrl.inspect logs/<run>                      # summary table by stage and outcome
+    python -m pathrl.inspect logs/<run> episode=12           # the step table of episode 12
+    python -m pathrl.inspect logs/<run> plot=paths.png episodes=0-9,42
+    python -m pathrl.inspect run=logs/<run>/episodes.mcap stage=eval json=true
+
+The run directory (its ``episodes.mcap``) or ``.mcap`` file is the bare first word or
+``run=<path>``. The argparse spellings of earlier versions (``--episode 12``, ``--plot
+paths.png``, ``--json``) still work, with a one-line deprecation notice on stderr.
 
 The summary reads only the ``/episode`` messages (the step chunks are skipped),
 so it takes seconds on a log of hundreds of megabytes. A cut file (a run killed
 before the log was finished) is read up to its last complete chunk, with a
-one-line notice on stderr; a missing, empty or non-MCAP file is a one-line error.
+one-line notice on stderr; a missing, empty or non-MCAP file, an unknown argument
+or a bad value is a one-line ``error: ...`` (exit status 2).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Sequence
 
+from pathrl.cli import Arg, boolean, parse, usage, wants_help
 from pathrl.errors import ConfigError, one_line_errors
-from pathrl.mcap_log import OUTCOME_NAMES, STAGES, TERM_NAMES, LogData, read_log
+from pathrl.mcap import OUTCOME_NAMES, STAGES, TERM_NAMES, LogData, read_log
+from pathrl.outcomes import OUTCOMES, PALETTE
 
 __all__ = ["main", "parse_ids", "summarize"]
 
-OUTCOMES = OUTCOME_NAMES[1:]  # success, collision, out_of_bounds, timeout
+TOOL = "pathrl.inspect"
 
 
-def parse_ids(text: str) -> list[int] | None:
-    """``"0-3,7"`` -> ``[0, 1, 2, 3, 7]``; ``"all"`` -> ``None`` (every episode)."""
+def _ids(text: str) -> list[int] | None:
+    """ids like 0-9,12 or 'all'"""
     if text.strip().lower() == "all":
         return None
     out: list[int] = []
-    try:
-        for part in text.split(","):
-            part = part.strip()
-            if not part:
-                continue
-            if "-" in part[1:]:
-                a, b = part.split("-", 1)
-                a, b = int(a), int(b)
-                if b < a:
-                    raise ValueError
-                out.extend(range(a, b + 1))
-            else:
-                out.append(int(part))
-    except ValueError:
-        raise ConfigError(f"--episodes must be ids like 0-9,12 or 'all', got {text!r}") from None
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            a, b = (int(v) for v in part.split("-", 1)) if "-" in part[1:] else (int(part), int(part))
+        except ValueError:
+            raise ValueError("") from None
+        if b < a:
+            raise ValueError(f"{part} is a reversed range")
+        out.extend(range(a, b + 1))
     if not out or min(out) < 0:
-        raise ConfigError(f"--episodes must be ids like 0-9,12 or 'all', got {text!r}")
+        raise ValueError("")
     return out
+
+
+def parse_ids(text: str) -> list[int] | None:
+    """``"0-3,7"`` -> ``[0, 1, 2, 3, 7]``; ``"all"`` -> ``None`` (every episode).
+
+    Raises:
+        ConfigError: not ids: nothing, a negative id, a reversed range such as ``5-2``.
+    """
+    try:
+        return _ids(text)
+    except ValueError as err:
+        detail = f" ({err})" if str(err) else ""
+        raise ConfigError(f"episodes must be {_ids.__doc__}, got {text!r}{detail}") from None
+
+
+def _episodes(text: str) -> list[int] | str:
+    """ids like 0-9,12 or 'all'"""  # the docstring is what pathrl.cli's error message calls the value
+    ids = _ids(text)
+    return "all" if ids is None else ids
+
+
+def _stage(text: str) -> str:
+    """one of train, eval, grid"""
+    if text not in STAGES:
+        raise ValueError("")
+    return text
+
+
+ARGS = (
+    Arg("run", str, help="a run directory (its episodes.mcap) or an .mcap file; also the bare first word"),
+    Arg("episode", int, None, help="print the step table of this episode"),
+    Arg("plot", str, None, help="OUT.png: draw the chosen episodes' paths over the zones and goal"),
+    Arg("episodes", _episodes, None,
+        help=f"episodes to plot: {_episodes.__doc__}; None: the last 20 (of stage if given)"),
+    Arg("stage", _stage, None, help="only this stage's episodes (table and default plot): " + ", ".join(STAGES)),
+    Arg("json", boolean, False, help="print machine-readable JSON instead of tables"),
+)
 
 
 def _stats(episodes: list[dict]) -> dict:
@@ -154,8 +194,7 @@ def plot_paths(data: LogData, ids: Sequence[int], out: Path) -> None:
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Circle, Rectangle
 
-    colors = {"success": "#21a045", "collision": "#d92626", "out_of_bounds": "#f28c0d", "timeout": "#7373bf",
-              "running": "#999999"}
+    colors = PALETTE  # the project's one outcome palette (pathrl.outcomes)
     sc = data.scenario or {}
     fig, ax = plt.subplots(figsize=(7, 7))
     for cx, cy, r in sc.get("zones", []):
@@ -197,52 +236,47 @@ def plot_paths(data: LogData, ids: Sequence[int], out: Path) -> None:
     plt.close(fig)
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m pathrl.inspect", description=__doc__.split("\n\n")[0])
-    p.add_argument("path", help="a run directory (its episodes.mcap) or an .mcap file")
-    p.add_argument("--episode", type=int, metavar="N", help="print the step table of episode N")
-    p.add_argument("--plot", metavar="OUT.png", help="draw the chosen episodes' paths over the zones and goal")
-    p.add_argument("--episodes", metavar="IDS", default=None,
-                   help="episodes to plot: ids like 0-9,12, or 'all' (default: the last 20, of --stage if given)")
-    p.add_argument("--stage", choices=STAGES, help="only this stage's episodes (table and default plot)")
-    p.add_argument("--json", action="store_true", help="print machine-readable JSON instead of tables")
-    return p
-
-
 @one_line_errors
 def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if wants_help(argv):
+        print(usage(f"python -m {TOOL}", ARGS, __doc__))
+        return 0
+    values, _ = parse(argv, ARGS, TOOL, positional="run")
+    args = SimpleNamespace(**values)
     if args.plot is not None:
         out = Path(args.plot)
         if not out.parent.is_dir():
-            raise ConfigError(f"--plot {args.plot}: the directory {out.parent} does not exist")
+            raise ConfigError(f"plot={args.plot}: the directory {out.parent} does not exist")
     try:
         return _run(args)
     except BrokenPipeError:  # `... | head`: stop quietly
         sys.stdout = open(os.devnull, "w")
         return 0
     except OSError as err:
-        raise ConfigError(f"{args.path}: {err.strerror or err}") from None
+        raise ConfigError(f"{args.run}: {err.strerror or err}") from None
 
 
 def _run(args) -> int:
     # 1. summaries only (fast), 2. the steps/paths of the episodes asked for
-    data = read_log(args.path, steps=False)
+    data = read_log(args.run, steps=False)
     if data.notice:
         print(f"notice: {data.notice}", file=sys.stderr)
     result: dict = {}
     plot_ids: list[int] = []
     if args.plot is not None:
         pool = [e["episode"] for e in data.episodes if args.stage is None or e["stage"] == args.stage]
-        chosen = None if args.episodes is None else parse_ids(args.episodes)
-        if chosen is None:
-            plot_ids = pool if args.episodes is not None else pool[-20:]
+        if args.episodes is None:
+            plot_ids = pool[-20:]
+        elif args.episodes == "all":
+            plot_ids = pool
         else:
-            for eid in chosen:
+            for eid in args.episodes:
                 data.episode(eid)  # a clear error for an id that is not in the log
-            plot_ids = chosen
+            plot_ids = list(args.episodes)
         if not plot_ids:
-            raise ConfigError(f"no episodes to plot in {data.path}" + (f" for stage {args.stage}" if args.stage else ""))
+            where = f" for stage {args.stage}" if args.stage else ""
+            raise ConfigError(f"no episodes to plot in {data.path}{where}")
     wanted = set(plot_ids)
     if args.episode is not None:
         data.episode(args.episode)

@@ -161,6 +161,65 @@ class Scenario:
             i = int(bad_world.nonzero()[0])
             raise ConfigError(f"{key} {[round(v, 3) for v in starts[i].tolist()]} lies outside scenario.world {self.world}")
 
+    def sample_free_starts(
+        self,
+        n: int,
+        generator: torch.Generator,
+        box: tuple[torch.Tensor, torch.Tensor] | None = None,
+        wide_box: tuple[torch.Tensor, torch.Tensor] | None = None,
+        wide_fraction: float = 0.0,
+        round_size: int | None = None,
+        check_world: bool = True,
+        where: str = "scenario.start_region",
+    ) -> torch.Tensor:
+        """``n`` random starts outside every zone (SPEC sections 2 and 7), by rejection; ``[n, 2]`` float32 on CPU.
+
+        Each round draws candidates ``low + size * U[0, 1)^2`` from ``generator`` and keeps the
+        valid ones in draw order, until ``n`` are kept. The draws, and so the starts, depend on
+        the arguments only; the env (:meth:`PathPlanningEnv.sample_starts`) and
+        :func:`pathrl.compare.random_starts` call this with their own settings.
+
+        Args:
+            n: starts wanted.
+            generator: the random numbers (advanced by the draws).
+            box: ``(low [2], size [2])`` float32 tensors of the box drawn from; default
+                ``start_region`` (its size computed in double precision, then rounded).
+            wide_box, wide_fraction: with both set (``wide_fraction > 0``), each round also draws
+                one uniform per candidate and redraws those below ``wide_fraction`` over ``wide_box``
+                (``env.start_mix``).
+            round_size: candidates per round; default about 1.5x the starts still missing (``+ 8``).
+            check_world: also reject candidates outside ``world`` (only needed where a box reaches
+                outside it).
+            where: what the box is, for the error message.
+
+        Raises:
+            ConfigError: 1000 rounds did not give ``n`` starts (almost no free area).
+        """
+        if box is None:
+            (x0, x1), (y0, y1) = self.start_region
+            box = (torch.tensor([x0, y0]), torch.tensor([x1 - x0, y1 - y0]))
+        lo, span = box
+        wide = wide_box is not None and wide_fraction > 0
+        kept, missing = [], n
+        for _ in range(1000):  # loops over rounds of draws, not over starts
+            if missing <= 0:
+                break
+            size = missing + missing // 2 + 8 if round_size is None else round_size
+            draw = torch.rand(size, 2, generator=generator).mul_(span).add_(lo)
+            if wide:
+                redraw = torch.rand(draw.shape[0], generator=generator) < wide_fraction
+                rlo, rspan = wide_box
+                draw[redraw] = torch.rand(int(redraw.sum()), 2, generator=generator).mul_(rspan).add_(rlo)
+            ok = ~self.inside_zone(draw)
+            if check_world:
+                ok &= self.inside_world(draw)
+            draw = draw[ok][:missing]
+            kept.append(draw)
+            missing -= draw.shape[0]
+        else:
+            raise ConfigError(f"{where} has (almost) no free area outside the zones and inside scenario.world")
+        return torch.empty(0, 2) if not kept else kept[0] if len(kept) == 1 else torch.cat(kept)
+
     def free_start_area(self, samples: int = 0) -> float:
         """Area of the start square minus the zone area inside it (SPEC section 7), square units.
 

@@ -36,7 +36,7 @@ from pathrl.errors import ConfigError
 if TYPE_CHECKING:
     from pathrl.feasible_set import FeasibleSet
 
-__all__ = ["Stage", "Schedule", "BestKeeper", "EpisodeStats", "TrainState", "KEEP_BEST"]
+__all__ = ["Stage", "Schedule", "BestKeeper", "CheckpointMinutes", "EpisodeStats", "TrainState", "KEEP_BEST"]
 
 KEEP_BEST = ("coverage", "coverage_then_steps", "start")
 
@@ -217,3 +217,34 @@ class BestKeeper:
         if score >= best["score"]:
             return {"coverage": fs.coverage, "score": score, "frames": frames, "actor": copy.deepcopy(actor_state())}
         return best
+
+
+class CheckpointMinutes:
+    """``evaluation.checkpoint_minutes`` (e.g. ``[1, 3, 6, 10]``, for ``pathrl.bench``): the best policy as
+    of ``m`` minutes of training is handed to ``save(m, elapsed_s)``; the run ends after the last.
+
+    At each periodic evaluation, :meth:`save_due` saves the minutes that have passed (with the best of
+    the evaluations before this one); :meth:`save_rest` saves those the run ended before.
+    """
+
+    def __init__(self, minutes, elapsed_s: float, save: Callable[[float, float], None]) -> None:
+        self.all = sorted(float(m) for m in (minutes or []))
+        self.pending = [m for m in self.all if 60.0 * m > elapsed_s]
+        self.save = save
+
+    @property
+    def last(self) -> float:
+        return self.all[-1]
+
+    @property
+    def all_saved(self) -> bool:
+        return bool(self.all) and not self.pending
+
+    def save_due(self, elapsed_s: float) -> None:
+        while self.pending and elapsed_s >= 60.0 * self.pending[0]:
+            self.save(self.pending.pop(0), elapsed_s)
+
+    def save_rest(self, elapsed_s: float) -> None:
+        for m in self.pending:
+            self.save(m, elapsed_s)
+        self.pending = []

@@ -40,7 +40,7 @@ from pathrl.build import (
 from pathrl.errors import ConfigError
 from pathrl.outcomes import Outcome
 from pathrl.run_dir import RunDir, register_resolvers
-from pathrl.schedule import BestKeeper, EpisodeStats, Schedule, TrainState
+from pathrl.schedule import BestKeeper, CheckpointMinutes, EpisodeStats, Schedule, TrainState
 from pathrl.validation import validate_cfg
 
 __all__ = ["main", "train"]
@@ -86,7 +86,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     buffer = make_replay_buffer(cfg)
     log = make_metrics_logger(cfg, run.path)
     mcap = make_mcap_logger(cfg, run.new_mcap_path(resumed is not None), scenario, env)
-    minutes = Minutes(cfg, run, state)
+    minutes = CheckpointMinutes(cfg.evaluation.checkpoint_minutes, state.elapsed_s, lambda m, elapsed: run.save_best_at(
+        m, {"minutes": m, "saved_at_elapsed_s": elapsed, "counters": state.counters(), "best": state.best}))
     deadline = None if cfg.training.max_minutes is None else (
         t_start + 60.0 * float(cfg.training.max_minutes) - state.elapsed_s)
     stats = EpisodeStats(torch.zeros(env.batch_size[0]))
@@ -146,7 +147,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         collector.shutdown()
     state.elapsed_s += time.perf_counter() - t_loop
     run.save_checkpoint(checkpoint_state(cfg, state, agent, env))
-    minutes.save_rest()
+    minutes.save_rest(state.elapsed_s)
 
     # --- finish: the feasible set of the best evaluated policy, on the full grid
     agent.policy.load_state_dict(state.best["actor"])
@@ -222,37 +223,6 @@ def restore(saved: dict, state: TrainState, agent, env) -> None:
     state.best = saved["best"]
     torch.set_rng_state(saved["torch_rng"])
     env._rng.set_state(saved["env_rng"])
-
-
-class Minutes:
-    """``evaluation.checkpoint_minutes`` (e.g. ``[1, 3, 6, 10]``, for ``pathrl.bench``): the best policy as
-    of ``m`` minutes of training -> ``checkpoints/best_at_<m>min.pt``; the run ends after the last."""
-
-    def __init__(self, cfg, run: RunDir, state: TrainState) -> None:
-        self.all = sorted(float(m) for m in (cfg.evaluation.checkpoint_minutes or []))
-        self.pending = [m for m in self.all if 60.0 * m > state.elapsed_s]
-        self.run, self.state = run, state
-
-    @property
-    def last(self) -> float:
-        return self.all[-1]
-
-    @property
-    def all_saved(self) -> bool:
-        return bool(self.all) and not self.pending
-
-    def _save(self, minutes: float, elapsed: float) -> None:
-        self.run.save_best_at(minutes, {"minutes": minutes, "saved_at_elapsed_s": elapsed,
-                                        "counters": self.state.counters(), "best": self.state.best})
-
-    def save_due(self, elapsed: float) -> None:
-        while self.pending and elapsed >= 60.0 * self.pending[0]:
-            self._save(self.pending.pop(0), elapsed)
-
-    def save_rest(self) -> None:
-        """The run ended before these minutes: its final best stands for them."""
-        for m in self.pending:
-            self._save(m, self.state.elapsed_s)
 
 
 # ----------------------------------------------------------------------------- the Hydra task

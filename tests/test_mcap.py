@@ -1,4 +1,5 @@
-"""The MCAP episode log (issue 5): round trip, dynamics, crash safety, inspector, Foxglove schema."""
+"""The MCAP episode log (SPEC section 9, docs/mcap.md): round trip, dynamics, crash safety, readers, inspector,
+Foxglove schema, palette."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from tensordict.nn import TensorDictModule
 from pathrl.env import make_env
 from pathrl.errors import ConfigError
 from pathrl.geometry import wrap_angle
-from pathrl.mcap_log import OUTCOME_NAMES, TERM_NAMES, EpisodeLogger, read_log, scene_update_schema
+from pathrl.mcap import OUTCOME_NAMES, TERM_NAMES, EpisodeLogger, read_log, scene_update_schema
 from pathrl.rewards import TERM_NAMES as REWARD_TERM_NAMES
 from pathrl.rewards import Outcome
 
@@ -173,7 +174,8 @@ def test_logged_steps_equal_the_envs_trajectory_for_the_same_seed(run):
         nxt = td2["next", "observation"][ep["row"], : ep["steps"]].numpy()
         np.testing.assert_array_equal(logged(steps, "x"), nxt[:, 0])
         np.testing.assert_array_equal(logged(steps, "y"), nxt[:, 1])
-        np.testing.assert_array_equal(logged(steps, "reward"), td2["next", "reward"][ep["row"], : ep["steps"], 0].numpy())
+        rew = td2["next", "reward"][ep["row"], : ep["steps"], 0].numpy()
+        np.testing.assert_array_equal(logged(steps, "reward"), rew)
 
 
 def test_replaying_logged_actions_from_logged_starts_gives_the_logged_steps(run):
@@ -270,7 +272,8 @@ def test_grid_logs_summaries_and_paths_and_only_the_first_episode_of_each_row(tm
     for ep in data.episodes:
         a, e = ref[ep["row"]]
         assert ep["stage"] == "grid" and not ep["has_steps"] and ep["steps"] == e - a + 1
-        xy = np.concatenate([td["observation"][ep["row"], a : a + 1, :2], td["next", "observation"][ep["row"], a : e + 1, :2]])
+        xy = np.concatenate([td["observation"][ep["row"], a : a + 1, :2],
+                             td["next", "observation"][ep["row"], a : e + 1, :2]])
         np.testing.assert_allclose(data.path_xy(ep["episode"]), xy, atol=0.006)  # drawn at 0.01 units
         want = td["next", "reward"][ep["row"], a : e + 1].double().sum().item()
         assert ep["return"] == pytest.approx(want, rel=1e-9)
@@ -335,7 +338,7 @@ def test_a_run_killed_with_sigkill_keeps_every_finished_episode(tmp_path):
         import torch
         torch.set_num_threads(1)
         from pathrl.env import make_env
-        from pathrl.mcap_log import EpisodeLogger
+        from pathrl.mcap import EpisodeLogger
         env = make_env("single", "apf_delta", num_envs=8, seed=0, reward_terms=True, max_steps=60)
         log = EpisodeLogger.from_env({str(tmp_path)!r}, env, train_every=1)
         total = 0
@@ -361,6 +364,83 @@ def test_a_run_killed_with_sigkill_keeps_every_finished_episode(tmp_path):
     assert data.recovered and len(data.episodes) >= reported
     assert [ep["episode"] for ep in data.episodes] == list(range(len(data.episodes)))
     assert all(len(data.steps[ep["episode"]]) == ep["steps"] for ep in data.episodes)
+
+
+# ---------------------------------------------------------------- the fast reader against the mcap library
+def fast_messages(path, topics=("/step", "/episode", "/scene", "/world")):
+    from pathrl.mcap._fastscan import Scan
+
+    scan = Scan(path)
+    try:
+        return [(topic, ns, bytes(data)) for topic, ns, data in scan.messages(set(topics))], scan
+    finally:
+        scan.close()
+
+
+def test_fast_reader_yields_what_the_mcap_library_reads(run):
+    """pathrl's chunk scanner and ``mcap.reader.make_reader``: the same messages, in the same order."""
+    from mcap.reader import make_reader
+
+    from pathrl.mcap._fastscan import Scan
+
+    with open(run["file"], "rb") as f:
+        ref = [(ch.topic, m.log_time, m.data) for _, ch, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert {t for t, _, _ in ref} == {"/step", "/episode", "/scene", "/world"}
+    got, scan = fast_messages(run["file"])
+    assert scan.complete and scan.error is None
+    assert got == ref
+    for topic in ("/episode", "/scene"):  # chunks without the topic are skipped; the rest is the same
+        assert fast_messages(run["file"], [topic])[0] == [r for r in ref if r[0] == topic]
+    # one episode's steps, found by searching the chunks of its time window for their prefix
+    ep = run["data"].episodes[5]
+    scan = Scan(run["file"])
+    try:
+        found = [d for _, d in scan.find("/step", {b'{"episode":5,': 5}, [(ep["t_start"], ep["t_end"])])]
+    finally:
+        scan.close()
+    want = [d for t, _, d in ref if t == "/step" and json.loads(d)["episode"] == 5]
+    assert found == want and len(want) == ep["steps"]
+
+
+def test_fast_reader_on_a_cut_file_yields_what_the_mcap_streaming_reader_reads_before_the_cut(run, tmp_path):
+    from mcap.exceptions import McapError
+    from mcap.reader import NonSeekingReader
+
+    raw = run["file"].read_bytes()
+    sizes = []
+    for frac in (0.3, 0.5, 0.9):
+        cut = tmp_path / f"cut{frac}.mcap"
+        cut.write_bytes(raw[: int(len(raw) * frac)])
+        ref = []
+        with open(cut, "rb") as f, pytest.raises(McapError):
+            for _, ch, m in NonSeekingReader(f).iter_messages(log_time_order=False):
+                ref.append((ch.topic, m.log_time, m.data))
+        got, scan = fast_messages(cut)
+        assert not scan.complete and scan.error.startswith("the file ends inside a record")
+        assert got == ref
+        sizes.append(len(ref))
+    assert 0 < sizes[0] < sizes[1] < sizes[2]
+
+
+# ---------------------------------------------------------------- one palette
+def test_scenes_inspector_and_feasible_set_share_the_outcome_palette(run):
+    from mcap.reader import make_reader
+
+    import pathrl.inspect
+    from pathrl.feasible_set import OUTCOME_COLORS
+    from pathrl.outcomes import OUTCOMES, PALETTE, rgba
+
+    assert OUTCOME_COLORS == {k: PALETTE[k] for k in OUTCOMES}
+    assert pathrl.inspect.PALETTE is PALETTE
+    by_outcome = {}
+    with open(run["file"], "rb") as f:
+        for _, ch, m in make_reader(f).iter_messages(topics=["/scene"]):
+            for ent in json.loads(m.data)["entities"]:
+                outcome = {kv["key"]: kv["value"] for kv in ent["metadata"]}["outcome"]
+                want = dict(zip("rgba", rgba(outcome)))
+                assert ent["lines"][0]["color"] == ent["spheres"][0]["color"] == want
+                by_outcome[outcome] = want
+    assert set(by_outcome) == set(OUTCOMES)
 
 
 # ---------------------------------------------------------------- inspector
@@ -389,7 +469,7 @@ def test_inspector_table_on_a_known_log(run, capsys):
     from pathrl.inspect import main
 
     want = expected_table(run["td"])
-    assert main([str(run["dir"]), "--json"]) == 0
+    assert main([str(run["dir"]), "json=true"]) == 0
     got = json.loads(capsys.readouterr().out)
     assert got["recovered"] is False and got["scenario"] == "single" and got["train_every"] == 1
     for stage, w in want.items():
@@ -400,7 +480,7 @@ def test_inspector_table_on_a_known_log(run, capsys):
         assert g["mean_steps"] == pytest.approx(w["mean_steps"])
     assert got["all"]["episodes"] == want["eval"]["episodes"] + want["train"]["episodes"]
 
-    assert main([str(run["file"])]) == 0
+    assert main([f"run={run['file']}"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[1].split()[:6] == ["stage", "episodes", "success", "collision", "out_of_bounds", "timeout"]
     rows = {ln.split()[0]: ln.split() for ln in lines[2:]}
@@ -417,16 +497,16 @@ def test_inspector_episode_table_plot_and_json(run, tmp_path, capsys):
 
     data = run["data"]
     ep = data.episodes[3]
-    assert main([str(run["dir"]), "--episode", "3"]) == 0
+    assert main([str(run["dir"]), "episode=3"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith(f"episode 3 ({ep['stage']} #{ep['index']}, row {ep['row']})")
     assert lines[1] == 'info: {"frames": 0}'  # eval episodes were logged with info
     assert len(lines) == ep["steps"] + 3 and lines[-1].split()[-1] == ep["outcome"]
-    assert main([str(run["dir"]), "--episode", "3", "--json"]) == 0
+    assert main([str(run["dir"]), "episode=3", "json=true"]) == 0
     got = json.loads(capsys.readouterr().out)
     assert got["episode"] == ep and got["steps"] == data.steps[3]
     out = tmp_path / "paths.png"
-    assert main([str(run["dir"]), "--plot", str(out), "--episodes", "0-5,9"]) == 0
+    assert main([str(run["dir"]), f"plot={out}", "episodes=0-5,9"]) == 0
     assert f"wrote {out} (7 episodes)" in capsys.readouterr().out
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ConfigError, match="episode 9999 is not in"):
@@ -465,8 +545,61 @@ def test_bad_files_give_one_line_errors_and_cut_files_a_notice(run, tmp_path):
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 0 and len(lines) == 1 and lines[0].startswith("notice: recovered "), r.stderr
     assert "Traceback" not in r.stderr and "episodes" in r.stdout.splitlines()[0]
-    r = run_cli(run["dir"], "--episode", "100000")
-    assert r.returncode == 2 and r.stderr.startswith("error: episode 100000 is not in") and len(r.stderr.splitlines()) == 1
+    r = run_cli(run["dir"], "episode=100000")
+    assert r.returncode == 2 and r.stderr.startswith("error: episode 100000 is not in")
+    assert len(r.stderr.splitlines()) == 1
+
+
+def test_inspector_keeps_the_old_argparse_spelling_with_a_notice(run, tmp_path, capsys):
+    from pathrl.inspect import main
+
+    assert main([str(run["dir"]), "episode=3", "json=true"]) == 0
+    new = capsys.readouterr()
+    out = tmp_path / "old.png"
+    assert main([str(run["dir"]), "--episode", "3", "--json", "--plot", str(out), "--episodes", "0-2"]) == 0
+    old = capsys.readouterr()
+    assert old.err.startswith("note: pathrl.inspect: the --option spelling is deprecated; write key=value")
+    assert len(old.err.splitlines()) == 1
+    got = json.loads(old.out)
+    assert got.pop("plot") == {"file": str(out), "episodes": [0, 1, 2]} and got == json.loads(new.out)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and new.err == ""
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["{dir}", "episodes=5-2"], "episodes must be ids like 0-9,12 or 'all', got '5-2' (5-2 is a reversed range)"),
+    (["{dir}", "--episodes", "5-2"], "got '5-2' (5-2 is a reversed range)"),
+    (["{dir}", "episodes=-1"], "episodes must be ids like"),
+    (["{dir}", "stage=test"], "stage must be one of train, eval, grid, got 'test'"),
+    (["{dir}", "episode=three"], "episode must be an integer, got 'three'"),
+    (["{dir}", "json=maybe"], "json must be true or false"),
+    (["{dir}", "colour=red"], "colour is not an argument"),
+    (["{dir}", "--colour", "red"], "--colour is not an argument"),
+    (["{dir}", "{dir}"], "is not key=value"),
+    (["{dir}", "run={dir}"], "run is given twice"),
+    (["episode=3"], "run=... is required"),
+    (["{dir}", "plot={tmp}/no/such/dir/p.png"], "the directory {tmp}/no/such/dir does not exist"),
+    (["{dir}", "plot={tmp}/p.png", "episodes=9999"], "episode 9999 is not in"),
+])
+def test_inspector_argument_errors_are_one_line(run, tmp_path, capsys, monkeypatch, argv, words):
+    from pathrl.inspect import main
+
+    monkeypatch.delenv("PATHRL_TRACEBACK", raising=False)
+    fill = {"dir": run["dir"], "tmp": tmp_path}
+    with pytest.raises(SystemExit) as exc:
+        main([a.format(**fill) for a in argv])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("note: ")]
+    assert exc.value.code == 2 and len(err) == 1, err
+    assert err[0].startswith("error: ") and words.format(**fill) in err[0], err
+    assert not (tmp_path / "p.png").exists()
+
+
+def test_inspector_help(capsys):
+    from pathrl.inspect import main
+
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "arguments of python -m pathrl.inspect (key=value):" in out
+    assert all(f"  {name} " in out for name in ("run", "episode", "plot", "episodes", "stage", "json"))
 
 
 # ---------------------------------------------------------------- Foxglove
@@ -531,7 +664,7 @@ def test_bad_arguments_raise_config_errors(run, tmp_path):
 
 
 def test_step_messages_are_the_bytes_json_dumps_would_write():
-    from pathrl.mcap_log import _step_messages
+    from pathrl.mcap.writer import _step_messages
 
     rng = np.random.default_rng(0)
     n = 5

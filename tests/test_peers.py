@@ -13,7 +13,7 @@ pytest.importorskip("gymnasium")
 
 from pathrl.env import make_env  # noqa: E402
 from pathrl.rewards import Outcome  # noqa: E402
-from pathrl.sb3_wrapper import PathPlanningVecEnv, sb3_policy_kwargs  # noqa: E402
+from pathrl.peers.sb3_env import PathPlanningVecEnv, sb3_policy_kwargs  # noqa: E402
 
 N, T, MAX_STEPS = 8, 90, 30
 
@@ -80,7 +80,7 @@ def test_sb3_networks_see_pathrls_inputs_and_bound():
 
 
 def test_a_quick_sb3_run_is_evaluated_on_pathrls_grid(tmp_path):
-    from pathrl.bench import run_method
+    from pathrl.peers.benchmark import run_method
 
     res = run_method("sb3-ddpg", 0, tmp_path, [0.01, 0.02], grid=7, quick=True)
     assert [c["minutes"] for c in res["checkpoints"]] == [0.01, 0.02]
@@ -91,7 +91,7 @@ def test_a_quick_sb3_run_is_evaluated_on_pathrls_grid(tmp_path):
 
 
 def test_the_table_reports_time_to_coverage_and_medians():
-    from pathrl.bench import markdown_table, summarize
+    from pathrl.peers.benchmark import markdown_table, summarize
 
     def result(seed, covs):
         cps = [{"minutes": m, "coverage": c, "policy_frames": f}

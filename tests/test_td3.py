@@ -8,34 +8,22 @@ import warnings
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
+from conftest import smoke_cfg
 
-from pathrl.config import CONF_DIR
 from pathrl.errors import ConfigError
-from pathrl.train import train
-
-
-def td3_cfg(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
-        return compose(config_name="config", overrides=["debug=smoke", "logging.mcap=false", "agent=td3", *overrides])
 
 
 def td3_parts(policy_delay: int = 2):
-    from pathrl.agents import FastSoftUpdate, make_actor, make_critic, make_loss
-    from pathrl.train import (TRANSITION_KEYS, make_env_from_cfg, make_optimizers, make_replay_buffer, make_reward,
-                              make_scenario, make_td3_update)
+    from pathrl.build import TRANSITION_KEYS, make_agent, make_env, make_replay_buffer, make_reward, make_scenario
 
-    cfg = td3_cfg()
+    cfg = smoke_cfg("agent=td3", "agent.hidden=[16]", "agent.tau=0.1", f"agent.policy_delay={policy_delay}")
     scenario = make_scenario(cfg)
-    env = make_env_from_cfg(cfg, scenario, make_reward(cfg, scenario), seed=0)
+    env = make_env(cfg, scenario, make_reward(cfg, scenario), seed=0)
     torch.manual_seed(0)
-    loss = make_loss(cfg.agent, make_actor(env, [16]), make_critic(env, [16]), env.action_spec)
+    agent = make_agent(cfg.agent, env)
     buffer = make_replay_buffer(cfg)
     buffer.extend(env.rollout(20, break_when_any_done=False).reshape(-1).select(*TRANSITION_KEYS))
-    target_updater = FastSoftUpdate(loss, tau=0.1)
-    optim_actor, optim_critic = make_optimizers(cfg, loss)
-    update = make_td3_update(loss, buffer, optim_actor, optim_critic, target_updater, policy_delay)
-    return loss, update
+    return agent.loss, lambda: agent.update(buffer)
 
 
 def snapshot(params) -> dict:
@@ -44,14 +32,6 @@ def snapshot(params) -> dict:
 
 def changed(before: dict, params) -> bool:
     return any(not torch.equal(before[k], params.get(k)) for k in before)
-
-
-@pytest.fixture(scope="module")
-def td3_run(tmp_path_factory):
-    run = tmp_path_factory.mktemp("td3")
-    # a checkpoint early in the run, and one after its end (the final best stands for it)
-    area = train(td3_cfg("+evaluation.checkpoint_minutes=[0.001,100]"), run)
-    return run, area
 
 
 def test_td3_smoke_run_writes_every_artifact(td3_run):
@@ -123,9 +103,11 @@ def test_td3_update_delays_the_actor_and_the_targets():
         assert m["target_qvalue_network_params"] == actor_step, i
 
 
-@pytest.mark.parametrize("bad", [0, -1, 1.5, "2"])
+@pytest.mark.parametrize("bad", [0, -1, 1.5, "'2'"])
 def test_a_bad_policy_delay_is_a_config_error(bad):
-    from pathrl.train import make_td3_update
+    from pathrl.build import make_agent, make_env, make_reward, make_scenario
 
+    cfg = smoke_cfg("agent=td3", f"agent.policy_delay={bad}")
+    scenario = make_scenario(cfg)
     with pytest.raises(ConfigError, match="agent.policy_delay"):
-        make_td3_update(None, None, None, None, None, bad)
+        make_agent(cfg.agent, make_env(cfg, scenario, make_reward(cfg, scenario)))

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
+from conftest import full_cfg, smoke_cfg
 
 from pathrl.config import CONF_DIR
 from pathrl.train import train
@@ -17,21 +17,9 @@ from pathrl.train import train
 ROOT = CONF_DIR.parent
 
 
-def smoke_cfg(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
-        return compose(config_name="config", overrides=["debug=smoke", "logging.mcap=false", *overrides])
-
-
-@pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory):
-    run = tmp_path_factory.mktemp("smoke")
-    area = train(smoke_cfg(), run)
-    return run, area
-
-
 def test_smoke_run_writes_every_artifact(smoke_run):
     run, area = smoke_run
-    for name in ("feasible_set.json", "feasible_set.png", "policy.pt2", "checkpoints/last.pt"):
+    for name in ("feasible_set.json", "feasible_set.png", "policy.pt2", "checkpoints/last.pt", "episodes.mcap"):
         assert (run / name).exists(), name
     for metric in ("eval/coverage", "eval/best_coverage", "loss/value", "loss/actor", "train/success_rate",
                    "train/episode_return", "time/updates_per_s"):
@@ -71,9 +59,9 @@ def test_exported_policy_matches_the_actor_without_pathrl(smoke_run, tmp_path):
     assert exported.abs().max() <= torch.deg2rad(torch.tensor(15.0)) + 1e-6
 
 
-def test_smoke_agent_beats_a_random_policy(tmp_path):
+def test_smoke_agent_beats_a_random_policy(tmp_path):  # MCAP off here: the smoke run tests it
+    from pathrl.build import make_env, make_reward, make_scenario
     from pathrl.feasible_set import evaluate_feasible_set, random_policy
-    from pathrl.train import make_env_from_cfg, make_reward, make_scenario
 
     # the default networks and update ratio, for 32768 frames (about 2000 updates)
     cfg = smoke_cfg("env.num_envs=64", "env.max_steps=300", "agent.hidden=[128,128]", "agent.batch_size=256",
@@ -85,7 +73,7 @@ def test_smoke_agent_beats_a_random_policy(tmp_path):
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
     fs = evaluate_feasible_set(random_policy(torch.deg2rad(torch.tensor(15.0)).item(), seed=0),
-                               lambda n: make_env_from_cfg(cfg, scenario, reward, num_envs=n, seed=1), grid=15)
+                               lambda n: make_env(cfg, scenario, reward, num_envs=n, seed=1), grid=15)
     assert trained > fs.coverage + 20.0, (trained, fs.coverage)
 
 
@@ -156,12 +144,12 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
     policy whose successful paths take fewer steps on average wins; a 1 % coverage gain beats
     any path length."""
     from pathrl.feasible_set import FeasibleSet
+    from pathrl.build import make_scenario
     from pathrl.rewards import Outcome
-    from pathrl.train import make_keep_best_score, make_scenario
+    from pathrl.schedule import BestKeeper
 
-    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
-        cfg = compose(config_name="config", overrides=["evaluation.keep_best=coverage_then_steps"])
-    scenario = make_scenario(cfg)
+    cfg = full_cfg("evaluation.keep_best=coverage_then_steps")
+    keeper = BestKeeper.from_config(cfg, make_scenario(cfg))
     S, C = Outcome.SUCCESS, Outcome.COLLISION
     starts = torch.zeros(100, 2)
 
@@ -170,7 +158,7 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
         return FeasibleSet(starts, torch.zeros(100), outcomes, torch.full((100,), steps), {}, 1.0)
 
     long99, short99, long100, short100 = fs(99, 290), fs(99, 40), fs(100, 290), fs(100, 40)
-    score = {k: make_keep_best_score(cfg, scenario)(v) for k, v in
+    score = {k: keeper.score(v) for k, v in
              {"long99": long99, "short99": short99, "long100": long100, "short100": short100}.items()}
     # by hand: coverage - mean steps / max_steps (300)
     assert score["short100"] == pytest.approx(100 - 40 / 300)
@@ -179,9 +167,8 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
 
 
 def test_short_paths_overlay_composes_and_its_smoke_run_completes(tmp_path):
-    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
-        cfg = compose(config_name="config", overrides=["experiment=short_paths"])
-        smoke = compose(config_name="config", overrides=["experiment=short_paths", "debug=smoke", "logging.mcap=false"])
+    cfg = full_cfg("experiment=short_paths")
+    smoke = smoke_cfg("experiment=short_paths", "logging.mcap=false")
     assert cfg.reward.name == "apf_delta" and cfg.reward.shaping_gamma == cfg.agent.gamma == 0.99
     assert [s.sigma_deg for s in cfg.training.stages] == [5.0, 2.0, 0.5]
     assert cfg.evaluation.keep_best == "coverage_then_steps"

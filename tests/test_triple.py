@@ -1,4 +1,4 @@
-"""The three-zone overlays (issue 7): each composes and trains on the smoke config; the
+"""The three-zone overlays (docs/results.md, three zones): each composes and trains on the smoke config; the
 specialised agent, trained with its overlay, flies from (400, 400) to the goal."""
 
 from __future__ import annotations
@@ -7,17 +7,17 @@ import json
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
+from conftest import full_cfg
 
-from pathrl.config import CONF_DIR
-from pathrl.train import make_env_from_cfg, make_reward, make_scenario, train
+from pathrl.build import make_env, make_reward, make_scenario
+from pathrl.schedule import BestKeeper
+from pathrl.train import train
 
 OVERLAYS = ("triple_specialised", "triple_generalist", "triple_paper")
 
 
 def overlay_cfg(name: str, *overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="test"):
-        return compose(config_name="config", overrides=[f"experiment={name}", "logging.mcap=false", *overrides])
+    return full_cfg(f"experiment={name}", "logging.mcap=false", *overrides)
 
 
 @pytest.mark.parametrize("name", OVERLAYS)
@@ -49,7 +49,7 @@ def test_specialised_agent_flies_from_400_400_to_the_goal(tmp_path):
     cfg = overlay_cfg("triple_specialised", "logging.progress=false", "evaluation.grid=31")
     train(cfg, tmp_path)
     scenario = make_scenario(cfg)
-    env = make_env_from_cfg(cfg, scenario, make_reward(cfg, scenario), num_envs=1, seed=0)
+    env = make_env(cfg, scenario, make_reward(cfg, scenario), num_envs=1, seed=0)
     policy = torch.export.load(str(tmp_path / "policy.pt2")).module()
     outcome, steps, _, paths, _ = fly(policy, env, torch.tensor([[400.0, 400.0]]))
     assert Outcome.name(int(outcome[0])) == "success"
@@ -64,7 +64,6 @@ def test_keep_best_start_ranks_success_then_shorter_path_then_coverage():
     whatever the coverage; among those that succeed the shorter path from the start wins."""
     from pathrl.feasible_set import FeasibleSet
     from pathrl.rewards import Outcome
-    from pathrl.train import make_keep_best_score
 
     cfg = overlay_cfg("triple_specialised")
     scenario = make_scenario(cfg)
@@ -78,11 +77,11 @@ def test_keep_best_start_ranks_success_then_shorter_path_then_coverage():
     around_the_zone = fs([S, C, C, C], [180, 5, 5, 5])                             # coverage 25, 180 steps
     through_the_passage = fs([S, C, C, C], [110, 5, 5, 5])                         # coverage 25, 110 steps
     through_the_passage_wider = fs([S, S, C, C], [110, 100, 5, 5])                 # coverage 50
-    score = [make_keep_best_score(cfg, scenario)(f) for f in (fails_from_start_full_elsewhere, around_the_zone,
+    score = [BestKeeper.from_config(cfg, scenario).score(f) for f in (fails_from_start_full_elsewhere, around_the_zone,
                                                             through_the_passage, through_the_passage_wider)]
     assert score == sorted(score) and len(set(score)) == 4
     assert score[0] == 75.0
     # the coverage mode ranks by coverage alone
     plain = overlay_cfg("triple_specialised", "evaluation.keep_best=coverage")
-    assert make_keep_best_score(plain, scenario)(fails_from_start_full_elsewhere) == 75.0
-    assert make_keep_best_score(plain, scenario)(around_the_zone) == 25.0
+    assert BestKeeper.from_config(plain, scenario).score(fails_from_start_full_elsewhere) == 75.0
+    assert BestKeeper.from_config(plain, scenario).score(around_the_zone) == 25.0

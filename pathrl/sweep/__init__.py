@@ -30,14 +30,10 @@ import os
 import re
 import socket
 from pathlib import Path
-from typing import Any
 
-from hydra.core.plugins import Plugins
-from hydra.plugins.sweeper import Sweeper
-from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig
 
-__all__ = ["OptunaSweeper", "study_name_for", "study_dir_for", "storage_for", "HOST"]
+__all__ = ["study_name_for", "study_dir_for", "storage_for", "process_start", "HOST"]
 
 HOST = socket.gethostname()
 
@@ -70,48 +66,6 @@ def storage_for(cfg: DictConfig) -> str:
     return f"sqlite:///{study_dir_for(cfg) / 'study.db'}"
 
 
-class OptunaSweeper(Sweeper):
-    """Hydra's Optuna sweeper, resumable and distributable (see the module docstring).
-
-    Args:
-        sampler: the sampler config (``hydra/sweeper/sampler``: tpe, gp, cmaes, random, ...),
-            instantiated when the sweep starts, with the seed derived for a resumed study.
-        direction: ``maximize`` (``feasible_area``).
-        storage: an SQLAlchemy URL, or null for ``sqlite:///<study dir>/study.db``.
-        study_name: or null for ``<scenario>_<reward>[_<experiment>][_<debug>]``.
-        n_trials: trials in the study in total (trials interrupted by a kill not counted).
-        n_jobs: trials launched per batch; null: the launcher's ``n_jobs`` (joblib), else 1.
-        params: the search space, ``key: tag(log, interval(lo, hi))``, and fixed overrides.
-        custom_search_space: as in hydra-optuna-sweeper.
-        enqueue: trials to run first, once per study (``[{reward.w1: 5000, ...}]``).
-        heartbeat_interval: seconds between a running trial's heartbeats (null: off).
-        grace_period: a running trial without a heartbeat for this long is failed
-            (null: twice the interval).
-        plots: draw Optuna's plots after each batch.
-    """
-
-    def __init__(self, sampler: Any, direction: Any = "maximize", storage: str | None = None,
-                 study_name: str | None = None, n_trials: int = 30, n_jobs: int | None = None,
-                 params: DictConfig | None = None, custom_search_space: str | None = None,
-                 enqueue: Any = None, heartbeat_interval: int | None = 60, grace_period: int | None = None,
-                 plots: bool = True) -> None:
-        self.kwargs = dict(sampler=sampler, direction=direction, storage=storage, study_name=study_name,
-                           n_trials=n_trials, n_jobs=n_jobs, params=params, custom_search_space=custom_search_space,
-                           enqueue=enqueue, heartbeat_interval=heartbeat_interval, grace_period=grace_period,
-                           plots=plots)
-        self.impl = None
-
-    def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
-        from pathrl.sweep._impl import SweeperImpl  # Optuna is imported here, not when train.py starts
-
-        self.impl = SweeperImpl(**self.kwargs)
-        self.impl.setup(hydra_context=hydra_context, task_function=task_function, config=config)
-
-    def sweep(self, arguments: list[str]) -> Any:
-        assert self.impl is not None, "setup() first"
-        return self.impl.sweep(arguments)
-
-
 def process_start(pid: int) -> str | None:
     """A token of the process ``pid`` on this machine (its start time), or None when it is gone.
 
@@ -133,5 +87,3 @@ def process_start(pid: int) -> str | None:
         pass
     return "alive"
 
-
-Plugins.instance().register(OptunaSweeper)

@@ -25,8 +25,6 @@ def compose_sweep_config(overrides: list[str]):
     """The sweep's composed config (hydra node included), as ``python -m pathrl.train -m`` builds it."""
     from hydra import compose, initialize_config_dir
 
-    import pathrl.train  # noqa: F401  its resolvers
-
     overrides = [o for o in overrides if o not in ("-m", "--multirun", "hydra/sweeper=optuna")]
     with initialize_config_dir(config_dir=str(CONF_DIR), job_name="train"):
         return compose("config", overrides=["hydra/sweeper=optuna", *overrides], return_hydra_config=True)

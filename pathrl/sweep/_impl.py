@@ -1,8 +1,11 @@
-"""The sweep loop of :class:`pathrl.sweep.OptunaSweeper` (imported when a sweep starts).
+"""The sweep loop of pathrl's sweeper (the Hydra plugin ``hydra_plugins.pathrl_sweeper``,
+docs/sweeps.md), imported when a sweep starts.
 
 It reuses hydra-optuna-sweeper's parsing of the search space (``OptunaSweeperImpl``) and
 replaces its loop: ask a batch, launch it, tell the results, write the study's outputs,
-until the study holds ``n_trials`` trials.
+until the study holds ``n_trials`` trials. What it checks before any work (docs/sweeps.md,
+*Validation*): the sweeper's keys, the search ranges, the storage; a trial's config error
+that names no searched parameter stops the sweep (every trial would fail the same way).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import functools
 import logging
 import math
 import os
+import re
 import traceback
 import warnings
 from pathlib import Path
@@ -34,19 +38,28 @@ log = logging.getLogger("pathrl.sweep")
 SAMPLER_WHITELIST = ("hydra_plugins.hydra_optuna_sweeper.*", "optuna.samplers.*")
 
 
+def _positive_int(key: str, value: Any, null: bool = False) -> int | None:
+    """``value`` as an int when it is a positive integer (or null, with ``null``), else :class:`ConfigError`."""
+    if value is None and null:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{key} must be a positive integer{' or null' if null else ''}, got {value!r}")
+    return int(value)
+
+
 class SweeperImpl(OptunaSweeperImpl):
-    """See :class:`pathrl.sweep.OptunaSweeper` for the arguments."""
+    """See :class:`hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper` for the arguments."""
 
     def __init__(self, sampler: Any, direction: Any, storage: str | None, study_name: str | None, n_trials: int,
                  n_jobs: int | None, params: DictConfig | None, custom_search_space: str | None, enqueue: Any,
                  heartbeat_interval: int | None, grace_period: int | None, plots: bool) -> None:
+        n_trials = _positive_int("hydra.sweeper.n_trials", n_trials)
+        n_jobs = _positive_int("hydra.sweeper.n_jobs", n_jobs, null=True)
+        heartbeat_interval = _positive_int("hydra.sweeper.heartbeat_interval", heartbeat_interval, null=True)
+        grace_period = _positive_int("hydra.sweeper.grace_period", grace_period, null=True)
         super().__init__(sampler=None, direction=direction, storage=storage, study_name=study_name,
-                         n_trials=int(n_trials), n_jobs=1, max_failure_rate=1.0,
+                         n_trials=n_trials, n_jobs=1, max_failure_rate=1.0,
                          custom_search_space=custom_search_space, params=params)
-        if int(n_trials) < 0:
-            raise ConfigError(f"hydra.sweeper.n_trials must be >= 0, got {n_trials!r}")
-        if n_jobs is not None and int(n_jobs) < 1:
-            raise ConfigError(f"hydra.sweeper.n_jobs must be >= 1 or null, got {n_jobs!r}")
         self.sampler_cfg = sampler
         self.n_jobs_cfg = n_jobs
         self.enqueue = [] if enqueue is None else OmegaConf.to_container(enqueue, resolve=True) \
@@ -104,7 +117,28 @@ class SweeperImpl(OptunaSweeperImpl):
                     raise ConfigError(f"hydra.sweeper.enqueue[{i}].{key} is not in the search space "
                                       f"(hydra.sweeper.params: {', '.join(space)})")
                 params[key] = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
-            study.enqueue_trial(params, skip_if_exists=True)
+            if not self._enqueued_before(study, params):
+                study.enqueue_trial(params)
+
+    @staticmethod
+    def _enqueued_before(study: optuna.Study, params: dict) -> bool:
+        """Whether the study holds a trial of ``params`` that is waiting, running or counted.
+
+        An enqueued trial that was interrupted (or stopped by a config error) before its
+        result does not count: it is enqueued again (``studies.requeue`` does so when it
+        closes one; this covers studies of earlier versions).
+        """
+        def same(a: Any, b: Any) -> bool:
+            if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+                return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=0.0) or a == b
+            return a == b
+
+        for t in study.get_trials(deepcopy=False):
+            p = t.system_attrs.get("fixed_params", t.params)
+            if p.keys() == params.keys() and all(same(p[k], v) for k, v in params.items()) and \
+                    (t.state in (TrialState.WAITING, TrialState.RUNNING) or studies.is_counted(t)):
+                return True
+        return False
 
     def _trial_subdir(self, number: int) -> str:
         return f"{self.study_name}/trials/{number}"
@@ -122,9 +156,23 @@ class SweeperImpl(OptunaSweeperImpl):
 
     # ------------------------------------------------------------------ the sweep
     def search_space(self, arguments: list[str]) -> tuple[dict, dict, list]:
-        """``(distributions, fixed params, fixed overrides)`` from ``params`` and the command line."""
+        """``(distributions, fixed params, fixed overrides)`` from ``params`` and the command line.
+
+        A search range that Optuna refuses (``interval(10, 1)``, a log scale from 0) is a
+        :class:`ConfigError` naming its key.
+        """
         self._process_searchspace_config()
-        params_conf = self._parse_sweeper_params_config() + list(arguments)
+        from_params = self._parse_sweeper_params_config()
+        params_conf = from_params + list(arguments)
+        for i, override in enumerate(params_conf):
+            try:
+                create_params_from_overrides([override])
+            except Exception as err:  # Optuna's ValueError, Hydra's parse error, an assertion
+                key = override.split("=", 1)[0]
+                key = f"hydra.sweeper.params.{key}" if i < len(from_params) else key
+                msg = (str(err).strip().splitlines() or [type(err).__name__])[0]
+                raise ConfigError(f"{key}: invalid search range {override.split('=', 1)[-1]!r} "
+                                  f"({type(err).__name__}: {msg})") from None
         space, fixed_params, fixed_overrides = create_params_from_overrides(params_conf)
         for name in fixed_params:
             space.pop(name, None)
@@ -151,6 +199,7 @@ class SweeperImpl(OptunaSweeperImpl):
     def sweep(self, arguments: list[str]) -> None:
         assert self.config is not None and self.launcher is not None
         space, fixed_params, fixed_overrides = self.search_space(arguments)
+        studies.check_sqlite(self.storage)  # a truncated or foreign study.db: one line, before any work
         self.study_dir.mkdir(parents=True, exist_ok=True)
         log_file = logging.FileHandler(self.study_dir / "sweep.log")
         log_file.setFormatter(logging.Formatter(f"%(asctime)s [{HOST}:{os.getpid()}] %(levelname)s %(message)s"))
@@ -200,7 +249,8 @@ class SweeperImpl(OptunaSweeperImpl):
                     returns = self.launcher.launch(overrides, initial_job_idx=trials[0].number)
             except KeyboardInterrupt:  # Ctrl-C: the batch did not finish; a rerun resumes
                 for trial in trials:
-                    studies.fail_interrupted(study, trial, "interrupted: the sweep was stopped (KeyboardInterrupt)")
+                    studies.close_interrupted(study, trial, "interrupted: the sweep was stopped (KeyboardInterrupt)",
+                                              log=log)
                 raise
             except Exception as err:  # the launcher itself failed, e.g. a joblib worker killed for memory
                 reason = f"the launcher failed: {type(err).__name__}: {str(err).strip().splitlines()[0][:300]}"
@@ -209,32 +259,49 @@ class SweeperImpl(OptunaSweeperImpl):
                     study.tell(trial, state=TrialState.FAIL)
                     log.warning(f"trial {trial.number} failed: {reason}; the sweep goes on")
                 returns = []
-            for trial, ret in zip(trials, returns):
-                self._tell(study, trial, ret)
+            stop = [err for trial, ret in zip(trials, returns) if (err := self._tell(study, trial, ret, space))]
             self._write_outputs(study)
+            if stop:
+                raise stop[0]
 
         self._write_outputs(study)
         summary = studies.summary(study)
         log.info(f"study {self.study_name!r} done: {summary}")
 
-    def _tell(self, study: optuna.Study, trial: optuna.Trial, ret: JobReturn) -> None:
+    def _tell(self, study: optuna.Study, trial: optuna.Trial, ret: JobReturn, space: dict) -> ConfigError | None:
+        """Tell the study a trial's outcome; the :class:`ConfigError` that stops the sweep, if it is one."""
         value, reason, err = job_outcome(ret)
         if reason is None:
             study.tell(trial, value)
             log.info(f"trial {trial.number}: feasible_area {value:,.0f} with {trial.params}")
-            return
-        trial.set_user_attr("fail_reason", reason)
-        study.tell(trial, state=TrialState.FAIL)
-        log.warning(f"trial {trial.number} failed: {reason} ({trial.params}); the sweep goes on")
+            return None
         run_dir = Path(trial.user_attrs.get("run_dir", ""))
         if err is not None and run_dir.is_dir():
             (run_dir / "error.txt").write_text("".join(traceback.format_exception(err)))
+        if isinstance(err, ConfigError) and not names_searched_key(str(err), space):
+            log.error(f"trial {trial.number} failed: {reason}; the error names no searched parameter "
+                      f"({', '.join(space)}): every trial would fail the same way, the sweep stops")
+            studies.fail_stopped(study, trial, f"{reason} (a config error every trial would share: "
+                                               f"the sweep stopped)", log=log)
+            first = (str(err).strip().splitlines() or [""])[0]
+            return ConfigError(f"{first} (trial {trial.number} of study {self.study_name!r}; every trial would "
+                               f"fail the same way: the sweep stopped)")
+        trial.set_user_attr("fail_reason", reason)
+        study.tell(trial, state=TrialState.FAIL)
+        log.warning(f"trial {trial.number} failed: {reason} ({trial.params}); the sweep goes on")
+        return None
 
     def _write_outputs(self, study: optuna.Study) -> None:
         try:
             write_outputs(study, self.study_dir, plots=self.plots)
         except Exception as err:  # outputs are a view of the study: never stop the sweep for them
             log.warning(f"could not write the study's outputs in {self.study_dir}: {type(err).__name__}: {err}")
+
+
+def names_searched_key(message: str, space: dict) -> bool:
+    """Whether a config error's message names a searched parameter (``reward.w1 must be finite``):
+    then it depends on the sampled point, and the sweep goes on; otherwise every trial shares it."""
+    return any(re.search(rf"(?<![\w.]){re.escape(k)}(?![\w])", message) for k in space)
 
 
 def job_outcome(ret: JobReturn) -> tuple[float | None, str | None, BaseException | None]:

@@ -27,7 +27,7 @@ import optuna
 import yaml
 from optuna.trial import FrozenTrial, TrialState
 
-from pathrl.sweep.studies import fail_reason, is_counted
+from pathrl.sweep.studies import SWEEPER_ATTRS, fail_reason, is_counted
 
 __all__ = ["write_outputs", "write_trials_csv", "write_best_yaml", "write_plots", "best_overrides"]
 
@@ -94,8 +94,7 @@ def write_best_yaml(study: optuna.Study, trials: list[FrozenTrial], path: Path) 
                             f"({len(trials)} trials, {n_failed} failed)\n")
         return None
     best = study.best_trial
-    fixed = {k: v for k, v in best.user_attrs.items()
-             if k not in {"worker_host", "worker_pid", "worker_start", "run_dir", "fail_reason"}}
+    fixed = {k: v for k, v in best.user_attrs.items() if k not in SWEEPER_ATTRS}
     doc = {
         "study_name": study.study_name,
         "direction": study.direction.name.lower(),

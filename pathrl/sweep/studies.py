@@ -1,27 +1,37 @@
 """An Optuna study as pathrl's sweeps keep it: storage, stale trials, the trial count, heartbeats.
 
-Which trials count towards ``n_trials``: every trial in the study except those that
-never produced a result because their sweep was interrupted (killed, machine lost) and
-those closed unrun as surplus when workers raced past the total. A failed trial (the
+Which trials count towards ``n_trials`` (docs/sweeps.md, *Resume*): every trial in the study
+except those that never produced a result because their sweep was interrupted (killed,
+machine lost), those closed unrun as surplus when workers raced past the total, and those
+that stopped the sweep with a config error every trial would share. A failed trial (the
 training raised or diverged) counts: it was evaluated.
 
-Trial user attributes written by the sweeper:
+An interrupted trial whose run directory already holds its result (``feasible_set.json``)
+is completed with that value instead; an interrupted trial that was enqueued
+(``hydra.sweeper.enqueue``, e.g. the paper's weights) is enqueued again.
+
+Trial user attributes written by the sweeper (:data:`SWEEPER_ATTRS`):
 ``worker_host``, ``worker_pid``, ``worker_start`` (the process that asked for it),
 ``run_dir`` (its Hydra run directory), ``fail_reason`` (one line, for every failed trial),
-``interrupted`` / ``surplus`` (true on the trials that do not count).
+``interrupted`` / ``surplus`` / ``config_error`` (true on the failed trials that do not count),
+``completed_from`` (the ``feasible_set.json`` an interrupted trial was completed from),
+``requeued_from`` (the number of the interrupted trial an enqueued trial repeats).
 """
 
 from __future__ import annotations
 
 import contextlib
 import datetime
+import json
 import logging
+import math
 import random
 import threading
 import time
 import warnings
 import zlib
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 
 import optuna
 from optuna.trial import FrozenTrial, TrialState
@@ -29,13 +39,18 @@ from optuna.trial import FrozenTrial, TrialState
 from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start
 
-__all__ = ["make_storage", "load_or_create", "derive_seed", "fail_stale", "fail_interrupted", "counted_trials", "is_counted",
-           "fail_reason", "heartbeats", "summary", "safe_url"]
+__all__ = ["make_storage", "check_sqlite", "load_or_create", "derive_seed", "fail_stale", "close_interrupted",
+           "fail_stopped", "requeue", "result_in_run_dir", "counted_trials", "is_counted", "fail_reason", "heartbeats",
+           "summary", "safe_url", "SWEEPER_ATTRS"]
 
 _log = logging.getLogger("pathrl.sweep")
 
 # a RUNNING trial that no sweep process claimed this long after it started is stale
 UNCLAIMED_AFTER_S = 600.0
+
+# the user attributes the sweeper writes (the others are the fixed overrides of hydra.sweeper.params)
+SWEEPER_ATTRS = frozenset({"worker_host", "worker_pid", "worker_start", "run_dir", "fail_reason", "interrupted",
+                           "surplus", "config_error", "completed_from", "requeued_from"})
 
 
 def safe_url(url: str) -> str:
@@ -48,14 +63,57 @@ def safe_url(url: str) -> str:
         return url
 
 
-def _retry(what: str, fn, tries: int = 6, log: logging.Logger = _log):
-    """Call ``fn`` until it succeeds: workers that start at once race to create tables and studies."""
+def _sqlite_path(url: str) -> Path | None:
+    return Path(url[len("sqlite:///"):]) if url.startswith("sqlite:///") else None
+
+
+def _unreadable(path: Path, err: BaseException) -> ConfigError:
+    msg = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+    return ConfigError(f"{path}: not a readable Optuna study database ({msg}); restore it, or move it away "
+                       f"to start a new study (hydra.sweeper.storage)")
+
+
+def check_sqlite(url: str) -> None:
+    """Raise :class:`ConfigError` naming the file when ``url`` is an SQLite file that is not a sound
+    database (truncated, overwritten): SQLite's ``PRAGMA quick_check``, read-only, before any work.
+
+    A missing or empty file is fine (the storage creates it); a locked one is left to the storage.
+    """
+    import sqlite3
+
+    path = _sqlite_path(url)
+    if path is None or not path.is_file() or path.stat().st_size == 0:
+        return
+    try:
+        con = sqlite3.connect(f"{path.absolute().as_uri()}?mode=ro", uri=True, timeout=30)
+        try:
+            rows = con.execute("PRAGMA quick_check").fetchall()
+        finally:
+            con.close()
+    except sqlite3.OperationalError:  # locked, busy: not a sign of a bad file
+        return
+    except sqlite3.DatabaseError as err:  # "file is not a database", "database disk image is malformed"
+        raise _unreadable(path, err) from None
+    if rows != [("ok",)]:
+        raise _unreadable(path, ValueError(f"quick_check: {rows[0][0] if rows else 'no answer'}"))
+
+
+def _retry(what: str, fn, tries: int = 6, log: logging.Logger = _log, sqlite: Path | None = None):
+    """Call ``fn`` until it succeeds: workers that start at once race to create tables and studies.
+
+    On an SQLite file (``sqlite``), an error that says the file is not a sound database is
+    not retried: it is a :class:`ConfigError` naming the file.
+    """
     import sqlalchemy.exc
 
     for i in range(tries):
         try:
             return fn()
         except (sqlalchemy.exc.SQLAlchemyError, optuna.exceptions.StorageInternalError) as err:
+            cause = err if isinstance(err, sqlalchemy.exc.SQLAlchemyError) else err.__cause__
+            if sqlite is not None and isinstance(cause, sqlalchemy.exc.DatabaseError) \
+                    and not isinstance(cause, sqlalchemy.exc.OperationalError):
+                raise _unreadable(sqlite, cause.orig if getattr(cause, "orig", None) else cause) from None
             if i == tries - 1:
                 raise
             wait = 0.2 * 2**i * (1 + random.random())
@@ -73,10 +131,10 @@ def make_storage(url: str, heartbeat_interval: int | None = 60, grace_period: in
     if not isinstance(url, str) or "://" not in url:
         raise ConfigError(f"hydra.sweeper.storage must be a database URL (sqlite:///path or "
                           f"postgresql+psycopg2://user@host/db), got {url!r}")
-    if url.startswith("sqlite:///"):
-        from pathlib import Path
-
-        Path(url[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+    sqlite = _sqlite_path(url)
+    if sqlite is not None:
+        check_sqlite(url)
+        sqlite.parent.mkdir(parents=True, exist_ok=True)
 
     def stale(study, trial):
         log.warning(f"trial {trial.number}: no heartbeat for more than {grace_period or 2 * heartbeat_interval} s "
@@ -88,14 +146,16 @@ def make_storage(url: str, heartbeat_interval: int | None = 60, grace_period: in
                   heartbeat_stale_trial_callback=stale)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        return _retry("creating the storage", lambda: optuna.storages.RDBStorage(url, **kw), log=log)
+        return _retry("creating the storage", lambda: optuna.storages.RDBStorage(url, **kw), log=log, sqlite=sqlite)
 
 
 def load_or_create(storage, study_name: str, direction: str = "maximize", sampler=None,
                    log: logging.Logger = _log) -> optuna.Study:
     """The study ``study_name``, created when missing (safe when several workers start at once)."""
+    url = getattr(storage, "url", None)
     study = _retry(f"creating study {study_name!r}", lambda: optuna.create_study(
-        storage=storage, study_name=study_name, direction=direction, sampler=sampler, load_if_exists=True), log=log)
+        storage=storage, study_name=study_name, direction=direction, sampler=sampler, load_if_exists=True), log=log,
+        sqlite=_sqlite_path(str(url)) if url else None)
     if study.direction.name.lower() != str(direction).lower():
         raise ConfigError(f"study {study_name!r} exists with direction {study.direction.name.lower()}, "
                           f"not hydra.sweeper.direction={direction}")
@@ -132,7 +192,7 @@ def fail_reason(trial: FrozenTrial) -> str:
 
 def is_counted(trial: FrozenTrial) -> bool:
     """Whether a trial counts towards ``n_trials`` (see the module docstring)."""
-    if trial.user_attrs.get("interrupted") or trial.user_attrs.get("surplus"):
+    if any(trial.user_attrs.get(k) for k in ("interrupted", "surplus", "config_error")):
         return False
     if trial.state == TrialState.FAIL and "fail_reason" not in trial.user_attrs:
         return False  # failed by Optuna's heartbeat check
@@ -141,6 +201,20 @@ def is_counted(trial: FrozenTrial) -> bool:
 
 def counted_trials(trials: Iterable[FrozenTrial]) -> list[FrozenTrial]:
     return [t for t in trials if is_counted(t)]
+
+
+def result_in_run_dir(trial: FrozenTrial) -> tuple[float, Path] | None:
+    """``(feasible_area, path)`` from the trial's ``<run_dir>/feasible_set.json`` when it holds a finite
+    ``feasible_area`` (the training had finished and written its result), else None."""
+    run_dir = trial.user_attrs.get("run_dir")
+    if not run_dir:
+        return None
+    path = Path(run_dir) / "feasible_set.json"
+    try:
+        value = float(json.loads(path.read_text())["feasible_area"])
+    except (OSError, ValueError, KeyError, TypeError):  # missing, half written, not a result
+        return None
+    return (value, path) if math.isfinite(value) else None
 
 
 def _fail(storage, trial: FrozenTrial, reason: str, **attrs) -> bool:
@@ -153,17 +227,79 @@ def _fail(storage, trial: FrozenTrial, reason: str, **attrs) -> bool:
         return False  # another worker got there first
 
 
-def fail_interrupted(study: optuna.Study, trial, reason: str) -> None:
-    """Close a trial this process will not finish as failed and ``interrupted`` (it does not count)."""
-    _fail(study._storage, trial, reason, interrupted=True)
+def _complete(storage, trial: FrozenTrial, value: float, path: Path) -> bool:
+    try:
+        storage.set_trial_user_attr(trial._trial_id, "completed_from", str(path))
+        return bool(storage.set_trial_state_values(trial._trial_id, state=TrialState.COMPLETE, values=[value]))
+    except optuna.exceptions.UpdateFinishedTrialError:
+        return False  # another worker got there first
+
+
+def requeue(study: optuna.Study, trial, log: logging.Logger = _log) -> bool:
+    """Enqueue an enqueued trial (``hydra.sweeper.enqueue``) again: it ended without a result that counts.
+
+    The new trial has the same fixed parameters and ``requeued_from: <number>``; a sampled
+    trial is not repeated. Returns whether a trial was enqueued.
+    """
+    frozen = study._storage.get_trial(trial._trial_id)
+    params = frozen.system_attrs.get("fixed_params")
+    if not params:
+        return False
+    study.enqueue_trial(dict(params), user_attrs={"requeued_from": frozen.number})
+    log.warning(f"trial {frozen.number} was an enqueued trial (hydra.sweeper.enqueue): enqueued again, {params}")
+    return True
+
+
+def close_interrupted(study: optuna.Study, trial, reason: str, log: logging.Logger = _log) -> str:
+    """Close a trial whose sweep process will not finish it (killed, stopped, machine lost).
+
+    Its run directory holds its result (``feasible_set.json``: the training had finished):
+    the trial is completed with that value (``"complete"``). Otherwise it is failed as
+    ``interrupted`` with ``reason`` (it does not count; ``"failed"``) and, when it was an
+    enqueued trial, enqueued again. ``""``: another worker closed it first.
+    """
+    frozen = study._storage.get_trial(trial._trial_id)
+    found = result_in_run_dir(frozen)
+    if found is not None:
+        value, path = found
+        if not _complete(study._storage, frozen, value, path):
+            return ""
+        log.warning(f"trial {frozen.number}: {reason}, after its training had finished; completed from {path} "
+                    f"(feasible_area {value:,.0f})")
+        return "complete"
+    if not _fail(study._storage, frozen, reason, interrupted=True):
+        return ""
+    log.warning(f"trial {frozen.number}: {reason}; marked failed (it does not count towards n_trials)")
+    requeue(study, frozen, log=log)
+    return "failed"
+
+
+def fail_stopped(study: optuna.Study, trial, reason: str, log: logging.Logger = _log) -> None:
+    """Fail a trial whose config error stops the sweep (every trial would fail the same way).
+
+    It is marked ``config_error`` (it does not count: the study is not at fault) and, when it
+    was an enqueued trial, enqueued again, so a rerun with the config fixed runs it.
+    """
+    if _fail(study._storage, study._storage.get_trial(trial._trial_id), reason, config_error=True):
+        requeue(study, trial, log=log)
+
+
+def _stale_by_heartbeat(study: optuna.Study) -> list[int] | None:
+    """Ids of the RUNNING trials whose heartbeat stopped for the grace period; None: ask Optuna to fail them."""
+    storage = study._storage
+    interval = getattr(storage, "get_heartbeat_interval", lambda: None)()
+    if not interval:
+        return []
+    get = getattr(storage, "_get_stale_trial_ids", None)  # what optuna.storages.fail_stale_trials uses
+    return None if get is None else list(get(study._study_id))
 
 
 def fail_stale(study: optuna.Study, log: logging.Logger = _log) -> int:
-    """Mark the trials left RUNNING by a dead sweep as failed (``interrupted``); return how many.
+    """Close the trials left RUNNING by a dead sweep (:func:`close_interrupted`); return how many.
 
     A trial asked by a process on this machine that is gone (or whose pid now belongs to
     another process) is stale at once; a trial of another machine once its heartbeat has
-    stopped for the grace period (Optuna's heartbeat check).
+    stopped for the grace period.
     """
     n = 0
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
@@ -177,14 +313,23 @@ def fail_stale(study: optuna.Study, log: logging.Logger = _log) -> int:
             continue
         else:
             reason = f"interrupted: its sweep process (pid {pid} on {host}) is gone"
-        if _fail(study._storage, t, reason, interrupted=True):
-            n += 1
-            log.warning(f"trial {t.number}: {reason}; marked failed (it does not count towards n_trials)")
-    before = len(study.get_trials(deepcopy=False, states=(TrialState.FAIL,)))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        optuna.storages.fail_stale_trials(study)
-    return n + len(study.get_trials(deepcopy=False, states=(TrialState.FAIL,))) - before
+        n += bool(close_interrupted(study, t, reason, log=log))
+    stale = _stale_by_heartbeat(study)
+    if stale is None:  # an Optuna storage without the private helper: Optuna fails them (they do not count)
+        before = len(study.get_trials(deepcopy=False, states=(TrialState.FAIL,)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            optuna.storages.fail_stale_trials(study)
+        return n + len(study.get_trials(deepcopy=False, states=(TrialState.FAIL,))) - before
+    grace = getattr(study._storage, "grace_period", None) or 2 * study._storage.get_heartbeat_interval()
+    for tid in stale:
+        t = study._storage.get_trial(tid)
+        if t.state != TrialState.RUNNING:
+            continue
+        where = f" on {t.user_attrs['worker_host']}" if t.user_attrs.get("worker_host") else ""
+        n += bool(close_interrupted(study, t, f"interrupted: no heartbeat for more than {grace} s "
+                                              f"(its worker{where} died)", log=log))
+    return n
 
 
 def is_surplus(study: optuna.Study, trial: optuna.Trial, n_trials: int) -> bool:

@@ -1,18 +1,20 @@
 # pathrl's Optuna sweeper: `python -m pathrl.train -m hydra/sweeper=optuna`.
 # It takes the place of hydra-optuna-sweeper's own `optuna` config (same keys and
 # search-space syntax; its sampler configs hydra/sweeper/sampler=tpe|gp|cmaes|random)
-# and runs pathrl.sweep.OptunaSweeper, which adds: n_trials as the study's total across
-# reruns and workers, stale trials marked failed, failure reasons stored, and
+# and runs pathrl's sweeper, a Hydra plugin (hydra_plugins/pathrl_sweeper, found by Hydra's
+# plugin scan), which adds: n_trials as the study's total across reruns and workers, stale
+# trials marked failed (or completed from their run directory) and enqueued ones run again,
+# failure reasons stored, a stop at a config error that every trial would share, and
 # best.yaml / trials.csv / plots refreshed as trials finish (docs/sweeps.md).
 # What is searched, for how long, with which seed: conf/search/optuna.yaml.
-_target_: pathrl.sweep.OptunaSweeper
+_target_: hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper
 defaults:
   - sampler: tpe            # conf/hydra/sweeper/sampler/tpe.yaml; or gp, cmaes (hydra-optuna-sweeper's)
 direction: maximize         # the task returns feasible_area
 study_name: null            # null: <scenario>_<reward>[_<experiment>][_<debug>], e.g. single_apf_delta
 storage: null               # null: sqlite:///<hydra.sweep.dir>/<study_name>/study.db; or a URL, e.g.
                             #   postgresql+psycopg2://user@host/db (several machines on one study)
-n_trials: 30                # trials in the study in total (conf/search/optuna.yaml sets it)
+n_trials: 30                # trials in the study in total, a positive integer (conf/search/optuna.yaml sets it)
 n_jobs: null                # trials launched per batch; null: the launcher's n_jobs (joblib), else 1
 params: null                # the search space (conf/search/optuna.yaml)
 custom_search_space: null   # as in hydra-optuna-sweeper

@@ -1,4 +1,4 @@
-"""pathrl's batched env as a Stable-Baselines3 ``VecEnv`` (for the peer benchmark, ``pathrl.bench``).
+"""pathrl's batched env as a Stable-Baselines3 ``VecEnv`` (for the peer benchmark, :mod:`pathrl.peers.benchmark`).
 
 Needs the optional ``bench`` extra (``pip install -e .[bench]``: stable-baselines3, gymnasium).
 

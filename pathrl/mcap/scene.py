@@ -1,0 +1,110 @@
+"""The Foxglove ``SceneUpdate`` messages of an episode log (``docs/mcap.md``, "Open a run's log in Foxglove").
+
+* :func:`world_update` (``/world``): the zones as red discs and rings, the goal
+  as a blue disc and sphere, the start square and the world box as grey outlines.
+* :func:`path_update` (``/scene``): one episode's path as a line strip and its
+  start as a sphere, coloured by outcome with the project's one palette
+  (:data:`pathrl.outcomes.PALETTE`, the colours of every figure).
+
+Everything is in the ``world`` frame, in the scenario's units, at ``z = 0``.
+
+Examples:
+    >>> from pathrl.outcomes import rgba
+    >>> ent = path_update(0, 10, {"episode": 3, "stage": "eval", "start": [1.0, 2.0], "outcome": "collision",
+    ...                           "steps": 1, "return": -1.0}, [[1.0, 2.0], [3.0, 4.0]], 2)["entities"][0]
+    >>> ent["id"], ent["lines"][0]["color"] == color(rgba("collision"))
+    ('eval/3', True)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from pathrl.mcap.schema import NS
+from pathrl.outcomes import NAMES, rgba
+
+__all__ = ["OUTCOME_RGBA", "color", "path_update", "world_update"]
+
+#: ``(r, g, b, a)`` by outcome code (running, success, collision, out_of_bounds, timeout), from PALETTE
+OUTCOME_RGBA = {code: rgba(name) for code, name in enumerate(NAMES)}
+_ZONE = (0.85, 0.15, 0.15)
+_GOAL = (0.1, 0.35, 0.9)
+_IDENTITY = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+_PRIMITIVES = ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models")
+
+
+def _stamp(ns: int) -> dict:
+    return {"sec": int(ns // NS), "nsec": int(ns % NS)}
+
+
+def color(rgba_: Sequence[float]) -> dict:
+    """``(r, g, b, a)`` -> ``foxglove.Color``."""
+    r, g, b, a = rgba_
+    return {"r": r, "g": g, "b": b, "a": a}
+
+
+def _pose(x: float, y: float, z: float = 0.0) -> dict:
+    return {"position": {"x": x, "y": y, "z": z}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+
+
+def _entity(ns: int, ident: str, lifetime_ns: int, metadata: Mapping[str, str] | None = None, **prims) -> dict:
+    out = {
+        "timestamp": _stamp(ns), "frame_id": "world", "id": ident, "lifetime": _stamp(lifetime_ns),
+        "frame_locked": False, "metadata": [{"key": k, "value": v} for k, v in (metadata or {}).items()],
+    }
+    for k in _PRIMITIVES:
+        out[k] = prims.get(k, [])
+    return out
+
+
+def _line(points_xy: Iterable[Sequence[float]], rgba_, kind: int = 0, thickness: float = 2.0) -> dict:
+    return {
+        "type": kind, "pose": _IDENTITY, "thickness": thickness, "scale_invariant": True,
+        "points": [{"x": x, "y": y, "z": 0.0} for x, y in points_xy],
+        "color": color(rgba_), "colors": [], "indices": [],
+    }
+
+
+def _circle(cx: float, cy: float, r: float, n: int = 72) -> list[tuple[float, float]]:
+    a = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    return list(zip((cx + r * np.cos(a)).round(3).tolist(), (cy + r * np.sin(a)).round(3).tolist()))
+
+
+def world_update(scenario, ns: int) -> dict:
+    """The ``/world`` message at log time ``ns``: zones, goal, start square and world box of ``scenario``."""
+    zones_disc = [
+        {"pose": _pose(float(cx), float(cy), -0.5), "size": {"x": 2 * r, "y": 2 * r, "z": 1.0},
+         "bottom_scale": 1.0, "top_scale": 1.0, "color": color((*_ZONE, 0.25))}
+        for cx, cy, r in scenario.zones
+    ]
+    rings = [_line(_circle(cx, cy, r), (*_ZONE, 1.0), kind=1) for cx, cy, r in scenario.zones]
+    gx, gy = scenario.goal
+    gr = float(scenario.goal_radius)
+    rings.append(_line(_circle(gx, gy, gr, 36), (*_GOAL, 1.0), kind=1))
+    (x0, x1), (y0, y1) = scenario.start_region
+    rings.append(_line([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], (0.5, 0.5, 0.5, 0.6), kind=1, thickness=1.0))
+    (w0, w1), (v0, v1) = scenario.world
+    rings.append(_line([(w0, v0), (w1, v0), (w1, v1), (w0, v1)], (0.2, 0.2, 0.2, 0.8), kind=1, thickness=1.0))
+    goal = {"pose": _pose(float(gx), float(gy)), "size": {"x": 2 * gr, "y": 2 * gr, "z": 2 * gr},
+            "color": color((*_GOAL, 0.6))}
+    world = _entity(ns, "world", 0, {"scenario": str(scenario.name)}, cylinders=zones_disc, lines=rings, spheres=[goal])
+    return {"deletions": [], "entities": [world]}
+
+
+def path_update(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int) -> dict:
+    """The ``/scene`` message of one episode: its path ``xy`` ``[steps + 1, 2]`` (start included) and start.
+
+    ``summary`` is the episode's ``/episode`` message (id, stage, start, outcome, steps, return:
+    the entity's id and metadata); ``outcome`` its code, which picks the colour.
+    """
+    rgba_ = OUTCOME_RGBA.get(int(outcome), OUTCOME_RGBA[0])
+    sx, sy = summary["start"]
+    start = {"pose": _pose(float(sx), float(sy)), "size": {"x": 12.0, "y": 12.0, "z": 12.0}, "color": color(rgba_)}
+    meta = {"episode": str(summary["episode"]), "stage": summary["stage"], "outcome": summary["outcome"],
+            "steps": str(summary["steps"]), "return": f"{summary['return']:.3f}"}
+    ent = _entity(ns, f"{summary['stage']}/{summary['episode']}", lifetime_ns, meta,
+                  lines=[_line(np.round(xy, 2).tolist(), rgba_)], spheres=[start])
+    return {"deletions": [], "entities": [ent]}
