@@ -23,10 +23,10 @@ import torch
 from omegaconf import OmegaConf
 
 from pathrl.baselines.tangent_graph import shortest_path
+from pathrl.build import make_env, make_reward, make_scenario
 from pathrl.compare import flown_lengths
 from pathrl.feasible_set import fly
 from pathrl.rewards import Outcome
-from pathrl.train import make_env_from_cfg, make_reward, make_scenario
 
 START = (400.0, 400.0)
 
@@ -44,7 +44,7 @@ def row(run: Path) -> dict:
     cfg = OmegaConf.load(run / ".hydra" / "config.yaml")
     fs = json.loads((run / "feasible_set.json").read_text())
     scenario = make_scenario(cfg)
-    env = make_env_from_cfg(cfg, scenario, make_reward(cfg, scenario), num_envs=1, seed=0)
+    env = make_env(cfg, scenario, make_reward(cfg, scenario), num_envs=1, seed=0)
     policy = torch.export.load(str(run / "policy.pt2")).module()
     with torch.no_grad():
         outcome, steps, _, paths, _ = fly(policy, env, torch.tensor([START]))

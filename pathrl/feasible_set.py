@@ -19,6 +19,8 @@ import torch
 from tensordict import TensorDict
 
 from pathrl.env import PathPlanningEnv
+from pathrl.outcomes import OUTCOMES as _OUTCOMES
+from pathrl.outcomes import PALETTE as _PALETTE
 from pathrl.rewards import Outcome
 
 __all__ = ["grid_starts", "fly", "FeasibleSet", "evaluate_feasible_set", "evaluate_policy", "random_policy"]
@@ -190,7 +192,6 @@ def evaluate_feasible_set(
     )
 
 
-from pathrl.outcomes import OUTCOMES as _OUTCOMES, PALETTE as _PALETTE  # noqa: E402  (move to the imports above)
 
 OUTCOME_COLORS = {k: _PALETTE[k] for k in _OUTCOMES}  # the project's one palette (pathrl.outcomes)
 

@@ -32,6 +32,7 @@ PNGs go to ``docs/figures/`` (``out=`` to change), named after the paper's figur
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -377,57 +378,100 @@ def _save(fig, path) -> Path:
 
 
 # ----------------------------------------------------------------------------- CLI
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m pathrl.figures", description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="name", required=True)
-    p = sub.add_parser("heatmap", help="Fig. p1: eq. e:reward2 with w3 = 0 over the start square")
-    p.add_argument("--run", help="take the scenario and weights from this run (default: the shipped config)")
-    p.add_argument("--n", type=int, default=201, help="grid points per side")
-    p = sub.add_parser("feasible", help="Figs. feasibleArea1/2 side by side")
-    p.add_argument("--static", required=True, help="the apf_static run without smart heading")
-    p.add_argument("--delta", required=True, help="the apf_delta run with smart heading")
-    p = sub.add_parser("paths", help="Figs. path_no_heading / paths_smart_heading")
-    p.add_argument("--run", action="append", required=True, help="a run directory (repeatable)")
-    p.add_argument("--examples", type=int, default=4, help="starts inside and outside the set")
-    p.add_argument("--seed", type=int, default=0)
-    p = sub.add_parser("triple", help="Fig. training4: the three-zone map")
-    p.add_argument("--run", required=True)
-    p.add_argument("--examples", type=int, default=4)
-    p = sub.add_parser("all", help="every figure whose runs are given")
-    p.add_argument("--static", help="apf_static run without smart heading")
-    p.add_argument("--delta", help="apf_delta run with smart heading")
-    p.add_argument("--triple", help="three-zone run")
-    for p in sub.choices.values():
-        p.add_argument("--out", default=str(FIG_DIR), help="output folder (default docs/figures)")
-    return ap
+def _at_least(minimum: int):
+    def convert(text: str) -> int:
+        v = int(text)
+        if v < minimum:
+            raise ValueError()
+        return v
+
+    convert.__doc__ = f"an integer >= {minimum}"
+    return convert
+
+
+_OUT = cli.Arg("out", str, str(FIG_DIR), "output folder")
+FIGURE_ARGS = {
+    "heatmap": (cli.Arg("run", str, None, "take the scenario and weights from this run (None: the shipped config)"),
+                cli.Arg("n", _at_least(2), 201, "grid points per side"), _OUT),
+    "feasible": (cli.Arg("static", str, help="the apf_static run without smart heading"),
+                 cli.Arg("delta", str, help="the apf_delta run with smart heading"), _OUT),
+    "paths": (cli.Arg("run", str, help="run directories, comma-separated (one figure each)"),
+              cli.Arg("examples", _at_least(0), 4, "starts inside and outside the set"),
+              cli.Arg("seed", int, 0, "seed of the examples' choice"), _OUT),
+    "triple": (cli.Arg("run", str, help="the three-zone run"),
+               cli.Arg("examples", _at_least(0), 4, "starts inside and outside the set"), _OUT),
+    "all": (cli.Arg("static", str, None, "apf_static run without smart heading"),
+            cli.Arg("delta", str, None, "apf_delta run with smart heading"),
+            cli.Arg("triple", str, None, "three-zone run"), _OUT),
+}
+
+
+def _join_runs(argv: Sequence[str]) -> list[str]:
+    """``--run a --run b`` (the repeatable option of earlier versions) or ``run=a run=b`` -> one ``run=a,b``."""
+    values, rest, old, i = [], [], False, 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--run" and i + 1 < len(argv):
+            values.append(argv[i + 1])
+            old, i = True, i + 2
+            continue
+        if a.startswith("--run="):
+            values.append(a[len("--run="):])
+            old = True
+        elif a.startswith("run="):
+            values.append(a[len("run="):])
+        else:
+            rest.append(a)
+        i += 1
+    if len(values) < 2:
+        return list(argv)
+    return [("--run=" if old else "run=") + ",".join(values), *rest]
+
+
+def _usage() -> str:
+    return "\n\n".join([__doc__.strip()] + [cli.usage(f"pathrl.figures {k}", v) for k, v in FIGURE_ARGS.items()])
 
 
 @one_line_errors
 def main(argv: list[str] | None = None) -> None:
-    args = _parser().parse_args(argv)
-    out = Path(args.out)
+    """``python -m pathrl.figures <figure> key=value ...`` (:data:`FIGURE_ARGS` lists each figure's arguments)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(_usage())
+        return
+    name, words = argv[0], argv[1:]
+    if name not in FIGURE_ARGS:
+        raise ConfigError(f"pathrl.figures: {name!r} is not a figure ({', '.join(FIGURE_ARGS)})")
+    tool = f"pathrl.figures {name}"
+    if cli.wants_help(words):
+        print(cli.usage(tool, FIGURE_ARGS[name]))
+        return
+    args, _ = cli.parse(_join_runs(words) if name == "paths" else words, FIGURE_ARGS[name], tool)
+    out = Path(args["out"])
     made: list[Path] = []
-    if args.name == "heatmap":
-        if args.n < 2:
-            raise ConfigError(f"--n must be >= 2, got {args.n}")
-        made.append(plot_heatmap(out / "p1_heatmap.png", args.run, args.n))
-    elif args.name == "feasible":
-        made.append(plot_feasible(args.static, args.delta, out / "feasibleArea1_vs_2.png"))
-    elif args.name == "paths":
-        made += [plot_paths(r, examples=args.examples, seed=args.seed, out_dir=out) for r in args.run]
-    elif args.name == "triple":
-        made.append(plot_triple(args.run, out / "training4.png", examples=args.examples))
+    if name == "heatmap":
+        made.append(plot_heatmap(out / "p1_heatmap.png", args["run"], args["n"]))
+    elif name == "feasible":
+        made.append(plot_feasible(args["static"], args["delta"], out / "feasibleArea1_vs_2.png"))
+    elif name == "paths":
+        runs = [r for r in args["run"].split(",") if r]
+        if not runs:
+            raise ConfigError(f"{tool}: run= must name at least one run directory")
+        made += [plot_paths(r, examples=args["examples"], seed=args["seed"], out_dir=out) for r in runs]
+    elif name == "triple":
+        made.append(plot_triple(args["run"], out / "training4.png", examples=args["examples"]))
     else:  # all
+        static, delta, triple = args["static"], args["delta"], args["triple"]
         made.append(plot_heatmap(out / "p1_heatmap.png"))
-        if args.static and args.delta:
-            made.append(plot_feasible(args.static, args.delta, out / "feasibleArea1_vs_2.png"))
-        for r in (args.static, args.delta):
+        if static and delta:
+            made.append(plot_feasible(static, delta, out / "feasibleArea1_vs_2.png"))
+        for r in (static, delta):
             if r:
                 made.append(plot_paths(r, out_dir=out))
-        if args.triple:
-            made.append(plot_triple(args.triple, out / "training4.png"))
-        skipped = [f for f, ok in (("feasibleArea1_vs_2 (needs --static and --delta)", args.static and args.delta),
-                                   ("training4 (needs --triple)", args.triple)) if not ok]
+        if triple:
+            made.append(plot_triple(triple, out / "training4.png"))
+        skipped = [f for f, ok in (("feasibleArea1_vs_2 (needs static= and delta=)", static and delta),
+                                   ("training4 (needs triple=)", triple)) if not ok]
         if skipped:
             print("skipped: " + "; ".join(skipped))
     for p in made:

@@ -64,9 +64,58 @@ def test_compare_runs_end_to_end_on_a_smoke_run(comparison):
     assert float(rows["ddpg_batched"]["success"]) == pytest.approx(100.0 * len(ok) / 6)
     for s in ok:  # no path is shorter than the exact optimum to the goal disc
         assert float(s["ddpg_ratio"]) >= 1.0 - 1e-4
+    assert set(starts[0]) == set(STARTS_COLUMNS)
     md = (out / "compare.md").read_text()
     assert "time per decision" in md and "pseudo-spectral" in md and "to the goal disc" in md
     assert cmp.decision["policy_s"] > 0 and cmp.decision["replans"] <= 2
+    # one MethodResult per method, the rows built from them in the tables' order
+    assert list(cmp.methods) == list(compare.METHODS) == [r["key"] for r in cmp.rows]
+    for key, res in cmp.methods.items():
+        assert isinstance(res, compare.MethodResult) and len(res.success) == len(res.paths) == 6, key
+        assert float(rows[key]["success"]) == pytest.approx(res.success_percent())
+    assert cmp.methods["ddpg_batched"].outcomes is not None and cmp.methods["pseudo_spectral"].outcomes is None
+    tg = cmp.methods["tangent_graph"]
+    assert [float(s["tg_length"]) for s in starts] == pytest.approx(tg.lengths.tolist(), abs=1e-4)
+    assert (tg.lengths_to_disc <= tg.lengths).all()
+
+
+STARTS_COLUMNS = ("x", "y", "heading0", "tg_length", "tg_length_disc", "ddpg_outcome", "ddpg_steps", "ddpg_length",
+                  "ddpg_ratio", "ddpg_single_outcome", "ddpg_single_ms", "ps_success", "ps_length", "ps_ratio", "ps_ms",
+                  "psh_success", "psh_length", "psh_ratio", "psh_ms", "tg_ms")
+
+
+def _result(success, lengths, **kw):
+    n = len(success)
+    return compare.MethodResult(success=np.asarray(success, bool), lengths=np.asarray(lengths, float),
+                                seconds=np.full(n, 0.002), cpu_seconds=np.full(n, 0.001),
+                                paths=[np.zeros((2, 2))] * n, wall_s=0.002 * n, cpu_s=0.001 * n, **kw)
+
+
+def test_rows_are_built_from_one_result_per_method(tmp_path):
+    """Each method's row: its success share, its lengths over the optimum its paths are comparable with."""
+    tg = _result([True, True], [200.0, 400.0], lengths_to_disc=np.array([180.0, 380.0]))
+    codes = torch.tensor([1, 2])  # success, collision
+    ddpg = _result([True, False], [198.0, math.nan], outcomes=codes, steps=torch.tensor([20, 7]),
+                   headings0=torch.zeros(2))
+    ps = _result([True, False], [202.0, math.nan])
+    cmp = compare.Comparison(tmp_path, torch.tensor([[1.0, 2.0], [3.0, 4.0]]),
+                             {"tangent_graph": tg, "pseudo_spectral": ps, "ddpg_batched": ddpg}, decision={}, seed=0)
+    assert list(cmp.methods) == ["ddpg_batched", "pseudo_spectral", "tangent_graph"]  # the tables' order
+    rows = {r["key"]: r for r in cmp.rows}
+    assert rows["ddpg_batched"]["ratio_median"] == pytest.approx(198.0 / 180.0)  # to the goal disc
+    assert rows["pseudo_spectral"]["ratio_max"] == pytest.approx(202.0 / 200.0)  # to the goal point
+    assert rows["tangent_graph"]["ratio_max"] == 1.0 and rows["tangent_graph"]["optimum"] == "itself"
+    assert [rows[k]["success"] for k in ("ddpg_batched", "pseudo_spectral", "tangent_graph")] == [50.0, 50.0, 100.0]
+    assert rows["ddpg_batched"]["failures"] == "collision 1" and rows["pseudo_spectral"]["failures"] == "not solved 1"
+    assert rows["pseudo_spectral"]["ms_per_path"] == pytest.approx(2.0)
+    compare.write_starts_csv(cmp, tmp_path / "starts.csv")
+    head, first, _ = list(csv.reader(open(tmp_path / "starts.csv")))
+    cells = dict(zip(head, first))
+    assert head[:5] == ["x", "y", "heading0", "tg_length", "tg_length_disc"]
+    assert (cells["ddpg_outcome"], cells["ddpg_ratio"], cells["ps_ratio"]) == ("success", "1.100000", "1.010000")
+    assert cells["tg_ms"] == "2.0000" and cells["ps_ms"] == "2.000"
+    with pytest.raises(ValueError, match="tangent_graph"):
+        compare.Comparison(tmp_path, torch.zeros(2, 2), {"pseudo_spectral": ps}, decision={}, seed=0)
 
 
 def test_several_runs_give_mean_and_std(comparison, tmp_path):
@@ -108,6 +157,23 @@ def test_compare_cli_rejects_a_bad_run_dir_in_one_line(tmp_path, capsys):
     with pytest.raises(SystemExit):
         compare.main([f"run={tmp_path}", "starts=zero"])
     assert "starts" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as err:  # the --option spelling: a deprecation note, then the same error
+        compare.main(["--run", str(tmp_path / "nope")])
+    assert err.value.code == 2
+    note, msg = capsys.readouterr().err.strip().splitlines()
+    assert note.startswith("note: pathrl.compare:") and "run=" in note and msg.startswith("error: run=")
+    with pytest.raises(SystemExit):
+        compare.main([f"run={tmp_path}", f"runs={tmp_path}"])
+    assert "one of them" in capsys.readouterr().err
+
+
+def test_compare_cli_passes_config_overrides_to_the_run(smoke_run, capsys):
+    with pytest.raises(SystemExit) as err:  # checked against the run's config before any work
+        compare.main([str(smoke_run), "env.no_such_key=1"])
+    assert err.value.code == 2
+    assert "env.no_such_key is not a config key" in capsys.readouterr().err
+    compare.main(["--help"])
+    assert "decisions" in capsys.readouterr().out
 
 
 # ----------------------------------------------------------------------------- pathrl.figures
@@ -120,7 +186,8 @@ def test_heatmap_is_eq_reward2_with_w3_zero_at_a_hand_checked_point(tmp_path):
     q = (a * dx * dx - 2 * c * dx * dy + a * dy * dy) / (a * a - c * c)  # d^T S2^-1 d
     expected = 5000.0 - 10.0 * math.exp(-0.5 * q)
     assert expected == pytest.approx(4998.26, abs=0.01)
-    assert float(figures.reward2_field(torch.tensor([[-200.0, -400.0]]), sc, rcfg)[0]) == pytest.approx(expected, rel=1e-12)
+    value = float(figures.reward2_field(torch.tensor([[-200.0, -400.0]]), sc, rcfg)[0])
+    assert value == pytest.approx(expected, rel=1e-12)
     xs, ys, vals = figures.heatmap_grid(sc, rcfg, n=201)
     i, j = int(np.argmin(abs(xs + 200))), int(np.argmin(abs(ys + 400)))
     assert (xs[i], ys[j]) == (-200.0, -400.0)
@@ -157,14 +224,14 @@ def test_example_paths_are_reflown_from_the_saved_policy(smoke_run, tmp_path):
 
 
 def test_three_zone_map_from_a_saved_json(tmp_path):
+    from pathrl.build import make_env, make_reward, make_scenario
     from pathrl.feasible_set import evaluate_feasible_set, random_policy
-    from pathrl.train import make_env_from_cfg, make_reward, make_scenario
 
     cfg = smoke_cfg("scenario=triple", "scenario.start=[400,400]", "scenario.start_spread=100")
     sc = make_scenario(cfg)
     rw = make_reward(cfg, sc)
     fs = evaluate_feasible_set(random_policy(math.radians(15), seed=0),
-                               lambda n: make_env_from_cfg(cfg, sc, rw, num_envs=n), grid=9)
+                               lambda n: make_env(cfg, sc, rw, num_envs=n), grid=9)
     (tmp_path / ".hydra").mkdir()
     OmegaConf.save(cfg, tmp_path / ".hydra" / "config.yaml")
     fs.save(tmp_path / "feasible_set.json")
@@ -174,7 +241,19 @@ def test_three_zone_map_from_a_saved_json(tmp_path):
 
 def test_figures_cli_rejects_a_bad_run_dir_in_one_line(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:
-        figures.main(["paths", "--run", str(tmp_path / "nope"), "--out", str(tmp_path)])
+        figures.main(["paths", f"run={tmp_path / 'nope'}", f"out={tmp_path}"])
     assert err.value.code == 2
     msg = capsys.readouterr().err.strip()
     assert msg.startswith("error: run=") and "\n" not in msg
+    # the argparse spelling of earlier versions (--run repeatable): a deprecation note, then the same error
+    with pytest.raises(SystemExit) as err:
+        figures.main(["paths", "--run", str(tmp_path / "nope"), "--run", str(tmp_path / "b"), "--out", str(tmp_path)])
+    assert err.value.code == 2
+    note, msg = capsys.readouterr().err.strip().splitlines()
+    assert note.startswith("note: pathrl.figures paths:") and f"run={tmp_path / 'nope'},{tmp_path / 'b'}" in note
+    assert msg.startswith("error: run=") and "nope" in msg
+    for argv, words in ((["heatmap", "n=1"], "n must be an integer >= 2"), (["feasible", "static=a"], "delta=..."),
+                        (["nope"], "not a figure"), (["paths", "runs=a"], "runs is not an argument")):
+        with pytest.raises(SystemExit) as err:
+            figures.main(argv)
+        assert err.value.code == 2 and words in capsys.readouterr().err, argv

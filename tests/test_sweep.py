@@ -2,7 +2,8 @@
 
 Every sweep here is a real subprocess on `debug=smoke` trials (a few seconds each), with
 its study in `tmp_path`. The PostgreSQL test starts a throwaway server (Debian's
-`postgresql` package) and skips when its binaries are missing.
+`postgresql` package) and skips when its binaries are missing. What is tested is described
+in docs/sweeps.md (resume, interrupted trials, validation, failures).
 """
 
 from __future__ import annotations
@@ -34,6 +35,10 @@ PAPER = {"reward.w1": 5000.0, "reward.w2": 10.0, "reward.w3": 0.1}
 SMOKE = ["debug=smoke", "logging.mcap=false"]
 # shorter still, where only the sweep's bookkeeping is tested: 1.5k frames, no plots
 TINY = ["training.stages.0.frames=1024", "training.stages.1.frames=512", "hydra.sweeper.plots=false"]
+PLUGIN = "hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper"
+# Hydra's plugin scan warns about an editable install's namespace path unless the plugin is also
+# declared as a `hydra.plugins` entry point (test_no_plugin_scan_warning); kept out of the other tests' stderr
+SCAN_WARNING = "Hydra could not discover plugins"
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
@@ -44,7 +49,8 @@ def sweep_cmd(sweep_dir: Path, *overrides: str) -> list[str]:
 
 
 def _env() -> dict:
-    return {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+    return {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1",
+            "PYTHONWARNINGS": f"ignore:{SCAN_WARNING}:UserWarning"}
 
 
 def run_sweep(sweep_dir: Path, *overrides: str, timeout: float = 240) -> str:
@@ -53,6 +59,34 @@ def run_sweep(sweep_dir: Path, *overrides: str, timeout: float = 240) -> str:
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-4000:]
     return out
+
+
+def run_failing(sweep_dir: Path, *overrides: str, timeout: float = 240) -> tuple[list[str], str]:
+    """A sweep that must end with a config error: exit 2; ``(stderr lines, stdout + stderr)``."""
+    proc = subprocess.run(sweep_cmd(sweep_dir, *overrides), cwd=ROOT, env=_env(), capture_output=True, text=True,
+                          timeout=timeout)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 2, out[-4000:]
+    assert "Traceback" not in out, out[-4000:]
+    return proc.stderr.strip().splitlines(), out
+
+
+def kill_when(proc: subprocess.Popen, ready, timeout: float = 240, poll: float = 0.3) -> None:
+    """SIGKILL ``proc`` as soon as ``ready()`` is true; fail when it exits or stalls first."""
+    killed = False
+    try:
+        deadline = time.time() + timeout
+        while time.time() < deadline and proc.poll() is None:
+            time.sleep(poll)
+            if ready():
+                proc.send_signal(signal.SIGKILL)
+                killed = True
+                break
+    finally:
+        if proc.poll() is None and not killed:
+            proc.kill()
+        proc.wait()
+    assert killed, "the sweep finished or stalled before it could be killed"
 
 
 def load(sweep_dir: Path, storage: str | None = None) -> optuna.Study:
@@ -72,20 +106,52 @@ def test_search_config_only_with_the_optuna_sweeper():
     """`python -m pathrl.train` and `-m seed=0,1,2` compose as before; `hydra/sweeper=optuna` adds the search."""
     from hydra import compose, initialize_config_dir
 
-    import pathrl.train  # noqa: F401  registers the sweeper and the resolvers
-
     with initialize_config_dir(config_dir=str(ROOT / "conf"), job_name="train"):
         basic = compose("config", overrides=["seed=1"], return_hydra_config=True)
         tuned = compose("config", overrides=["hydra/sweeper=optuna"], return_hydra_config=True)
     assert basic.hydra.sweeper._target_.endswith("BasicSweeper") and not basic.hydra.sweeper.params
     assert str(basic.hydra.sweep.dir).startswith("logs/multiruns/")
-    assert tuned.hydra.sweeper._target_ == "pathrl.sweep.OptunaSweeper"
+    assert tuned.hydra.sweeper._target_ == PLUGIN
     assert tuned.hydra.sweeper.direction == "maximize" and tuned.hydra.sweep.dir == "sweeps"
     assert {"reward.w1", "reward.w2", "reward.w3"} <= set(tuned.hydra.sweeper.params)
     assert all("log" in tuned.hydra.sweeper.params[k] for k in ("reward.w1", "reward.w2", "reward.w3"))
     assert tuned.hydra.sweeper.sampler._target_ == "optuna.samplers.TPESampler"
     assert tuned.hydra.sweeper.sampler.seed is not None
     assert {k: float(v) for k, v in tuned.hydra.sweeper.enqueue[0].items()} == PAPER
+
+
+def test_sweeper_is_a_hydra_plugin_found_by_discovery(tmp_path):
+    """Hydra's plugin scan finds the sweeper from any directory; `pathrl.sweep` does not import `pathrl.train`."""
+    code = f"""if True:
+        import sys
+        from hydra.core.plugins import Plugins
+        from hydra.plugins.sweeper import Sweeper
+        found = [f"{{c.__module__}}.{{c.__name__}}" for c in Plugins.instance().discover(Sweeper)]
+        assert {PLUGIN!r} in found, found
+        import pathrl.sweep, pathrl.sweep._impl, pathrl.sweep.studies, pathrl.sweep.outputs, pathrl.sweep.__main__
+        assert "pathrl.train" not in sys.modules, "pathrl.sweep imports pathrl.train"
+        print("ok")
+    """
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stdout + proc.stderr
+    # the plugin module stays light: Hydra imports it in every Hydra app (Optuna comes with a sweep)
+    code = ("import sys, hydra_plugins.pathrl_sweeper.pathrl_sweeper, pathrl.sweep; "
+            "print(sorted(m for m in ('optuna', 'torch', 'sqlalchemy', 'pathrl.train') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                          timeout=120)
+    assert proc.stdout.strip() == "[]", proc.stdout + proc.stderr
+
+
+@pytest.mark.xfail(reason="needs the plugin declared as an entry point too: pyproject.toml "
+                          "[project.entry-points.\"hydra.plugins\"] (docs/sweeps.md, Plugin registration)",
+                   strict=False)
+def test_no_plugin_scan_warning(tmp_path):
+    """An editable install: Hydra's scan warns on every Hydra app unless the plugin is an entry point as well."""
+    env = {k: v for k, v in _env().items() if k != "PYTHONWARNINGS"}
+    proc = subprocess.run([sys.executable, "-c", "from hydra.core.plugins import Plugins; Plugins.instance()"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and SCAN_WARNING not in proc.stderr, proc.stderr
 
 
 def test_smoke_sweep_end_to_end_then_rerun_resumes(tmp_path):
@@ -193,6 +259,106 @@ def test_failing_trials_do_not_stop_the_sweep(tmp_path):
     assert "FloatingPointError" in (Path(trials[0].user_attrs["run_dir"]) / "error.txt").read_text()
     best = yaml.safe_load((tmp_path / STUDY / "best.yaml").read_text())
     assert best["trial"] == 2 and best["n_failed"] == 2 and math.isfinite(best["value"])
+
+
+def test_sigkill_in_the_enqueued_baseline_enqueues_it_again(tmp_path):
+    """The paper's weights (enqueued trial 0) killed mid-training: on resume it is enqueued and run again."""
+    run0 = tmp_path / STUDY / "trials" / "0"
+    proc = subprocess.Popen(sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY), cwd=ROOT, env=_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    kill_when(proc, lambda: (run0 / ".hydra").is_dir(), poll=0.1)  # trial 0 has started, long before its result
+    assert not (run0 / "feasible_set.json").exists()
+    (trial,) = load(tmp_path).get_trials()
+    assert trial.state == TrialState.RUNNING and trial.params == PAPER
+
+    out = run_sweep(tmp_path, "hydra.sweeper.n_trials=2", *TINY)
+    trials = load(tmp_path).get_trials()
+    assert [t.state for t in trials] == [TrialState.FAIL, TrialState.COMPLETE, TrialState.COMPLETE]
+    assert trials[0].user_attrs["interrupted"] and trials[0].user_attrs["fail_reason"].startswith("interrupted")
+    assert trials[1].params == PAPER and trials[1].user_attrs["requeued_from"] == 0  # the baseline, first again
+    assert trials[2].params != PAPER
+    assert "trial 0 was an enqueued trial (hydra.sweeper.enqueue): enqueued again" in out
+    assert [r["counted"] for r in rows(tmp_path)] == ["0", "1", "1"]
+    # a third run: the study is complete, the baseline is not enqueued again
+    run_sweep(tmp_path, "hydra.sweeper.n_trials=2", *TINY)
+    assert len(load(tmp_path).get_trials()) == 3
+
+
+def test_sigkill_after_the_result_is_written_completes_the_trial_from_its_run_dir(tmp_path):
+    """Killed between writing feasible_set.json and telling the study: the trial is completed with that value."""
+    run0 = tmp_path / STUDY / "trials" / "0"
+    proc = subprocess.Popen(sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY), cwd=ROOT, env=_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # the result is written before the plot and the exported policy: a window of about a second
+    kill_when(proc, lambda: (run0 / "feasible_set.json").is_file(), poll=0.01)
+    (trial,) = load(tmp_path).get_trials()
+    assert trial.state == TrialState.RUNNING, "the trial was told before the kill: the window was missed"
+    assert not (run0 / "policy.pt2").exists()
+
+    out = run_sweep(tmp_path, "hydra.sweeper.n_trials=2", *TINY)
+    trials = load(tmp_path).get_trials()
+    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE]  # counted, not enqueued again
+    assert trials[0].params == PAPER and trials[0].value == pytest.approx(feasible_area(run0))
+    assert trials[0].user_attrs["completed_from"] == str(run0.absolute() / "feasible_set.json")
+    assert "interrupted" not in trials[0].user_attrs and trials[1].params != PAPER
+    assert "trial 0: interrupted: its sweep process" in out and "completed from" in out
+    assert [r["state"] for r in rows(tmp_path)] == ["COMPLETE", "COMPLETE"]
+
+
+@pytest.mark.parametrize("value", ["-3", "abc", "0"])
+def test_n_trials_not_a_positive_integer_is_one_line_before_any_work(tmp_path, value):
+    lines, _ = run_failing(tmp_path, f"hydra.sweeper.n_trials={value}")
+    shown = repr(value) if value == "abc" else value
+    assert lines == [f"error: hydra.sweeper.n_trials must be a positive integer, got {shown}"]
+    assert not tmp_path.joinpath(STUDY).exists()  # no study, no trial
+
+
+@pytest.mark.parametrize("override", ["reward.w1=tag(log, interval(0.0, 10.0))", "reward.w2=interval(10.0, 1.0)"])
+def test_invalid_search_range_is_one_line_before_any_work(tmp_path, override):
+    lines, _ = run_failing(tmp_path, override)
+    key, value = override.split("=", 1)
+    assert len(lines) == 1 and lines[0].startswith(f"error: {key}: invalid search range {value!r} (ValueError: "), lines
+    assert not tmp_path.joinpath(STUDY).exists()
+
+
+def test_corrupt_study_db_is_one_line_naming_the_file(tmp_path):
+    """A truncated study.db: one line naming it, from the sweep and from `pathrl.sweep report`; the file is kept."""
+    db = tmp_path / STUDY / "study.db"
+    db.parent.mkdir(parents=True)
+    study = optuna.create_study(storage=f"sqlite:///{db}", study_name=STUDY, direction="maximize")
+    for w1 in (1000.0, 2000.0, 3000.0):
+        study.enqueue_trial({"reward.w1": w1})
+    del study
+    size = db.stat().st_size
+    with open(db, "r+b") as f:
+        f.truncate(size // 2)
+    lines, _ = run_failing(tmp_path, "hydra.sweeper.n_trials=2")
+    assert len(lines) == 1 and lines[0].startswith(f"error: {db}: not a readable Optuna study database"), lines
+    assert db.stat().st_size == size // 2 and not (db.parent / "trials").exists()
+    proc = subprocess.run([sys.executable, "-m", "pathrl.sweep", "report", *SMOKE, f"hydra.sweep.dir={tmp_path}"],
+                          cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stderr.strip().splitlines() == lines, proc.stdout + proc.stderr
+
+
+def test_config_error_of_every_trial_stops_at_the_first(tmp_path):
+    """`env.speed=-1` (a fixed override): trial 0 fails with it and the sweep stops there, exit 2, one line;
+    the trial does not count and the baseline is enqueued again, so the fixed rerun starts with it."""
+    lines, out = run_failing(tmp_path, "hydra.sweeper.n_trials=3", *TINY, "env.speed=-1")
+    assert lines[-1] == ("error: env.speed must be a positive float, got -1 (trial 0 of study "
+                         f"'{STUDY}'; every trial would fail the same way: the sweep stopped)"), lines
+    trials = load(tmp_path).get_trials()
+    assert [t.state for t in trials] == [TrialState.FAIL, TrialState.WAITING]  # one trial ran, not three
+    assert trials[0].user_attrs["config_error"] and "env.speed must be" in trials[0].user_attrs["fail_reason"]
+    assert trials[1].system_attrs["fixed_params"] == PAPER and trials[1].user_attrs["requeued_from"] == 0
+    assert not (tmp_path / STUDY / "trials" / "1").exists()
+    assert "the sweep stops" in (tmp_path / STUDY / "sweep.log").read_text()
+    assert [r["counted"] for r in rows(tmp_path)] == ["0", "0"]
+
+    run_sweep(tmp_path, "hydra.sweeper.n_trials=1", *TINY)
+    trials = load(tmp_path).get_trials()
+    assert [t.state for t in trials] == [TrialState.FAIL, TrialState.COMPLETE]
+    assert trials[1].params == PAPER
+    assert yaml.safe_load((tmp_path / STUDY / "best.yaml").read_text())["trial"] == 1
 
 
 # ----------------------------------------------------------------------------- PostgreSQL

@@ -14,8 +14,8 @@ import math
 import os
 import platform
 import statistics
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import torch
@@ -279,7 +279,8 @@ def write_seed_table(comps: Sequence[Comparison], names: Sequence[str], out: Pat
         finite = [v for v in vals if math.isfinite(v)]
         mean = statistics.fmean(finite) if finite else math.nan
         std = statistics.stdev(finite) if len(finite) > 1 else math.nan
-        lines.append(f"| {label} | " + " | ".join(_fmt(v, dg) for v in vals) + f" | {_fmt(mean, dg)} ± {_fmt(std, dg)} |")
+        cells = " | ".join(_fmt(v, dg) for v in vals)
+        lines.append(f"| {label} | {cells} | {_fmt(mean, dg)} ± {_fmt(std, dg)} |")
         rows.append({"metric": key, **{n: v for n, v in zip(names, vals)}, "mean": mean, "std": std})
     lines += ["", "Per run: " + ", ".join(f"[`{n}`]({n}/compare.md)" for n in names) + "."]
     (out / "compare.md").write_text("\n".join(lines) + "\n")

@@ -11,9 +11,9 @@ disc*; the pseudo-spectral path ends at the goal point, so its length is divided
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import torch

@@ -1,11 +1,11 @@
-"""One comparison of a run (:func:`compare_run`), several (:func:`compare_runs`), and the command line (:func:`main`)."""
+"""One run compared (:func:`compare_run`), several (:func:`compare_runs`), and the command line (:func:`main`)."""
 
 from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import torch
 

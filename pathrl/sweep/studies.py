@@ -1,8 +1,8 @@
 """An Optuna study as pathrl's sweeps keep it: storage, stale trials, the trial count, heartbeats.
 
 Which trials count towards ``n_trials`` (docs/sweeps.md, *Resume*): every trial in the study
-except those that never produced a result because their sweep was interrupted (killed,
-machine lost), those closed unrun as surplus when workers raced past the total, and those
+except the waiting ones (enqueued, not asked for yet), those that never produced a result
+because their sweep was interrupted (killed, machine lost), those closed unrun as surplus when workers raced past the total, and those
 that stopped the sweep with a config error every trial would share. A failed trial (the
 training raised or diverged) counts: it was evaluated.
 
@@ -192,6 +192,8 @@ def fail_reason(trial: FrozenTrial) -> str:
 
 def is_counted(trial: FrozenTrial) -> bool:
     """Whether a trial counts towards ``n_trials`` (see the module docstring)."""
+    if trial.state == TrialState.WAITING:  # enqueued, not run yet: it counts once it is asked for
+        return False
     if any(trial.user_attrs.get(k) for k in ("interrupted", "surplus", "config_error")):
         return False
     if trial.state == TrialState.FAIL and "fail_reason" not in trial.user_attrs:

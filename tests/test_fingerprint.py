@@ -1,0 +1,54 @@
+"""The redesign of the training loop must not change results: stored fingerprints of runs.
+
+``tests/data/fingerprints.json`` holds the outcome codes (``pathrl.outcomes``: 1 success,
+2 collision, 3 out_of_bounds, 4 timeout) and steps of every start of ``feasible_set.json``,
+recorded with the loop as it was before the redesign (``train()`` with closures, commit
+a9d9f6b) for the commands stored beside them. The runs here must reproduce them exactly, on
+this machine's CPU build of torch (docs/results.md, "The redesign changed no result").
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from conftest import full_cfg, smoke_cfg
+
+from pathrl.outcomes import Outcome
+from pathrl.train import train
+
+STORED = json.loads((Path(__file__).parent / "data" / "fingerprints.json").read_text())
+
+
+def fingerprint(run: Path) -> tuple[str, list[int]]:
+    fs = json.loads((run / "feasible_set.json").read_text())
+    return "".join(str(Outcome.code(o)) for o in fs["outcomes"]), fs["steps"]
+
+
+def test_the_paper_reward_smoke_run_is_unchanged(tmp_path):
+    stored = STORED["paper_reward_smoke"]
+    train(smoke_cfg("experiment=paper_reward", "seed=0"), tmp_path)
+    outcomes, steps = fingerprint(tmp_path)
+    assert outcomes == stored["outcomes"]
+    assert steps == stored["steps"]
+
+
+def test_the_td3_smoke_run_is_unchanged(td3_run):
+    # td3_run is agent=td3 debug=smoke seed=0 with wall-clock checkpoints that do not end it early
+    stored = STORED["td3_smoke"]
+    outcomes, steps = fingerprint(td3_run[0])
+    assert outcomes == stored["outcomes"]
+    assert steps == stored["steps"]
+
+
+@pytest.mark.slow
+def test_the_default_run_is_unchanged(tmp_path):
+    """The full default command, seed 0 (about 4 minutes on 2 cores)."""
+    import hashlib
+
+    stored = STORED["default_seed0"]
+    train(full_cfg("seed=0", "logging.progress=false"), tmp_path)
+    outcomes, steps = fingerprint(tmp_path)
+    assert hashlib.sha256(f"{outcomes}|{steps}".encode()).hexdigest() == stored["sha256"]
+    assert outcomes.count("1") == stored["successes"]
