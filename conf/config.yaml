@@ -22,6 +22,7 @@ threads: 1                  # torch threads; 1 is fastest for these small MLPs o
 resume: null                # a run directory: continue it from checkpoints/last.pt
 
 hydra:
+  output_subdir: ${pathrl_output_subdir:${resume}}   # .hydra, or nothing on resume (the run keeps its own)
   run:
     dir: ${pathrl_run_dir:${resume},logs/runs/${now:%Y-%m-%d_%H-%M-%S}_${scenario.name}_${reward.name}_s${seed}}
   sweep:

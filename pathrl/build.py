@@ -138,16 +138,22 @@ class Agent:
         return self.actor.module
 
     def state_dict(self) -> dict:
+        """The networks with their targets (TorchRL's loss module), the optimisers and the update rule's
+        own state (TD3's delay counter)."""
+        update_state = getattr(self.update, "state", None)
         return {
             "loss": self.loss.state_dict(),
             "optim_actor": self.optim_actor.state_dict(),
             "optim_critic": self.optim_critic.state_dict(),
+            "update_state": None if update_state is None else dict(update_state),
         }
 
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
         self.optim_actor.load_state_dict(state["optim_actor"])
         self.optim_critic.load_state_dict(state["optim_critic"])
+        if state.get("update_state") is not None:
+            self.update.state.update(state["update_state"])
 
 
 def _ddpg_update(loss_module, optim_actor, optim_critic, target_updater):
@@ -301,14 +307,22 @@ def make_metrics_logger(cfg, run_dir: Path) -> Callable[[dict, int], None]:
     return log
 
 
-def make_mcap_logger(cfg, path: Path, scenario, env):
-    """The MCAP episode logger writing ``path`` (``logging.mcap_*``), or None with ``logging.mcap=false``."""
+def make_mcap_logger(cfg, path: Path, scenario, env, resume: bool = False, state: dict | None = None):
+    """The MCAP episode logger writing ``path`` (``logging.mcap_*``), or None with ``logging.mcap=false``.
+
+    ``resume``: continue the run's log from a checkpoint's logger ``state`` (None: start it again).
+    """
     if not cfg.logging.mcap:
         return None
     from pathrl.mcap import EpisodeLogger
 
-    return EpisodeLogger(
-        path,
+    if resume:
+        return EpisodeLogger.resume(path, state, **_mcap_kwargs(cfg, scenario, env))
+    return EpisodeLogger(path, **_mcap_kwargs(cfg, scenario, env))
+
+
+def _mcap_kwargs(cfg, scenario, env) -> dict:
+    return dict(
         scenario=scenario,
         config=_plain(cfg),
         speed=env.speed,

@@ -12,7 +12,9 @@ The run directory (its ``episodes.mcap``) or ``.mcap`` file is the bare first wo
 paths.png``, ``--json``) still work, with a one-line deprecation notice on stderr.
 
 The summary reads only the ``/episode`` messages (the step chunks are skipped),
-so it takes seconds on a log of hundreds of megabytes. A cut file (a run killed
+so it takes seconds on a log of hundreds of megabytes. A resumed run's log is one
+log in parts (``episodes.mcap``, ``episodes.part1.mcap``, ...; ``docs/mcap.md``,
+"Resumed runs: one log in parts"): it is summarised whole, and one line names its parts. A cut file (a run killed
 before the log was finished) is read up to its last complete chunk, with a
 one-line notice on stderr; a missing, empty or non-MCAP file, an unknown argument
 or a bad value is a one-line ``error: ...`` (exit status 2).
@@ -118,6 +120,8 @@ def summarize(data: LogData, stage: str | None = None) -> dict:
     stages = {s: _stats([e for e in eps if e["stage"] == s]) for s in STAGES}
     return {
         "file": str(data.path),
+        "parts": [{"file": str(p.path), "part": p.number, "episodes": p.episodes, "complete": p.complete,
+                   "continues_from_frame": p.continues_from_frame} for p in data.parts],
         "recovered": data.recovered,
         "notice": data.notice,
         "scenario": (data.scenario or {}).get("name"),
@@ -141,9 +145,13 @@ def format_summary(s: dict) -> str:
         extra.append(f"train_every {s['train_every']}: 1 training episode in {s['train_every']} logged")
     if extra:
         head += " (" + "; ".join(extra) + ")"
+    n = len(s["parts"])
+    names = ", ".join(Path(p["file"]).name for p in s["parts"])
+    parts = f"log: {n} part{'s' if n != 1 else ''} ({names})"
     cols = ["stage", "episodes", *OUTCOMES, "success_rate", "mean_return", "mean_steps", "mean_path"]
     widths = [max(len(c), 6) for c in cols]
-    lines = [head, "  ".join(f"{c:>{w}}" if i else f"{c:<{w}}" for i, (c, w) in enumerate(zip(cols, widths)))]
+    lines = [head, parts,
+             "  ".join(f"{c:>{w}}" if i else f"{c:<{w}}" for i, (c, w) in enumerate(zip(cols, widths)))]
     rows = list(s["stages"].items())
     if len(rows) != 1:
         rows.append(("all", s["all"]))

@@ -180,6 +180,18 @@ class RunDir:
         return torch.load(self.best_at_path(minutes), map_location="cpu", weights_only=False)
 
     # --- writing
+    def truncate_metrics(self, frames: int, drop=()) -> None:
+        """Drop the metric rows logged after ``frames`` (a resumed run logs them again) and every row of
+        the metrics named in ``drop``; each CSV is rewritten atomically, untouched when nothing changes."""
+        if not self.metrics_dir.is_dir():
+            return
+        for path in sorted(self.metrics_dir.rglob("*.csv")):
+            name = path.relative_to(self.metrics_dir).with_suffix("").as_posix()
+            lines = path.read_text().splitlines(keepends=True)
+            keep = [] if name in drop else [ln for ln in lines if ln.strip() and int(float(ln.split(",")[0])) <= frames]
+            if keep != lines:
+                atomic_write(path, "".join(keep))
+
     def _torch_save(self, obj: Any, path: Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.tmp")
@@ -225,6 +237,9 @@ def register_resolvers() -> None:
         OmegaConf.register_resolver(
             "pathrl_run_dir", lambda resume, default: resume if resume and Path(resume).is_dir() else default
         )
+    # hydra.output_subdir: a resumed run keeps its own .hydra/ (Hydra writes nothing into it)
+    if not OmegaConf.has_resolver("pathrl_output_subdir"):
+        OmegaConf.register_resolver("pathrl_output_subdir", lambda resume: None if resume else ".hydra")
 
 
 def load_policy(path: str | os.PathLike) -> torch.nn.Module:

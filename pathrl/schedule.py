@@ -99,7 +99,8 @@ class TrainState:
     stage: int = 0  # index into the schedule's stages
     stage_start: int = 0  # frames at the start of the current stage
     next_eval: int = 0  # frames at which the next periodic evaluation is due (0: set by the schedule)
-    done: bool = False  # the last stage has ended
+    done: bool = False  # training is over (the last stage ended, or a time limit)
+    init_random: int = 0  # frames of uniform random actions at the start of the run
     best: dict[str, Any] = field(default_factory=dict)  # the keeper's best: coverage, score, frames, actor
     loss: dict[str, float] = field(default_factory=lambda: {"loss/actor": math.nan, "loss/value": math.nan})
 

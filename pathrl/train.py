@@ -22,8 +22,9 @@ from typing import Any
 
 import hydra
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
+from pathrl.checkpoint import Checkpointer, check_resume, resumed_config
 from pathrl.build import (
     TRANSITION_KEYS,
     eval_env_factory,
@@ -58,13 +59,14 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     t_start = time.perf_counter()
     run = RunDir(run_dir)
 
-    # --- validate everything before any work
+    # --- validate everything before any work (a resume is checked against its run, nothing written)
     validate_cfg(cfg)
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
     schedule = Schedule.from_config(cfg)
     keeper = BestKeeper.from_config(cfg, scenario)
-    resumed = load_resume_state(cfg) if cfg.resume else None
+    resume = check_resume(cfg) if cfg.resume else None
+    saved = None if resume is None else resume.checkpoint
     torch.set_num_threads(int(cfg.threads))
     torch.manual_seed(int(cfg.seed))
 
@@ -76,22 +78,31 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     noise = make_noise(env, schedule.stages[0].sigma_deg)
     explore_policy = TensorDictSequential(agent.actor, noise)
     state = TrainState(best=BestKeeper.initial(agent.policy.state_dict()))
-    if resumed is not None:
-        restore(resumed, state, agent, env)
-    schedule.start(state)
-    fpb = int(cfg.training.frames_per_batch)
-    remaining = math.ceil(schedule.remaining_frames(state) / fpb) * fpb
-    total_frames = state.frames + schedule.remaining_frames(state)
-    init_random = 0 if resumed is not None else (min(int(cfg.training.init_random_frames), remaining) // fpb) * fpb
     buffer = make_replay_buffer(cfg)
+    stats = EpisodeStats(torch.zeros(env.batch_size[0]))
+    checkpoints = Checkpointer(cfg, run)
+    fpb = int(cfg.training.frames_per_batch)
+    if saved is not None:
+        checkpoints.restore(saved, state, agent, env, buffer, stats)
+    else:
+        state.init_random = (min(int(cfg.training.init_random_frames),
+                                 math.ceil(schedule.remaining_frames(state) / fpb) * fpb) // fpb) * fpb
+    schedule.start(state)
+    remaining = math.ceil(schedule.remaining_frames(state) / fpb) * fpb if not state.done else 0
+    total_frames = state.frames + schedule.remaining_frames(state)
+    if resume is not None:
+        checkpoints.discard_after(saved)  # the first write of a resumed run
     log = make_metrics_logger(cfg, run.path)
-    mcap = make_mcap_logger(cfg, run.new_mcap_path(resumed is not None), scenario, env)
+    mcap = make_mcap_logger(cfg, run.mcap_path, scenario, env, resume=resume is not None,
+                            state=None if saved is None else saved["mcap"])
     minutes = CheckpointMinutes(cfg.evaluation.checkpoint_minutes, state.elapsed_s, lambda m, elapsed: run.save_best_at(
         m, {"minutes": m, "saved_at_elapsed_s": elapsed, "counters": state.counters(), "best": state.best}))
     deadline = None if cfg.training.max_minutes is None else (
         t_start + 60.0 * float(cfg.training.max_minutes) - state.elapsed_s)
-    stats = EpisodeStats(torch.zeros(env.batch_size[0]))
-    collector = make_collector(env, explore_policy, cfg, remaining, init_random) if remaining else []
+    collector = (make_collector(env, explore_policy, cfg, remaining, max(0, state.init_random - state.frames))
+                 if remaining else [])
+    if saved is not None:
+        checkpoints.restore_rollout(saved, env, collector)
     bar = tqdm(total=total_frames, initial=state.frames, unit="fr", disable=not cfg.logging.progress,
                dynamic_ncols=True, desc="train")
     set_sigma(noise, schedule.stage(state).sigma_deg)
@@ -101,14 +112,15 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     for data in collector:
         data = data.reshape(-1) if data.ndim > 1 else data
         state.frames += data.numel()
-        buffer.extend(data.select(*TRANSITION_KEYS))
-        by_agent = data.reshape(env.batch_size[0], -1)
-        if mcap is not None:
-            mcap.log_rollout(by_agent, "train", info={"frames": state.frames})
+        transitions = data.select(*TRANSITION_KEYS)
+        buffer.extend(transitions)
+        checkpoints.add(transitions)
         n = env.batch_size[0]
+        if mcap is not None:
+            mcap.log_rollout(data.reshape(n, -1), "train", info={"frames": state.frames})
         state.episodes += stats.add_batch(data["next", "reward"].reshape(n, -1), data["next", "done"].reshape(n, -1),
                                           data["next", "outcome"].reshape(n, -1), Outcome.SUCCESS)
-        if state.frames > init_random and len(buffer) >= int(cfg.agent.batch_size):
+        if state.frames > state.init_random and len(buffer) >= int(cfg.agent.batch_size):
             for _ in range(int(cfg.training.updates_per_batch)):
                 losses = agent.update(buffer)
                 state.updates += 1
@@ -118,38 +130,43 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         bar.update(data.numel())
         bar.set_postfix(stage=schedule.stage(state).name, best=f"{state.best['coverage']:.1f}%",
                         lv=f"{state.loss['loss/value']:.3g}", refresh=False)
-        if not schedule.evaluation_due(state):
-            continue
-        elapsed = state.elapsed_s + time.perf_counter() - t_loop
-        fs = evaluate_policy(agent.policy, eval_envs, int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None)
-        if mcap is not None:  # summaries and paths; per-step messages with logging.mcap_eval_steps=true
-            mcap.log_rollout(fs.rollout, "eval", info={"frames": state.frames}, steps=bool(cfg.logging.mcap_eval_steps))
-        minutes.save_due(elapsed)  # the best of the evaluations before this one
-        state.best = keeper.offer(state.best, fs, state.frames, agent.policy.state_dict)
-        log(periodic_metrics(state, fs, elapsed, schedule.stage(state).sigma_deg) | stats.metrics(), state.frames)
-        state.elapsed_s = elapsed
-        t_loop = time.perf_counter()
-        message = schedule.after_evaluation(state, fs.coverage)
-        if message:
-            bar.write(message)
-            set_sigma(noise, schedule.stage(state).sigma_deg)
-        run.save_checkpoint(checkpoint_state(cfg, state, agent, env))
-        if state.done:
+        stop = None
+        if schedule.evaluation_due(state):
+            elapsed = state.elapsed_s + time.perf_counter() - t_loop
+            fs = evaluate_policy(agent.policy, eval_envs, int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None)
+            if mcap is not None:  # summaries and paths; per-step messages with logging.mcap_eval_steps=true
+                mcap.log_rollout(fs.rollout, "eval", info={"frames": state.frames},
+                                 steps=bool(cfg.logging.mcap_eval_steps))
+            minutes.save_due(elapsed)  # the best of the evaluations before this one
+            state.best = keeper.offer(state.best, fs, state.frames, agent.policy.state_dict)
+            log(periodic_metrics(state, fs, elapsed, schedule.stage(state).sigma_deg) | stats.metrics(), state.frames)
+            state.elapsed_s = elapsed
+            t_loop = time.perf_counter()
+            message = schedule.after_evaluation(state, fs.coverage)
+            if message:
+                bar.write(message)
+                set_sigma(noise, schedule.stage(state).sigma_deg)
+            if minutes.all_saved:
+                stop = f"evaluation.checkpoint_minutes: the last ({minutes.last:g} min) is saved"
+            elif deadline is not None and time.perf_counter() >= deadline:
+                stop = f"training.max_minutes={cfg.training.max_minutes} reached at frame {state.frames}"
+        if state.done or stop:
             break
-        if minutes.all_saved:
-            bar.write(f"evaluation.checkpoint_minutes: the last ({minutes.last:g} min) is saved")
-            break
-        if deadline is not None and time.perf_counter() >= deadline:
-            bar.write(f"training.max_minutes={cfg.training.max_minutes} reached at frame {state.frames}")
-            break
+        if checkpoints.due(state.frames):
+            state.elapsed_s += time.perf_counter() - t_loop
+            t_loop = time.perf_counter()
+            checkpoints.save(cfg, state, agent, env, collector, stats, mcap)
+    if stop:
+        bar.write(stop)
     bar.close()
     if hasattr(collector, "shutdown"):
         collector.shutdown()
     state.elapsed_s += time.perf_counter() - t_loop
-    run.save_checkpoint(checkpoint_state(cfg, state, agent, env))
+    state.done = True
+    checkpoints.save(cfg, state, agent, env, collector, stats, mcap)
     minutes.save_rest(state.elapsed_s)
 
-    # --- finish: the feasible set of the best evaluated policy, on the full grid
+    # --- finish: the feasible set of the best evaluated policy, on the full grid; policy.pt2 last
     agent.policy.load_state_dict(state.best["actor"])
     fs = evaluate_policy(agent.policy, eval_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
     if mcap is not None:
@@ -160,10 +177,10 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     run.plot_feasible_set(fs, scenario, examples=int(cfg.evaluation.examples),
                           title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: "
                                 f"coverage {fs.coverage:.1f}%")
-    run.export_policy(agent.policy)
     total_s = time.perf_counter() - t_start
     log({"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
         state.frames)
+    run.export_policy(agent.policy)
     print(f"feasible set: coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f}; "
           f"best policy from frame {state.best['frames']}; {state.updates} updates; {total_s:.0f} s; "
           f"run dir {run.path}")
@@ -191,40 +208,6 @@ def periodic_metrics(state: TrainState, fs, elapsed: float, sigma_deg: float) ->
     }
 
 
-def checkpoint_state(cfg, state: TrainState, agent, env) -> dict:
-    """What ``checkpoints/last.pt`` holds (:meth:`RunDir.save_checkpoint` adds the format tag)."""
-    return {
-        "config": OmegaConf.to_container(cfg, resolve=True),
-        **agent.state_dict(),
-        "counters": state.counters(),
-        "best": state.best,
-        "torch_rng": torch.get_rng_state(),
-        "env_rng": env._rng.get_state(),
-    }
-
-
-def load_resume_state(cfg) -> dict:
-    """``resume=<run dir>``'s checkpoint, checked against this command's scenario."""
-    saved = RunDir(cfg.resume).load_checkpoint()
-    mine = OmegaConf.to_container(cfg.scenario, resolve=True)
-    if saved["config"]["scenario"] != mine:
-        raise ConfigError(
-            f"resume={cfg.resume}: its checkpoint is for scenario {saved['config']['scenario'].get('name')!r}, "
-            f"not for this run's scenario {mine.get('name')!r}"
-        )
-    return saved
-
-
-def restore(saved: dict, state: TrainState, agent, env) -> None:
-    """The training state, networks, optimisers and RNGs of a checkpoint."""
-    agent.load_state_dict(saved)
-    for k, v in saved["counters"].items():
-        setattr(state, k, v)
-    state.best = saved["best"]
-    torch.set_rng_state(saved["torch_rng"])
-    env._rng.set_state(saved["env_rng"])
-
-
 # ----------------------------------------------------------------------------- the Hydra task
 def _run_dir() -> Path:
     from hydra.core.hydra_config import HydraConfig
@@ -242,12 +225,27 @@ def _is_multirun() -> bool:
         return False
 
 
+def _discard_stub(run_dir: Path) -> None:
+    """A run that failed its checks wrote nothing: remove the stub Hydra made for it (``.hydra``, the log)."""
+    import shutil
+
+    if run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {".hydra", "train.log"}:
+        shutil.rmtree(run_dir, ignore_errors=True)
+
+
 @hydra.main(config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> Any:
     """The Hydra task: returns ``feasible_area`` (the Optuna sweep's objective)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    run_dir = _run_dir()
     try:
-        return train(cfg, _run_dir())
+        if cfg.resume:  # the run's own config, with what may change on resume (pathrl/checkpoint.py)
+            cfg = resumed_config(cfg, list(HydraConfig.get().overrides.task))
+        return train(cfg, run_dir)
     except ConfigError as err:
+        if not cfg.resume:
+            _discard_stub(run_dir)
         if _is_multirun():
             raise
         print(f"error: {err}", file=sys.stderr)

@@ -482,8 +482,9 @@ def test_inspector_table_on_a_known_log(run, capsys):
 
     assert main([f"run={run['file']}"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[1].split()[:6] == ["stage", "episodes", "success", "collision", "out_of_bounds", "timeout"]
-    rows = {ln.split()[0]: ln.split() for ln in lines[2:]}
+    assert lines[1] == "log: 1 part (episodes.mcap)"
+    assert lines[2].split()[:6] == ["stage", "episodes", "success", "collision", "out_of_bounds", "timeout"]
+    rows = {ln.split()[0]: ln.split() for ln in lines[3:]}
     for stage, w in want.items():
         r = rows[stage]
         assert [int(v) for v in r[1:6]] == [w["episodes"], *w["outcomes"].values()]

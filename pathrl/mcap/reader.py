@@ -6,6 +6,10 @@ reads through :class:`pathrl.mcap._fastscan.Scan`, which opens only the chunks
 that may hold what is asked for: the summaries alone take seconds on a log of
 hundreds of megabytes.
 
+A resumed run's log is one log in parts (``episodes.mcap``, ``episodes.part1.mcap``,
+...; ``docs/mcap.md``, "Resumed runs: one log in parts"): given a run directory or
+its ``episodes.mcap``, :func:`read_log` reads every part, in order, as one log.
+
 Examples:
     >>> import tempfile
     >>> from pathrl.mcap import EpisodeLogger
@@ -21,7 +25,8 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping
 
@@ -29,13 +34,19 @@ import numpy as np
 
 from pathrl.errors import ConfigError
 from pathrl.mcap._fastscan import MAGIC, Scan
-from pathrl.mcap.schema import LOG_NAME, NS, TOPICS
+from pathrl.mcap.schema import LOG_NAME, NS, TOPICS, existing_parts
 
-__all__ = ["LogData", "read_log", "resolve_log_path"]
+__all__ = ["LogData", "LogPart", "log_parts", "read_log", "resolve_log_path"]
+
+_PART_NAME = re.compile(r"\.part[1-9][0-9]*\.mcap$")
 
 
 def resolve_log_path(path: str | os.PathLike) -> Path:
-    """The ``.mcap`` file of a run directory or file path; :class:`ConfigError` if it is missing or empty."""
+    """The ``.mcap`` file of a run directory or file path; :class:`ConfigError` if it is missing or empty.
+
+    For a run directory this is its ``episodes.mcap``, the first part of the log
+    (:func:`log_parts` lists them all).
+    """
     p = Path(path)
     if p.is_dir():
         if not (p / LOG_NAME).exists():
@@ -43,16 +54,68 @@ def resolve_log_path(path: str | os.PathLike) -> Path:
         p = p / LOG_NAME
     if not p.exists():
         raise ConfigError(f"{p}: no such file or run directory")
+    _check_mcap(p, empty_ok=False)
+    return p
+
+
+def _check_mcap(p: Path, empty_ok: bool) -> None:
     if not p.is_file():
         raise ConfigError(f"{p} is not a regular file")
     size = p.stat().st_size
-    if size == 0:
+    if size == 0 and not empty_ok:
         raise ConfigError(f"{p} is empty (0 bytes): not an MCAP log")
     with open(p, "rb") as f:
         head = f.read(len(MAGIC))
-    if head != MAGIC:
+    if not MAGIC.startswith(head) or (len(head) < len(MAGIC) and not empty_ok):
         raise ConfigError(f"{p} is not an MCAP file (it does not start with the MCAP magic bytes)")
-    return p
+
+
+def log_parts(path: str | os.PathLike) -> list[Path]:
+    """The files of the log at ``path``, in order (``docs/mcap.md``, "Resumed runs: one log in parts").
+
+    A run directory or its ``episodes.mcap`` gives ``episodes.mcap``, ``episodes.part1.mcap``,
+    ``episodes.part2.mcap``, ... (every part, checked to be contiguous); any other ``.mcap``
+    file (such as one part named on its own) gives itself. A later part may be empty or cut
+    inside its first bytes: the writer was killed as it opened it.
+
+    Raises:
+        ConfigError: as :func:`resolve_log_path`, or a part is missing between two others.
+    """
+    first = resolve_log_path(path)
+    if _PART_NAME.search(first.name):  # a later part, named on its own
+        return [first]
+    found = existing_parts(first)
+    numbers = sorted(found)
+    if numbers != list(range(len(numbers))):
+        gap = next(k for k in range(len(numbers) + 1) if k not in found)
+        raise ConfigError(f"{first}: the log's part {gap} ({first.stem}.part{gap}{first.suffix}) is missing, "
+                          f"but part {numbers[-1]} is there")
+    for k in numbers[1:]:
+        _check_mcap(found[k], empty_ok=True)
+    return [found[k] for k in numbers]
+
+
+@dataclass
+class LogPart:
+    """One file of a log (``docs/mcap.md``, "Resumed runs: one log in parts").
+
+    Attributes:
+        path: the file.
+        number: the part number (0 for ``episodes.mcap``), from its ``part`` metadata or its name.
+        episodes: how many episode summaries were read from it.
+        complete: it was read to its footer without damage.
+        error: what stopped the reading early, or None.
+        continues_from_frame: the frame count the run had when this part began (None for the first part).
+        metadata: the part's ``part`` metadata (JSON values, as stored).
+    """
+
+    path: Path
+    number: int
+    episodes: int
+    complete: bool
+    error: str | None = None
+    continues_from_frame: int | None = None
+    metadata: dict[str, str] | None = None
 
 
 def _unflatten(flat: Mapping[str, str]) -> dict:
@@ -75,14 +138,16 @@ class LogData:
     """What :func:`read_log` found in a log.
 
     Attributes:
-        path: the file read.
-        episodes: episode summaries (``/episode`` messages), by episode id.
+        path: the file read; for a log in parts, its first part (``episodes.mcap``).
+        episodes: episode summaries (``/episode`` messages), by episode id, from every part.
         steps: ``{episode id: [step message, ...]}`` for the episodes whose steps were read.
         scenes: ``{episode id: [[x, y], ...]}``, each path as drawn on ``/scene`` (start included).
-        metadata: MCAP metadata records by name (string values, as stored).
-        recovered: the file was not finished (no footer) or is damaged; what came before the damage was read.
+        metadata: MCAP metadata records by name (string values, as stored), of the first part
+            (each part repeats ``pathrl``, ``scenario`` and ``config``; ``parts`` has each one's ``part``).
+        recovered: a part was not finished (no footer) or is damaged; what came before the damage was read.
         notice: one line saying what was recovered, when ``recovered``.
         dropped: episodes whose steps were written but whose summary was lost in the cut.
+        parts: the files of the log, in order (:class:`LogPart`; one for a log that was never resumed).
     """
 
     path: Path
@@ -93,6 +158,7 @@ class LogData:
     recovered: bool
     notice: str | None = None
     dropped: int = 0
+    parts: list[LogPart] = field(default_factory=list)
 
     @property
     def config(self) -> dict | None:
@@ -143,7 +209,9 @@ def read_log(path: str | os.PathLike, steps: bool | Iterable[int] = True,
     """Read a pathrl MCAP log (a run directory or an ``.mcap`` file), tolerating a cut file.
 
     Args:
-        path: run directory (its ``episodes.mcap``) or ``.mcap`` file.
+        path: run directory (its ``episodes.mcap``) or ``.mcap`` file. A log in parts (a resumed
+            run, :func:`log_parts`) is read whole, part after part, from its directory or its
+            ``episodes.mcap``; a later part named on its own is read alone.
         steps: ``True`` reads every ``/step`` message, ``False`` none (summaries only: fast),
             or an iterable of episode ids whose steps to read.
         scenes: the same for the paths drawn on ``/scene``; by default every path with
@@ -153,9 +221,59 @@ def read_log(path: str | os.PathLike, steps: bool | Iterable[int] = True,
 
     A file without a footer (the writer was killed) or with a damaged chunk is read up
     to the last complete chunk: ``recovered`` is set and ``notice`` says how many
-    episodes were recovered. A missing, empty or non-MCAP file raises :class:`ConfigError`.
+    episodes were recovered. A missing, empty or non-MCAP file raises :class:`ConfigError`,
+    and so do parts whose episode ids overlap (they are not one log).
     """
-    p = resolve_log_path(path)
+    files = log_parts(path)
+    if not isinstance(steps, bool):
+        steps = {int(i) for i in steps}
+    if scenes is not None and not isinstance(scenes, bool):
+        scenes = {int(i) for i in scenes}
+    episodes: list[dict] = []
+    step_msgs: dict[int, list[dict]] = {}
+    scene_xy: dict[int, list[list[float]]] = {}
+    parts: list[LogPart] = []
+    metadata: dict[str, dict[str, str]] = {}
+    notices: list[str] = []
+    dropped = 0
+    for k, p in enumerate(files):
+        eps, st, sc, meta, complete, error = _read_file(p, steps, scenes)
+        if k == 0:
+            metadata = meta
+        ids = [e["episode"] for e in eps]
+        seen = episodes[-1]["episode"] if episodes else -1
+        if ids and ids[0] <= seen:
+            raise ConfigError(f"{p} repeats episode ids of the parts before it ({ids[0]} <= {seen}): "
+                              f"the parts {', '.join(f.name for f in files)} are not one log")
+        known = set(ids)
+        dropped += len(set(st) - known)
+        episodes += eps
+        step_msgs.update((i, v) for i, v in st.items() if i in known)
+        scene_xy.update((i, v) for i, v in sc.items() if i in known)
+        pm = meta.get("part") or {}
+        parts.append(LogPart(p, int(pm.get("part", k)), len(eps), complete, error,
+                             _json_or(pm.get("continues_from_frame"), None), pm or None))
+        if not complete:
+            notices.append(f"recovered {len(eps)} episode{'s' if len(eps) != 1 else ''} from a truncated file {p}"
+                           f" ({error})")
+    for v in step_msgs.values():
+        v.sort(key=lambda s: s["step"])
+    recovered = bool(notices)
+    notice = "; ".join(notices) if notices else None
+    if notice and dropped:
+        notice += f"; {dropped} partly written episode{'s' if dropped != 1 else ''} dropped"
+    return LogData(files[0], episodes, step_msgs, scene_xy, metadata, recovered, notice, dropped, parts)
+
+
+def _json_or(text: str | None, default):
+    try:
+        return default if text is None else json.loads(text)
+    except ValueError:
+        return default
+
+
+def _read_file(p: Path, steps: bool | set[int], scenes: bool | set[int] | None):
+    """One file's ``(episodes by id, steps, scenes, metadata, complete, error)``; ``steps``/``scenes`` as read_log's."""
     scan = Scan(p)
     episodes: list[dict] = []
     step_msgs: dict[int, list[dict]] = {}
@@ -178,18 +296,17 @@ def read_log(path: str | os.PathLike, steps: bool | Iterable[int] = True,
                     s = json.loads(data)
                     step_msgs.setdefault(s["episode"], []).append(s)
                 elif topic == TOPICS["scene"] and scenes is not False:
-                    take_scene(data, None if scenes in (True, None) else {int(i) for i in scenes})
-            if steps not in (True, False):
-                keep = {int(i) for i in steps}
-                step_msgs = {k: v for k, v in step_msgs.items() if k in keep}
+                    take_scene(data, None if scenes in (True, None) else scenes)
+            if steps is not True and steps is not False:
+                step_msgs = {k: v for k, v in step_msgs.items() if k in steps}
         else:
             episodes = [json.loads(data) for _, _, data in scan.messages({TOPICS["episode"]})]
-            want_steps = set() if steps is False else {int(i) for i in steps}
+            want_steps = set() if steps is False else steps
             by_id = {e["episode"]: e for e in episodes}
             if scenes is None:
                 want_scenes = {i for i in want_steps if i in by_id and not by_id[i]["has_steps"]}
             else:
-                want_scenes = set() if scenes is False else {int(i) for i in scenes}
+                want_scenes = set() if scenes is False else {i for i in scenes if i in by_id}
             dt_ns = int(round(float(scan.metadata.get("pathrl", {}).get("dt", "0.25")) * NS))
 
             def windows(ids):
@@ -210,17 +327,4 @@ def read_log(path: str | os.PathLike, steps: bool | Iterable[int] = True,
         raise ConfigError(f"{p} is an MCAP file but not a pathrl episode log"
                           " (no pathrl metadata, no /episode messages)")
     episodes.sort(key=lambda e: e["episode"])
-    known = {e["episode"] for e in episodes}
-    dropped = len(set(step_msgs) - known)
-    step_msgs = {k: v for k, v in step_msgs.items() if k in known}
-    scene_xy = {k: v for k, v in scene_xy.items() if k in known}
-    for v in step_msgs.values():
-        v.sort(key=lambda s: s["step"])
-    recovered = not scan.complete
-    notice = None
-    if recovered:
-        notice = (f"recovered {len(episodes)} episode{'s' if len(episodes) != 1 else ''} from a truncated file {p}"
-                  f" ({scan.error})")
-        if dropped:
-            notice += f"; {dropped} partly written episode{'s' if dropped != 1 else ''} dropped"
-    return LogData(p, episodes, step_msgs, scene_xy, scan.metadata, recovered, notice, dropped)
+    return episodes, step_msgs, scene_xy, scan.metadata, scan.complete, scan.error

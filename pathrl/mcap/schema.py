@@ -22,8 +22,12 @@ schemas on four topics:
   goal, sent at the start of every time window.
 
 Metadata records: ``pathrl`` (format version, speed, dt, train_every, ...),
-``scenario`` and ``config`` (the resolved config, flattened to dotted keys with
-JSON values; :func:`pathrl.mcap.read_log` nests it back).
+``scenario``, ``config`` (the resolved config, flattened to dotted keys with
+JSON values; :func:`pathrl.mcap.read_log` nests it back) and ``part`` (which part
+of the log the file is, :func:`part_path`).
+
+A resumed run's log is one log in parts (``docs/mcap.md``, "Resumed runs: one log
+in parts"): ``episodes.mcap``, then ``episodes.part1.mcap``, ``episodes.part2.mcap``, ...
 
 This module imports neither torch nor the ``mcap`` library: reading a log
 (``python -m pathrl.inspect``) stays light.
@@ -31,6 +35,9 @@ This module imports neither torch nor the ``mcap`` library: reading a log
 
 from __future__ import annotations
 
+import re
+from glob import escape as glob_escape
+from pathlib import Path
 from typing import Sequence
 
 from pathrl.outcomes import NAMES as OUTCOME_NAMES
@@ -44,6 +51,9 @@ __all__ = [
     "STEP_SCHEMA",
     "TERM_NAMES",
     "TOPICS",
+    "existing_parts",
+    "part_number",
+    "part_path",
     "scene_update_schema",
 ]
 
@@ -55,6 +65,32 @@ STAGES = ("train", "eval", "grid")
 TOPICS = {"step": "/step", "episode": "/episode", "scene": "/scene", "world": "/world"}
 LOG_NAME = "episodes.mcap"
 FORMAT_VERSION = 1
+
+
+def part_path(base: Path, k: int) -> Path:
+    """Part ``k`` of the log whose first part is ``base``: ``base`` itself for 0, else ``<stem>.part<k>.mcap``."""
+    return base if k == 0 else base.with_name(f"{base.stem}.part{int(k)}{base.suffix}")
+
+
+def part_number(base: Path, path: Path) -> int | None:
+    """``k`` if ``path`` is part ``k`` of the log whose first part is ``base`` (:func:`part_path`), else None."""
+    if path.parent != base.parent:
+        return None
+    if path.name == base.name:
+        return 0
+    m = re.fullmatch(re.escape(base.stem) + r"\.part([1-9][0-9]*)" + re.escape(base.suffix), path.name)
+    return int(m.group(1)) if m else None
+
+
+def existing_parts(base: Path) -> dict[int, Path]:
+    """The parts of the log whose first part is ``base`` that exist on disk, by part number (any gaps kept)."""
+    found = {0: base} if base.exists() else {}
+    for p in base.parent.glob(f"{glob_escape(base.stem)}.part*{glob_escape(base.suffix)}"):
+        k = part_number(base, p)
+        if k:
+            found[k] = p
+    return dict(sorted(found.items()))
+
 
 #: keyword arguments of ``json.dumps`` for every message: compact, NaN allowed
 JSON = {"separators": (",", ":"), "allow_nan": True}

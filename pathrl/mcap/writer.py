@@ -15,6 +15,11 @@ killed with SIGKILL keeps every episode that a finished ``log_rollout`` call
 logged. :func:`pathrl.mcap.read_log` reads such a file (it has no summary
 section) to its last complete chunk and says how much it recovered.
 
+Resume (``docs/mcap.md``, "Resumed runs: one log in parts"): :meth:`EpisodeLogger.state_dict`
+flushes and returns the writer's state for a checkpoint; :meth:`EpisodeLogger.resume` cuts the
+part it names back to the size it had then, ends that part with a footer, and continues the same
+log in the next part (``episodes.part<k>.mcap``) with the same episode ids, counters and clock.
+
 What is logged: every ``eval`` and ``grid`` episode; every ``train_every``-th
 training episode (:data:`DEFAULT_TRAIN_EVERY`). ``grid`` episodes get a summary
 and a path, and per-step messages only with ``grid_steps=True`` (10,000 episodes
@@ -24,6 +29,7 @@ of up to 300 steps is millions of step messages; see ``docs/mcap.md``).
 from __future__ import annotations
 
 import atexit
+import inspect
 import json
 import math
 import os
@@ -35,6 +41,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from pathrl.errors import ConfigError
+from pathrl.mcap._fastscan import MAGIC
 from pathrl.mcap.scene import path_update, world_update
 from pathrl.mcap.schema import (
     EPISODE_SCHEMA,
@@ -46,10 +53,15 @@ from pathrl.mcap.schema import (
     STAGES,
     STEP_SCHEMA,
     TOPICS,
+    existing_parts,
+    part_path,
     scene_update_schema,
 )
 
-__all__ = ["DEFAULT_TRAIN_EVERY", "EpisodeLogger"]
+__all__ = ["DEFAULT_TRAIN_EVERY", "STATE_FORMAT", "EpisodeLogger"]
+
+#: the version of :meth:`EpisodeLogger.state_dict`'s layout
+STATE_FORMAT = 1
 
 #: Log every k-th training episode. Measured by ``benchmarks/mcap_overhead.py``:
 #: logging every episode costs several times the env's own rollout time; k = 50
@@ -111,7 +123,14 @@ class EpisodeLogger:
         chunk_size: bytes after which the writer closes a chunk on its own.
 
     Call :meth:`log_rollout` with every batch whose episodes should be logged, and
-    :meth:`close` at the end (or use the logger as a context manager).
+    :meth:`close` at the end (or use the logger as a context manager). For a run that can
+    be resumed, store :meth:`state_dict` in each checkpoint and continue the log with
+    :meth:`resume` (``docs/mcap.md``, "Resumed runs: one log in parts").
+
+    Attributes:
+        log_path: the log's first part (``episodes.mcap``), which names the whole log.
+        path: the file being written: ``log_path``, or ``episodes.part<part>.mcap`` after a resume.
+        part: the number of the part being written (0 for the first).
 
     Examples:
         >>> import tempfile, torch
@@ -150,11 +169,12 @@ class EpisodeLogger:
             raise ConfigError(f"logging.compression must be one of {', '.join(kinds)}, got {compression!r}")
         if not (float(dt) > 0 and math.isfinite(float(dt))):
             raise ConfigError(f"env.dt must be a positive number, got {dt!r}")
-        path = Path(path)
-        if path.suffix != ".mcap":
-            path = path / LOG_NAME
+        resuming = self.__dict__.pop("_resuming", None)  # set by resume(): (part number, state, previous part)
+        path = _log_path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.path = path
+        self.log_path = path
+        self.part = 0 if resuming is None else resuming[0]
+        self.path = part_path(path, self.part)
         self.scenario = scenario
         self.speed, self.dt = float(speed), float(dt)
         self.max_turn = None if max_turn is None else float(max_turn)
@@ -168,9 +188,15 @@ class EpisodeLogger:
         self._clock = time.time_ns()  # start of the next time window
         self._partial: dict[int, _Partial] = {}
         self._summaries: list[tuple[int, bytes]] = []
+        self._frames: Any = None  # the last info["frames"] given to log_rollout
         self._closed = False
+        part_meta = {"part": "0", "continues_from_frame": "null", "first_episode": "0", "previous": "null"}
+        if resuming is not None:
+            self._restore(resuming[1])
+            part_meta = {"part": str(self.part), "continues_from_frame": json.dumps(self._frames),
+                         "first_episode": str(self.episode_id), "previous": json.dumps(resuming[2])}
 
-        self._file = open(path, "wb")
+        self._file = open(self.path, "wb")
         self._writer = Writer(self._file, chunk_size=int(chunk_size), compression=kinds[compression])
         self._writer.start(profile="", library="pathrl (mcap-python)")
         js = SchemaEncoding.JSONSchema
@@ -199,8 +225,108 @@ class EpisodeLogger:
         cfg = _plain_config(config)
         if cfg is not None:
             self._writer.add_metadata("config", _flatten(cfg))
+        self._writer.add_metadata("part", part_meta)
         self._writer.flush()
         atexit.register(self.close)
+
+    @classmethod
+    def resume(cls, path: str | os.PathLike, state: Mapping[str, Any] | None, **kwargs) -> EpisodeLogger:
+        """Continue the log of a run from a checkpoint's :meth:`state_dict` (``docs/mcap.md``).
+
+        ``path`` is the run's ``episodes.mcap`` (or the run directory); ``kwargs`` are the
+        constructor's (``scenario``, ``config``, ``speed``, ...). The part that ``state`` names
+        is cut back to the size it had when the state was taken, dropping whatever a killed
+        process logged after the checkpoint, and ended with a footer (no summary section);
+        any later part (from a process killed before its first checkpoint) is removed. The
+        log goes on in the next part, ``episodes.part<k>.mcap``, with the episode ids, the
+        every-k counter, the training episodes in progress and the clock of ``state``.
+
+        ``state=None`` (a run killed before its first checkpoint, resumed from the start)
+        removes the log's existing parts and starts a fresh ``episodes.mcap``.
+
+        Raises:
+            ConfigError: ``state`` is not a logger state, a part it needs is missing or shorter
+                than it was at the checkpoint, or ``train_every`` / ``dt`` differ from the log's.
+        """
+        base = _log_path(path)
+        args = inspect.signature(cls.__init__).bind(None, base, **kwargs)  # a TypeError before any file is touched
+        args.apply_defaults()
+        if state is None:
+            for p in existing_parts(base).values():
+                p.unlink()
+            return cls(base, **kwargs)
+        if not isinstance(state, Mapping) or state.get("format") != STATE_FORMAT:
+            raise ConfigError(f"resume of {base}: not an EpisodeLogger state (format {STATE_FORMAT})")
+        k, size = int(state["part"]), int(state["size"])
+        current = part_path(base, k)
+        if state["file"] != current.name:
+            raise ConfigError(f"resume of {base}: the state is of the log {state['file']}, not of a part of this one")
+        for name, mine in (("train_every", int(args.arguments["train_every"])), ("dt", float(args.arguments["dt"]))):
+            if state[name] != mine:
+                raise ConfigError(f"resume of {base}: the log was written with {name}={state[name]!r}, "
+                                  f"this logger has {name}={mine!r}; a resumed log must keep them")
+        parts = existing_parts(base)
+        missing = [part_path(base, j).name for j in range(k + 1) if j not in parts]
+        if missing:
+            raise ConfigError(f"resume of {base}: the log's part {', '.join(missing)} is missing")
+        have = current.stat().st_size
+        if have < size:
+            raise ConfigError(f"resume of {base}: {current.name} has {have} bytes, fewer than the {size} it had at "
+                              "the checkpoint (the file was changed after it)")
+        for j, p in parts.items():
+            if j > k:  # written by a process killed before its first checkpoint
+                p.unlink()
+        with open(current, "r+b") as f:
+            f.truncate(size)
+            f.seek(size)
+            f.write(_end_of_file())
+        log = cls.__new__(cls)
+        log._resuming = (k + 1, state, current.name)
+        log.__init__(base, **kwargs)
+        return log
+
+    def state_dict(self) -> dict:
+        """Flush, and return what :meth:`resume` needs to continue this log (for a checkpoint).
+
+        The flush closes the chunk in progress, so the current part's first ``size`` bytes
+        are a readable log; they are also fsync'ed, so that a checkpoint written after this
+        call never points past what is on the disk. Plain Python and numpy values:
+
+        * ``format`` (:data:`STATE_FORMAT`), ``file`` (the current part's name), ``part`` (its
+          number), ``size`` (its bytes after the flush);
+        * ``episode_id`` (the id of the next logged episode), ``counts`` (episodes seen by stage;
+          ``counts["train"]`` numbers training episodes for the every-k choice), ``logged``
+          (episodes logged by stage, the ``index`` of the next one), ``seconds``;
+        * ``clock_ns`` (the start of the next time window), ``frames`` (the last
+          ``info["frames"]`` given to :meth:`log_rollout`, or None);
+        * ``partials``: the training episodes in progress, one dict per env row (``row``,
+          ``index``, ``start``, ``parts``: the steps so far as arrays);
+        * ``train_every``, ``dt``: the settings a resumed log must keep.
+        """
+        if self._closed:
+            raise ConfigError(f"the MCAP log {self.path} is closed: it cannot be resumed")
+        self._writer.flush()
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        partials = [{"row": int(row), "index": int(p.index), "start": tuple(float(v) for v in p.start),
+                     "parts": [_copy_part(q) for q in p.parts]} for row, p in self._partial.items()]
+        return {
+            "format": STATE_FORMAT, "file": self.path.name, "part": self.part, "size": self._file.tell(),
+            "episode_id": self.episode_id, "counts": dict(self.counts), "logged": dict(self.logged),
+            "seconds": self.seconds, "clock_ns": self._clock, "frames": self._frames, "partials": partials,
+            "train_every": self.train_every, "dt": self.dt,
+        }
+
+    def _restore(self, state: Mapping[str, Any]) -> None:
+        self.episode_id = int(state["episode_id"])
+        self.counts = {s: int(state["counts"].get(s, 0)) for s in STAGES}
+        self.logged = {s: int(state["logged"].get(s, 0)) for s in STAGES}
+        self.seconds = float(state["seconds"])
+        self._clock = int(state["clock_ns"])
+        self._frames = state["frames"]
+        self._partial = {int(p["row"]): _Partial(index=int(p["index"]), start=tuple(p["start"]),
+                                                 parts=[_copy_part(q) for q in p["parts"]])
+                         for p in state["partials"]}
 
     @classmethod
     def from_env(cls, path, env, config: Any = None, **kwargs) -> "EpisodeLogger":
@@ -239,6 +365,7 @@ class EpisodeLogger:
             raise ConfigError(f"stage must be one of {', '.join(STAGES)}, got {stage!r}")
         t0 = time.perf_counter()
         info = dict(info or {})
+        self._frames = info.get("frames", self._frames)
         batch = _Batch(td)
         if stage == "train":
             ids = self._log_train(batch, info)
@@ -401,6 +528,31 @@ class EpisodeLogger:
                 w.add_message(ch, ts, data, ts)
         self._summaries.append((t_end, json.dumps(summary, **JSON).encode()))
         return eid
+
+
+def _log_path(path: str | os.PathLike) -> Path:
+    """The log's first part: ``path`` if it is an ``.mcap`` file name, else ``episodes.mcap`` in it."""
+    path = Path(path)
+    return path if path.suffix == ".mcap" else path / LOG_NAME
+
+
+def _end_of_file() -> bytes:
+    """A Data End record, a Footer without a summary section and the closing magic (MCAP spec, "Footer")."""
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import DataEnd, Footer
+
+    rb = RecordBuilder()
+    DataEnd(data_section_crc=0).write(rb)  # 0: no CRC
+    Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(rb)  # 0: no summary section
+    return rb.end() + MAGIC
+
+
+def _copy_part(part: Mapping[str, Any]) -> dict:
+    """A copy of one slice of a training episode in progress (``_Batch.slice``): arrays, and ``terms`` by name."""
+    out = {k: np.array(v) for k, v in part.items() if k != "terms"}
+    if "terms" in part:
+        out["terms"] = {k: np.array(v) for k, v in part["terms"].items()}
+    return out
 
 
 def _step_messages(eid: int, stage: str, dt: float, ep: dict) -> list[bytes]:

@@ -6,22 +6,28 @@
     python -m pathrl.sweep create hydra.sweeper.storage=postgresql+psycopg2://user@host/db  # then workers
     python -m pathrl.sweep report                                           # redraw best.yaml, trials.csv, plots
 
-:class:`OptunaSweeper` is hydra-optuna-sweeper's sweeper (same keys, same search-space
-syntax) with what a long, resumable, distributed sweep needs:
+:class:`~hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper`, the Hydra plugin (found by
+Hydra's scan of the ``hydra_plugins`` namespace package, docs/sweeps.md *Plugin registration*), is
+hydra-optuna-sweeper's sweeper (same keys, same search-space syntax) with what a long,
+resumable, distributed sweep needs; this package is its implementation:
 
 - ``n_trials`` is the total of the study: a rerun resumes it and runs only the missing trials;
-- a trial left RUNNING by a killed sweep is marked failed (its sweep process is gone, or
-  its heartbeat stopped) and does not count towards the total;
+- a trial left RUNNING by a killed sweep (its sweep process is gone, or its heartbeat stopped)
+  is completed from its run directory when that holds its result, else marked failed, not
+  counted towards the total, and enqueued again when it was an enqueued trial (the baseline);
 - the sampler seed of a resumed sweep is derived from the seed and the trials already
   stored, so it does not sample the same points again;
+- bad sweeper keys, search ranges and storage files are one-line :class:`pathrl.errors.ConfigError`
+  before any work;
 - a trial that raises or returns NaN is a failed trial with its reason stored
-  (``fail_reason``); the sweep goes on;
+  (``fail_reason``); the sweep goes on, unless it is a config error that names no searched
+  parameter (every trial would share it): then the sweep stops at it;
 - ``best.yaml``, ``trials.csv`` and Optuna's plots are rewritten as trials finish
   (:mod:`pathrl.sweep.outputs`).
 
 The search space is ``conf/search/optuna.yaml``; the sweeper's own keys are
-``conf/hydra/sweeper/optuna.yaml``. This module is imported by :mod:`pathrl.train` to
-register the sweeper with Hydra, so it stays light: Optuna is imported when a sweep starts.
+``conf/hydra/sweeper/optuna.yaml``. This module stays light (no Optuna, no :mod:`pathrl.train`):
+Optuna is imported when a sweep starts (:mod:`pathrl.sweep._impl`).
 """
 
 from __future__ import annotations

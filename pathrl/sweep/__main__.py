@@ -22,7 +22,11 @@ CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
 def compose_sweep_config(overrides: list[str]):
-    """The sweep's composed config (hydra node included), as ``python -m pathrl.train -m`` builds it."""
+    """The sweep's composed config (hydra node included), as ``python -m pathrl.train -m`` builds it.
+
+    Nothing of :mod:`pathrl.train` is imported: ``hydra.run.dir`` (its ``pathrl_run_dir``
+    resolver) is left unresolved; the study name, directory and storage do not need it.
+    """
     from hydra import compose, initialize_config_dir
 
     overrides = [o for o in overrides if o not in ("-m", "--multirun", "hydra/sweeper=optuna")]
