@@ -22,7 +22,9 @@ import contextlib
 import copy
 import importlib.util
 import io
+import logging
 import os
+import warnings
 from pathlib import Path
 
 import torch
@@ -68,19 +70,31 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
     net = copy.deepcopy(policy_net).cpu().eval()
     batch = torch.export.Dim("batch", min=1)
     tmp = path.with_name(f".{path.stem}.tmp.onnx")
-    # the exporter prints its progress on stdout; a training run's log does not need it
-    with contextlib.redirect_stdout(io.StringIO()):
-        torch.onnx.export(
-            net,
-            (torch.zeros(2, 4),),
-            str(tmp),
-            input_names=[INPUT_NAME],
-            output_names=[OUTPUT_NAME],
-            dynamic_shapes=({0: batch},),
-            dynamo=True,
-            external_data=False,
-            verbose=False,
-        )
+    # the exporter prints its progress on stdout and logs the operators it skips (torchvision's) as
+    # warnings; a training run's log needs neither
+    log = logging.getLogger("torch.onnx")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            # torch's own deprecation inside the exporter (a pytree LeafSpec check), not pathrl's to fix
+            warnings.filterwarnings("ignore", message=".*LeafSpec.*", category=FutureWarning)
+            torch.onnx.export(
+                net,
+                (torch.zeros(2, 4),),
+                str(tmp),
+                input_names=[INPUT_NAME],
+                output_names=[OUTPUT_NAME],
+                dynamic_shapes=({0: batch},),
+                dynamo=True,
+                external_data=False,
+                verbose=False,
+            )
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        log.setLevel(level)
     tmp.replace(path)
     return path
 
@@ -108,5 +122,5 @@ def load_onnx(path: str | os.PathLike, threads: int | None = 1):
         raise ConfigError(f"{path}: cannot load the ONNX policy ({type(err).__name__})") from None
     names = ([i.name for i in session.get_inputs()], [o.name for o in session.get_outputs()])
     if names != ([INPUT_NAME], [OUTPUT_NAME]):
-        raise ConfigError(f"{path}: not a pathrl policy (inputs, outputs {names}; expected {INPUT_NAME} -> {OUTPUT_NAME})")
+        raise ConfigError(f"{path}: not a pathrl policy (inputs, outputs {names}; expected obs, action)")
     return session

@@ -40,16 +40,17 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 import torch
 
 from pathrl.cli import Arg, parse, usage, wants_help
 from pathrl.errors import ConfigError, one_line_errors
-from pathrl.geometry import point_segment_distance, segment_hits_circle, smart_heading, wrap_angle
+from pathrl.geometry import segment_circle_distance, smart_heading, wrap_angle
 from pathrl.outcomes import Outcome
 
 __all__ = ["Plan", "Planner", "plan", "classify", "lengths_to_goal_disc", "plot_plan", "main", "BACKENDS"]
@@ -120,7 +121,9 @@ class Plan:
 
     def table(self) -> str:
         """One line per start: outcome, steps, length, optimum, ratio."""
-        lines = [f"{'start':>20} {'heading0':>9} {'outcome':>13} {'steps':>5} {'length':>9} {'optimum':>9} {'ratio':>7}"]
+        head = (("start", 20), ("heading0", 9), ("outcome", 13), ("steps", 5), ("length", 9), ("optimum", 9),
+                ("ratio", 7))
+        lines = [" ".join(name.rjust(width) for name, width in head)]
         for i in range(len(self)):
             x, y = self.starts[i]
             opt = self.optimum[i]
@@ -144,17 +147,35 @@ def classify(scenario, p0: torch.Tensor, p1: torch.Tensor, t: torch.Tensor, max_
     SPEC section 3, with the env's precedence: collision beats success beats leaving the world
     beats the time limit; 0 (``running``) when none applies.
     """
-    code = torch.where(t >= max_steps, Outcome.TIMEOUT, Outcome.RUNNING)
-    code = torch.where(scenario.inside_world(p1), code, Outcome.OUT_OF_BOUNDS)
-    goal = scenario.goal_tensor.to(p1)
-    code = torch.where(point_segment_distance(p0, p1, goal) <= scenario.goal_radius, Outcome.SUCCESS, code)
-    if scenario.radii.numel():
-        hit = segment_hits_circle(p0, p1, scenario.centers.to(p1), scenario.radii.to(p1)).any(-1)
-        code = torch.where(hit, Outcome.COLLISION, code)
-    return code
+    return _Outcomes(scenario, max_steps)(p0, p1, t)
 
 
-def lengths_to_goal_disc(paths: np.ndarray, steps: np.ndarray, codes: np.ndarray, goal, goal_radius: float) -> np.ndarray:
+class _Outcomes:
+    """:func:`classify` with its constants made once: the goal appended to the zone centres, so that one
+    :func:`~pathrl.geometry.segment_circle_distance` call gives both the zone tests
+    (:func:`~pathrl.geometry.segment_hits_circle`: distance ``< r``) and the goal's (distance ``<= goal_radius``,
+    :func:`~pathrl.geometry.point_segment_distance`)."""
+
+    def __init__(self, scenario, max_steps: int) -> None:
+        self.scenario = scenario
+        self.points = torch.cat((scenario.centers.reshape(-1, 2), scenario.goal_tensor.reshape(1, 2)))  # [Z + 1, 2]
+        self.radii = scenario.radii
+        self.zones = int(self.radii.numel())
+        self.goal_radius = float(scenario.goal_radius)
+        self.max_steps = int(max_steps)
+
+    def __call__(self, p0: torch.Tensor, p1: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        dist = segment_circle_distance(p0, p1, self.points.to(p1))  # [N, Z + 1]
+        code = torch.where(t >= self.max_steps, Outcome.TIMEOUT, Outcome.RUNNING)
+        code = torch.where(self.scenario.inside_world(p1), code, Outcome.OUT_OF_BOUNDS)
+        code = torch.where(dist[:, self.zones] <= self.goal_radius, Outcome.SUCCESS, code)
+        if self.zones:
+            code = torch.where((dist[:, : self.zones] < self.radii.to(p1)).any(-1), Outcome.COLLISION, code)
+        return code
+
+
+def lengths_to_goal_disc(paths: np.ndarray, steps: np.ndarray, codes: np.ndarray, goal,
+                         goal_radius: float) -> np.ndarray:
     """Length flown until success, ``[N]`` float64 (NaN where the path did not succeed).
 
     ``paths`` is ``[T+1, N, 2]`` (as :func:`pathrl.feasible_set.fly` returns them). The sum of the
@@ -190,10 +211,11 @@ def _check_starts(starts: Any, scenario, key: str) -> torch.Tensor:
         arr = np.asarray(starts.detach().cpu() if isinstance(starts, torch.Tensor) else starts, dtype=np.float64)
     except (TypeError, ValueError):
         raise ConfigError(f"{key} must be [x, y] or [[x, y], ...], got {starts!r}") from None
+    given = arr.tolist()
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] == 0 or not np.isfinite(arr).all():
-        raise ConfigError(f"{key} must be [x, y] or [[x, y], ...] of finite numbers, got {np.asarray(starts).tolist()!r}")
+        raise ConfigError(f"{key} must be [x, y] or [[x, y], ...] of finite numbers, got {given!r}")
     out = torch.from_numpy(arr).to(torch.float32)
     scenario.check_starts(out, key=key)
     return out
@@ -235,6 +257,7 @@ class Planner:
         self.initial_heading = initial_heading
         self.heading_inflate = float(heading_inflate)
         self.backend = backend
+        self._outcomes = _Outcomes(scenario, self.max_steps)
         self._graph = None
 
     @classmethod
@@ -297,7 +320,7 @@ class Planner:
             ``paths`` stays at the end point after a path ends (as in :func:`pathrl.feasible_set.fly`).
         """
         n = starts.shape[0]
-        x, y = starts[:, 0].clone(), starts[:, 1].clone()
+        p = starts.to(torch.float32).clone()
         phi = (self.initial_headings(starts) if headings0 is None else torch.as_tensor(headings0)).to(torch.float32)
         headings0 = phi.clone()
         t = torch.zeros(n)
@@ -305,29 +328,26 @@ class Planner:
         steps = torch.zeros(n, dtype=torch.int64)
         running = torch.ones(n, dtype=torch.bool)
         paths = torch.empty(self.max_steps + 1, n, 2)
-        paths[0] = starts
+        paths[0] = p
         step, turn, two_pi = self.step_length, self.max_turn, 2 * math.pi
+        outcomes = self._outcomes
         decisions = 0
         for k in range(self.max_steps):
-            obs = torch.stack((x, y, phi, t), 1)
+            obs = torch.cat((p, phi.unsqueeze(1), t.unsqueeze(1)), 1)
             action = self.policy(obs).reshape(-1).to(torch.float32).clamp(-turn, turn)
             decisions += 1
-            # the env's step, operation for operation (PathPlanningEnv._step)
-            phi1 = phi + action
-            phi1 = torch.where(phi1 > math.pi, phi1 - two_pi, phi1)
-            phi1 = torch.where(phi1 <= -math.pi, phi1 + two_pi, phi1)
-            x1 = x + torch.cos(phi1).mul_(step)
-            y1 = y + torch.sin(phi1).mul_(step)
-            t1 = t + 1
-            new = classify(self.scenario, torch.stack((x, y), 1), torch.stack((x1, y1), 1), t1, self.max_steps)
-            ended = running & (new != Outcome.RUNNING)
-            codes = torch.where(ended, new, codes)
+            # the env's step, operation for operation (PathPlanningEnv._step); an ended path's row goes on
+            # turning, as in the env, but its position stays (its obs is no other row's input)
+            phi = phi + action
+            phi = torch.where(phi > math.pi, phi - two_pi, phi)
+            phi = torch.where(phi <= -math.pi, phi + two_pi, phi)
+            p1 = p + torch.stack((torch.cos(phi), torch.sin(phi)), 1).mul_(step)
+            t = t + 1
+            codes = torch.where(running, outcomes(p, p1, t), codes)
             steps += running
-            x, y = torch.where(running, x1, x), torch.where(running, y1, y)
-            phi, t = torch.where(running, phi1, phi), torch.where(running, t1, t)
-            paths[k + 1, :, 0] = x
-            paths[k + 1, :, 1] = y
-            running &= ~ended
+            p = torch.where(running.unsqueeze(1), p1, p)
+            paths[k + 1] = p
+            running = codes == Outcome.RUNNING
             if not bool(running.any()):
                 break
         return codes, steps, headings0, paths[: decisions + 1], decisions

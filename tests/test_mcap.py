@@ -366,6 +366,322 @@ def test_a_run_killed_with_sigkill_keeps_every_finished_episode(tmp_path):
     assert all(len(data.steps[ep["episode"]]) == ep["steps"] for ep in data.episodes)
 
 
+# ---------------------------------------------------------------- resumed runs: one log in parts
+FROZEN_NS = 1_800_000_000 * 1_000_000_000  # a frozen wall clock: log times start here in every log of a test
+CFG = {"seed": 0, "env": {"max_steps": 80}}
+N_ROWS = ENV_KW["num_envs"]
+
+
+def logger_kw(env, train_every=3):
+    return dict(scenario=env.scenario, config=CFG, speed=env.speed, dt=env.dt, max_turn=env.max_turn,
+                train_every=train_every)
+
+
+def resume_calls(td):
+    """The logger calls of a small run, ``(stage, rollout, info)``, in four groups A, B, C, D.
+
+    A and B come before the checkpoint, C and D after it: training batches of ``BATCH`` steps (episodes span
+    them, and span the checkpoint), an evaluation in A and in C, the final grid in D.
+    """
+    batches = td.split(BATCH, dim=1)
+    assert len(batches) == 15
+
+    def frames(i):
+        return (i + 1) * N_ROWS * BATCH
+
+    def train(i):
+        return ("train", batches[i], {"frames": frames(i)})
+
+    a = [train(i) for i in range(4)] + [("eval", td[:, :120], {"frames": frames(3)})]
+    b = [train(i) for i in range(4, 8)]
+    c = [train(i) for i in range(8, 11)] + [("eval", td[:, 120:], {"frames": frames(10)})]
+    d = [train(i) for i in range(11, 15)] + [("grid", td[:, :120], {"frames": frames(14)})]
+    return a, b, c, d
+
+
+def log_calls(log, calls):
+    ids = []
+    for stage, rollout, info in calls:
+        ids += log.log_rollout(rollout, stage, info=info)
+    return ids
+
+
+def library_read(path):
+    """Every message ``(topic, log time, data)`` and the metadata of one file, read by ``mcap.reader.make_reader``."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        msgs = [(ch.topic, m.log_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=False)]
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    meta["pathrl"].pop("created")  # the wall-clock date the file was opened
+    return msgs, meta
+
+
+KILLED_WRITER = """
+import json, sys, time
+import torch
+torch.set_num_threads(1)
+sys.path.insert(0, {tests!r})
+import test_mcap as t
+from pathrl.env import make_env
+from pathrl.mcap import EpisodeLogger
+
+args = json.loads(sys.argv[1])
+td = torch.load(args["rollout"], weights_only=False)
+kw = t.logger_kw(make_env("single", "apf_delta", **t.ENV_KW))
+time.time_ns = lambda: t.FROZEN_NS  # the clock of the reference log
+a, b, c, d = t.resume_calls(td)
+if args["resume"]:
+    log = EpisodeLogger.resume(args["run"], torch.load(args["state"], weights_only=False), **kw)
+else:  # a fresh run: A and B, the checkpoint, then C
+    log = EpisodeLogger(args["run"], **kw)
+    t.log_calls(log, a + b)
+    torch.save(log.state_dict(), args["state"])
+print(len(t.log_calls(log, c)), flush=True)
+time.sleep(600)  # killed here
+"""
+
+
+def run_killed_writer(tmp_path, run_dir, rollout, state, resume):
+    """Run KILLED_WRITER and kill it with SIGKILL once it has logged C; returns how many episodes C logged."""
+    script = KILLED_WRITER.format(tests=str(Path(__file__).resolve().parent))
+    args = json.dumps({"run": str(run_dir), "rollout": str(rollout), "state": str(state), "resume": resume})
+    err = tmp_path / f"writer{int(resume)}.err"
+    with open(err, "w") as ferr:
+        proc = subprocess.Popen([sys.executable, "-c", script, args], stdout=subprocess.PIPE, stderr=ferr, text=True,
+                                cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        try:
+            line = proc.stdout.readline()
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL and line.strip().isdigit(), err.read_text()
+    return int(line)
+
+
+@pytest.fixture(scope="module")
+def resumed(tmp_path_factory):
+    """A run logged A, B, took a checkpoint, logged C and was killed; resumed, it logged C again and was killed
+    again before its next checkpoint; resumed from the same checkpoint, it logged C and D and closed. Next to it,
+    the log of an uninterrupted logger given A, B, C, D, with the same frozen clock."""
+    tmp = tmp_path_factory.mktemp("resume")
+    env, td = make_rollout()
+    rollout, state_file, run_dir, ref_dir = tmp / "rollout.pt", tmp / "state.pt", tmp / "run", tmp / "ref"
+    torch.save(td, rollout)
+    a, b, c, d = resume_calls(td)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(time, "time_ns", lambda: FROZEN_NS)
+        with EpisodeLogger(ref_dir, **logger_kw(env)) as ref_log:
+            ref_ids = [log_calls(ref_log, calls) for calls in (a, b, c, d)]
+
+    out = {"env": env, "td": td, "dir": run_dir, "ref_dir": ref_dir, "ref_ids": ref_ids}
+    out["c_logged_1"] = run_killed_writer(tmp, run_dir, rollout, state_file, resume=False)
+    out["after_kill_1"] = read_log(run_dir)
+    out["part0_at_kill_1"] = (run_dir / "episodes.mcap").read_bytes()
+    state = torch.load(state_file, weights_only=False)
+    out["state"] = state
+    out["c_logged_2"] = run_killed_writer(tmp, run_dir, rollout, state_file, resume=True)
+    out["after_kill_2"] = read_log(run_dir)
+    log = EpisodeLogger.resume(run_dir, state, **logger_kw(env))
+    out["ids"] = [log_calls(log, c), log_calls(log, d)]
+    log.close()
+    out["data"], out["ref"] = read_log(run_dir), read_log(ref_dir)
+    return out
+
+
+def test_state_dict_holds_the_counters_the_partials_and_the_clock(resumed):
+    state, ref_ids, td = resumed["state"], resumed["ref_ids"], resumed["td"]
+    n_ab = len(ref_ids[0]) + len(ref_ids[1])
+    assert state["format"] == 1 and state["file"] == "episodes.mcap" and state["part"] == 0
+    assert state["episode_id"] == n_ab and state["train_every"] == 3 and state["frames"] == 8 * N_ROWS * BATCH
+    # training episodes that started in the first 8 batches, counted from the rollout itself
+    t = td["observation"][..., 3].numpy()
+    assert state["counts"]["train"] == int((t[:, : 8 * BATCH] == 0).sum())
+    ref_ab = resumed["ref"].episodes[:n_ab]
+    assert state["logged"] == {s: sum(ep["stage"] == s for ep in ref_ab) for s in ("train", "eval", "grid")}
+    # the rows whose every-3rd episode is in progress at the end of batch 8
+    kept = {(i, row) for j, (i, row) in enumerate(sorted(zip(*np.nonzero(t.T == 0)))) if j % 3 == 0}
+    in_flight = {row: (a, row) for row, a, e in reference_episodes(td) if a < 8 * BATCH <= e and (a, row) in kept}
+    assert in_flight and sorted(p["row"] for p in state["partials"]) == sorted(in_flight)
+    for p in state["partials"]:
+        a = in_flight[p["row"]][0]
+        assert sum(len(q["reward"]) for q in p["parts"]) == 8 * BATCH - a
+        assert p["start"] == tuple(td["observation"][p["row"], a, :3].tolist())
+    assert os.path.getsize(resumed["dir"] / "episodes.mcap") >= state["size"]
+    assert state["clock_ns"] > FROZEN_NS
+
+
+def test_a_resumed_run_is_one_log_equal_to_the_uninterrupted_one(resumed):
+    data, ref, state, ref_ids = resumed["data"], resumed["ref"], resumed["state"], resumed["ref_ids"]
+    n_ab = len(ref_ids[0]) + len(ref_ids[1])
+    # what the killed processes left: C logged after the checkpoint, and dropped on resume
+    first = resumed["after_kill_1"]
+    assert resumed["c_logged_1"] == resumed["c_logged_2"] == len(ref_ids[2]) > 0
+    assert first.recovered and len(first.episodes) == n_ab + len(ref_ids[2])
+    second = resumed["after_kill_2"]
+    assert second.recovered and [p.path.name for p in second.parts] == ["episodes.mcap", "episodes.part1.mcap"]
+    assert [p.complete for p in second.parts] == [True, False] and "episodes.part1.mcap" in second.notice
+    assert second.episodes == first.episodes  # the second kill repeated C exactly, in part 1
+
+    # the resumed log: ids continue, nothing twice, everything as the uninterrupted logger wrote it
+    assert resumed["ids"] == ref_ids[2:]
+    assert not data.recovered and data.notice is None and data.dropped == 0
+    assert [ep["episode"] for ep in data.episodes] == list(range(sum(map(len, ref_ids))))
+    assert data.episodes == ref.episodes  # summaries, log times (frozen clock), info included
+    assert data.steps == ref.steps and data.scenes == ref.scenes
+    assert data.metadata["config"] == ref.metadata["config"] and data.settings["train_every"] == 3
+    # some training episode that started before the checkpoint was logged whole after it
+    assert any(ep["stage"] == "train" and ep["episode"] >= n_ab and ep["index"] < state["counts"]["train"]
+               for ep in data.episodes)
+    assert [(p.path.name, p.number, p.episodes, p.complete, p.continues_from_frame) for p in data.parts] == [
+        ("episodes.mcap", 0, n_ab, True, None),
+        ("episodes.part1.mcap", 1, len(ref.episodes) - n_ab, True, 8 * N_ROWS * BATCH)]
+    # one episode's steps from each part, found by the search of the summary pass
+    some = read_log(resumed["dir"], steps=[1, n_ab + 1])
+    assert some.steps == {i: ref.steps[i] for i in (1, n_ab + 1)}
+
+    # byte for byte, through the mcap library: the parts' messages are the uninterrupted log's
+    part0, part1 = resumed["dir"] / "episodes.mcap", resumed["dir"] / "episodes.part1.mcap"
+    assert sorted(p.name for p in resumed["dir"].iterdir()) == ["episodes.mcap", "episodes.part1.mcap"]
+    raw = part0.read_bytes()
+    assert raw[: state["size"]] == resumed["part0_at_kill_1"][: state["size"]]  # cut back, then a footer
+    assert len(raw) == state["size"] + 13 + 29 + 8  # a Data End record (13 bytes), a Footer (29), the magic (8)
+    assert raw.endswith(b"\x89MCAP0\r\n")
+    (m0, meta0), (m1, meta1), (mref, metaref) = library_read(part0), library_read(part1), library_read(ref.path)
+    assert m0 + m1 == mref
+    assert {t for t, _, _ in m0} == {t for t, _, _ in m1} == {"/step", "/episode", "/scene", "/world"}
+    assert meta0 == metaref
+    assert meta1 == {**metaref, "part": {"part": "1", "continues_from_frame": str(8 * N_ROWS * BATCH),
+                                         "first_episode": str(n_ab), "previous": '"episodes.mcap"'}}
+    assert meta0["part"] == {"part": "0", "continues_from_frame": "null", "first_episode": "0", "previous": "null"}
+
+
+def test_inspector_summarises_a_log_in_parts_once(resumed, capsys):
+    from pathrl.inspect import main
+
+    ref, n = resumed["ref"], len(resumed["ref"].episodes)
+    n0 = len(resumed["ref_ids"][0]) + len(resumed["ref_ids"][1])
+    assert main([str(resumed["dir"])]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f"{resumed['dir'] / 'episodes.mcap'}: {n} episodes (")
+    assert lines[1] == "log: 2 parts (episodes.mcap, episodes.part1.mcap)"
+    assert main([str(resumed["ref_dir"])]) == 0
+    ref_lines = capsys.readouterr().out.splitlines()
+    assert ref_lines[1] == "log: 1 part (episodes.mcap)" and lines[2:] == ref_lines[2:]  # the same table
+    rows = {ln.split()[0]: int(ln.split()[1]) for ln in lines[3:]}
+    assert rows == {**Counter(ep["stage"] for ep in ref.episodes), "all": n}
+
+    assert main([str(resumed["dir"]), "json=true"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["all"]["episodes"] == n and not got["recovered"]
+    assert [(Path(p["file"]).name, p["episodes"], p["continues_from_frame"]) for p in got["parts"]] == [
+        ("episodes.mcap", n0, None), ("episodes.part1.mcap", n - n0, 8 * N_ROWS * BATCH)]
+    eid = n - 3  # an episode of the second part, with its steps
+    assert main([str(resumed["dir"]), f"episode={eid}", "json=true"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["episode"] == ref.episode(eid) and got["steps"] == ref.steps.get(eid, [])
+
+
+def test_resume_without_a_state_starts_the_log_again(run, tmp_path, monkeypatch):
+    """A run killed before its first checkpoint resumes from the start: its old log files are removed."""
+    monkeypatch.setattr(time, "time_ns", lambda: FROZEN_NS)
+    env, td = run["env"], run["td"]
+    a, b, _, _ = resume_calls(td)
+    old = tmp_path / "run"
+    with EpisodeLogger(old, **logger_kw(env)) as log:
+        assert log_calls(log, a)
+    raw = (old / "episodes.mcap").read_bytes()
+    (old / "episodes.part1.mcap").write_bytes(raw[: len(raw) // 2])  # parts of an earlier resume, cut
+    (old / "episodes.part2.mcap").write_bytes(b"")
+    (old / "metrics.csv").write_text("not the log's\n")
+    log = EpisodeLogger.resume(old, None, **logger_kw(env))
+    assert log.path == old / "episodes.mcap" and log.part == 0
+    ids = log_calls(log, b)
+    log.close()
+    with EpisodeLogger(tmp_path / "ref", **logger_kw(env)) as ref_log:
+        ref_ids = log_calls(ref_log, b)
+    assert ids == ref_ids == list(range(len(ref_ids))) and ids
+    assert sorted(p.name for p in old.iterdir()) == ["episodes.mcap", "metrics.csv"]
+    data, ref = read_log(old), read_log(tmp_path / "ref")
+    assert data.episodes == ref.episodes and data.steps == ref.steps and len(data.parts) == 1
+    assert library_read(old / "episodes.mcap") == library_read(tmp_path / "ref" / "episodes.mcap")
+
+
+def test_a_log_resumed_from_successive_checkpoints_has_a_part_for_each(run, tmp_path, monkeypatch):
+    """Checkpoints after A and after B, each followed by work that a resume drops; the log is A, B, C once."""
+    monkeypatch.setattr(time, "time_ns", lambda: FROZEN_NS)
+    env, td = run["env"], run["td"]
+    a, b, c, d = resume_calls(td)
+    kw = logger_kw(env)
+    log = EpisodeLogger(tmp_path / "run", **kw)
+    log_calls(log, a)
+    first = log.state_dict()
+    log_calls(log, d)  # after the checkpoint: dropped
+    log.close()
+    log = EpisodeLogger.resume(tmp_path / "run" / "episodes.mcap", first, **kw)
+    log_calls(log, b)
+    second = log.state_dict()
+    assert (second["file"], second["part"]) == ("episodes.part1.mcap", 1)
+    log_calls(log, d)
+    log.close()
+    log = EpisodeLogger.resume(tmp_path / "run", second, **kw)
+    assert log.path == tmp_path / "run" / "episodes.part2.mcap" and log.part == 2
+    log_calls(log, c)
+    log.close()
+    with EpisodeLogger(tmp_path / "ref", **kw) as ref_log:
+        ref_ids = [log_calls(ref_log, calls) for calls in (a, b, c)]
+    data, ref = read_log(tmp_path / "run"), read_log(tmp_path / "ref")
+    assert [p.episodes for p in data.parts] == [len(i) for i in ref_ids]
+    assert [p.continues_from_frame for p in data.parts] == [None, 4 * N_ROWS * BATCH, 8 * N_ROWS * BATCH]
+    assert data.episodes == ref.episodes and data.steps == ref.steps and not data.recovered
+    msgs = [library_read(tmp_path / "run" / f"episodes{s}.mcap")[0] for s in ("", ".part1", ".part2")]
+    assert sum(msgs, []) == library_read(ref.path)[0]
+    assert library_read(data.parts[2].path)[1]["part"]["previous"] == '"episodes.part1.mcap"'
+    alone = read_log(data.parts[1].path)  # a later part named on its own is read alone
+    assert [p.path for p in alone.parts] == [data.parts[1].path]
+    assert alone.episodes == ref.episodes[len(ref_ids[0]) : len(ref_ids[0]) + len(ref_ids[1])]
+
+
+def test_resume_refuses_a_state_that_does_not_fit_and_touches_nothing(run, tmp_path):
+    env, td = run["env"], run["td"]
+    a, _, _, _ = resume_calls(td)
+    log = EpisodeLogger(tmp_path, **logger_kw(env))
+    log_calls(log, a)
+    state = log.state_dict()
+    log.close()  # a finished log: resuming cuts its summary off again
+    with pytest.raises(ConfigError, match="is closed: it cannot be resumed"):
+        log.state_dict()
+    path = tmp_path / "episodes.mcap"
+    size = path.stat().st_size
+    assert size > state["size"]
+    cases = [
+        ({**state, "size": size + 1}, {}, f"episodes.mcap has {size} bytes, fewer than the {size + 1}"),
+        (state, {"train_every": 4}, "written with train_every=3, this logger has train_every=4"),
+        (state, {"dt": 0.5}, "written with dt=0.25, this logger has dt=0.5"),
+        ({**state, "format": 0}, {}, "not an EpisodeLogger state"),
+        ({**state, "part": 1, "file": "episodes.part1.mcap"}, {}, "part episodes.part1.mcap is missing"),
+        ({**state, "file": "other.mcap"}, {}, "the state is of the log other.mcap"),
+    ]
+    for bad, kw, words in cases:
+        with pytest.raises(ConfigError, match=words):
+            EpisodeLogger.resume(tmp_path, bad, **{**logger_kw(env), **kw})
+    with pytest.raises(TypeError):  # no scenario
+        EpisodeLogger.resume(tmp_path, state, train_every=3)
+    assert path.stat().st_size == size and sorted(p.name for p in tmp_path.iterdir()) == ["episodes.mcap"]
+    full = read_log(tmp_path)
+    EpisodeLogger.resume(tmp_path, state, **logger_kw(env)).close()  # resumed at once: an empty second part
+    data = read_log(tmp_path)
+    assert data.episodes == full.episodes and [p.episodes for p in data.parts] == [len(full.episodes), 0]
+    (tmp_path / "episodes.part3.mcap").write_bytes(b"")
+    with pytest.raises(ConfigError, match=r"part 2 \(episodes.part2.mcap\) is missing, but part 3 is there"):
+        read_log(tmp_path)
+    (tmp_path / "episodes.part3.mcap").unlink()
+    shutil.copyfile(tmp_path / "episodes.mcap", tmp_path / "episodes.part2.mcap")  # the same episodes again
+    with pytest.raises(ConfigError, match="repeats episode ids of the parts before it"):
+        read_log(tmp_path)
+
+
 # ---------------------------------------------------------------- the fast reader against the mcap library
 def fast_messages(path, topics=("/step", "/episode", "/scene", "/world")):
     from pathrl.mcap._fastscan import Scan

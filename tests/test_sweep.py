@@ -21,6 +21,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import optuna
@@ -289,8 +290,15 @@ def test_sigkill_after_the_result_is_written_completes_the_trial_from_its_run_di
     run0 = tmp_path / STUDY / "trials" / "0"
     proc = subprocess.Popen(sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY), cwd=ROOT, env=_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def written() -> bool:  # the whole file: it is not written atomically
+        try:
+            return "feasible_area" in json.loads((run0 / "feasible_set.json").read_text())
+        except (OSError, ValueError):
+            return False
+
     # the result is written before the plot and the exported policy: a window of about a second
-    kill_when(proc, lambda: (run0 / "feasible_set.json").is_file(), poll=0.01)
+    kill_when(proc, written, poll=0.01)
     (trial,) = load(tmp_path).get_trials()
     assert trial.state == TrialState.RUNNING, "the trial was told before the kill: the window was missed"
     assert not (run0 / "policy.pt2").exists()
@@ -303,6 +311,35 @@ def test_sigkill_after_the_result_is_written_completes_the_trial_from_its_run_di
     assert "interrupted" not in trials[0].user_attrs and trials[1].params != PAPER
     assert "trial 0: interrupted: its sweep process" in out and "completed from" in out
     assert [r["state"] for r in rows(tmp_path)] == ["COMPLETE", "COMPLETE"]
+
+
+def test_stale_heartbeat_of_another_machine_closes_its_trials(tmp_path):
+    """Another machine's trials whose heartbeat stopped: the enqueued one is failed and enqueued again; the one
+    whose run directory (on a shared file system) holds its result is completed with that value."""
+    from pathrl.sweep import studies
+
+    storage = studies.make_storage(f"sqlite:///{tmp_path / 'study.db'}", heartbeat_interval=1, grace_period=1)
+    study = studies.load_or_create(storage, STUDY)
+    study.enqueue_trial(PAPER)
+    with warnings.catch_warnings():  # "Heartbeat of storage is supposed to be used with Study.optimize"
+        warnings.simplefilter("ignore", UserWarning)
+        baseline, finished = study.ask(), study.ask()
+    (tmp_path / "run1").mkdir()
+    (tmp_path / "run1" / "feasible_set.json").write_text(json.dumps({"feasible_area": 123456.5, "coverage": 12.5}))
+    for t, run_dir in ((baseline, tmp_path / "run0"), (finished, tmp_path / "run1")):
+        for k, v in {"worker_pid": 1, "worker_start": "1", "run_dir": str(run_dir), "worker_host": "elsewhere"}.items():
+            t.set_user_attr(k, v)
+        storage.record_heartbeat(t._trial_id)
+    assert studies.fail_stale(study) == 0  # heartbeats are fresh
+    time.sleep(2.5)  # the database clock has a resolution of 1 s
+    assert studies.fail_stale(study) == 2
+    trials = study.get_trials()
+    assert [t.state for t in trials] == [TrialState.FAIL, TrialState.COMPLETE, TrialState.WAITING]
+    reason = "interrupted: no heartbeat for more than 1 s (its worker on elsewhere died)"
+    assert trials[0].user_attrs["fail_reason"] == reason and trials[0].user_attrs["interrupted"]
+    assert trials[1].value == 123456.5 and trials[1].user_attrs["completed_from"].endswith("run1/feasible_set.json")
+    assert trials[2].system_attrs["fixed_params"] == PAPER and trials[2].user_attrs["requeued_from"] == 0
+    assert [t.number for t in studies.counted_trials(trials)] == [1]
 
 
 @pytest.mark.parametrize("value", ["-3", "abc", "0"])

@@ -252,9 +252,11 @@ class EpisodeLogger:
         args = inspect.signature(cls.__init__).bind(None, base, **kwargs)  # a TypeError before any file is touched
         args.apply_defaults()
         if state is None:
-            for p in existing_parts(base).values():
-                p.unlink()
-            return cls(base, **kwargs)
+            log = cls(base, **kwargs)  # overwrites episodes.mcap
+            for k, p in existing_parts(base).items():
+                if k:
+                    p.unlink()
+            return log
         if not isinstance(state, Mapping) or state.get("format") != STATE_FORMAT:
             raise ConfigError(f"resume of {base}: not an EpisodeLogger state (format {STATE_FORMAT})")
         k, size = int(state["part"]), int(state["size"])

@@ -17,19 +17,19 @@ import os
 import re
 import traceback
 import warnings
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import optuna
 from hydra.core.utils import JobReturn, JobStatus
 from hydra.utils import instantiate
-from hydra_plugins.hydra_optuna_sweeper._impl import OptunaSweeperImpl, create_params_from_overrides
 from omegaconf import DictConfig, OmegaConf
 from optuna.trial import TrialState
 
+from hydra_plugins.hydra_optuna_sweeper._impl import OptunaSweeperImpl, create_params_from_overrides
 from pathrl.errors import ConfigError
-from pathrl.sweep import HOST, process_start, storage_for, study_dir_for, study_name_for
-from pathrl.sweep import studies
+from pathrl.sweep import HOST, process_start, storage_for, studies, study_dir_for, study_name_for
 from pathrl.sweep.outputs import write_outputs
 
 log = logging.getLogger("pathrl.sweep")
@@ -69,7 +69,7 @@ class SweeperImpl(OptunaSweeperImpl):
         self.plots = bool(plots)
 
     @classmethod
-    def from_config(cls, config: DictConfig) -> "SweeperImpl":
+    def from_config(cls, config: DictConfig) -> SweeperImpl:
         """The sweeper of a composed config (``python -m pathrl.sweep``), without a launcher."""
         kw = {k: v for k, v in config.hydra.sweeper.items() if k not in ("_target_", "defaults")}
         impl = cls(**kw)
@@ -278,7 +278,7 @@ class SweeperImpl(OptunaSweeperImpl):
         run_dir = Path(trial.user_attrs.get("run_dir", ""))
         if err is not None and run_dir.is_dir():
             (run_dir / "error.txt").write_text("".join(traceback.format_exception(err)))
-        if isinstance(err, ConfigError) and not names_searched_key(str(err), space):
+        if isinstance(err, ConfigError) and not names_searched_key(str(err), {*space, *trial.params}):
             log.error(f"trial {trial.number} failed: {reason}; the error names no searched parameter "
                       f"({', '.join(space)}): every trial would fail the same way, the sweep stops")
             studies.fail_stopped(study, trial, f"{reason} (a config error every trial would share: "
@@ -298,7 +298,7 @@ class SweeperImpl(OptunaSweeperImpl):
             log.warning(f"could not write the study's outputs in {self.study_dir}: {type(err).__name__}: {err}")
 
 
-def names_searched_key(message: str, space: dict) -> bool:
+def names_searched_key(message: str, space: Iterable[str]) -> bool:
     """Whether a config error's message names a searched parameter (``reward.w1 must be finite``):
     then it depends on the sampled point, and the sweep goes on; otherwise every trial shares it."""
     return any(re.search(rf"(?<![\w.]){re.escape(k)}(?![\w])", message) for k in space)

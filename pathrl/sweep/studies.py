@@ -2,9 +2,10 @@
 
 Which trials count towards ``n_trials`` (docs/sweeps.md, *Resume*): every trial in the study
 except the waiting ones (enqueued, not asked for yet), those that never produced a result
-because their sweep was interrupted (killed, machine lost), those closed unrun as surplus when workers raced past the total, and those
-that stopped the sweep with a config error every trial would share. A failed trial (the
-training raised or diverged) counts: it was evaluated.
+because their sweep was interrupted (killed, machine lost), those closed unrun as surplus
+when workers raced past the total, and those that stopped the sweep with a config error
+every trial would share. A failed trial (the training raised or diverged) counts: it was
+evaluated.
 
 An interrupted trial whose run directory already holds its result (``feasible_set.json``)
 is completed with that value instead; an interrupted trial that was enqueued
@@ -323,7 +324,8 @@ def fail_stale(study: optuna.Study, log: logging.Logger = _log) -> int:
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             optuna.storages.fail_stale_trials(study)
         return n + len(study.get_trials(deepcopy=False, states=(TrialState.FAIL,))) - before
-    grace = getattr(study._storage, "grace_period", None) or 2 * study._storage.get_heartbeat_interval()
+    backend = getattr(study._storage, "_backend", study._storage)  # a study's RDBStorage is wrapped in a cache
+    grace = getattr(backend, "grace_period", None) or 2 * study._storage.get_heartbeat_interval()
     for tid in stale:
         t = study._storage.get_trial(tid)
         if t.state != TrialState.RUNNING:
