@@ -59,9 +59,11 @@ def main() -> None:
         tg = [graph.query(s) for s in starts]
         per_query = (time.perf_counter() - t) / len(starts) * 1e3
         lens = np.array([p.length for p in tg])
-        print(f"[{name}] tangent graph: build {build_ms:.2f} ms, {per_query:.3f} ms/query "
-              f"over {len(starts)} starts (feasible {np.isfinite(lens).mean():.0%}, "
-              f"length median {np.median(lens):.1f})")
+        print(
+            f"[{name}] tangent graph: build {build_ms:.2f} ms, {per_query:.3f} ms/query "
+            f"over {len(starts)} starts (feasible {np.isfinite(lens).mean():.0%}, "
+            f"length median {np.median(lens):.1f})"
+        )
 
         t = time.perf_counter()
         planner = PseudoSpectralPlanner(sc, nodes=args.nodes)
@@ -77,16 +79,22 @@ def main() -> None:
         rel = rel_all[ok]
         rel_detour = rel_all[ok & detour]
         iters = np.array([r.iterations for r in res])
-        print(f"[{name}] pseudo-spectral: build {build_ms:.0f} ms (once, builds={planner.builds}); "
-              f"{len(res)} solves: median {np.median(ms):.1f} ms (min {ms.min():.1f}, max {ms.max():.1f}), "
-              f"IPOPT alone median {np.median(ip):.1f} ms, iterations median {np.median(iters):.0f}")
+        print(
+            f"[{name}] pseudo-spectral: build {build_ms:.0f} ms (once, builds={planner.builds}); "
+            f"{len(res)} solves: median {np.median(ms):.1f} ms (min {ms.min():.1f}, max {ms.max():.1f}), "
+            f"IPOPT alone median {np.median(ip):.1f} ms, iterations median {np.median(iters):.0f}"
+        )
         if ok.any():
-            print(f"[{name}] pseudo-spectral: success {ok.mean():.0%}; length / tangent-graph length - 1: "
-                  f"median {np.median(rel):+.2e}, min {rel.min():+.2e}, max {rel.max():+.2e}")
+            print(
+                f"[{name}] pseudo-spectral: success {ok.mean():.0%}; length / tangent-graph length - 1: "
+                f"median {np.median(rel):+.2e}, min {rel.min():+.2e}, max {rel.max():+.2e}"
+            )
             if rel_detour.size:
-                print(f"[{name}] pseudo-spectral: the {detour.sum()} starts without line of sight: "
-                      f"length / tangent-graph length - 1 median {np.median(rel_detour):+.2e}, "
-                      f"max {rel_detour.max():+.2e}")
+                print(
+                    f"[{name}] pseudo-spectral: the {detour.sum()} starts without line of sight: "
+                    f"length / tangent-graph length - 1 median {np.median(rel_detour):+.2e}, "
+                    f"max {rel_detour.max():+.2e}"
+                )
         else:
             print(f"[{name}] pseudo-spectral: success 0%")
         bad = [(s.round(1).tolist(), r.status) for s, r in zip(starts, res) if not r.success]

@@ -36,8 +36,12 @@ def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--transitions", type=int, default=1_000_000)
     p.add_argument("--every-s", type=float, default=60.0)
-    p.add_argument("--frames-per-s", type=float, default=3300.0,
-                   help="collection rate of the default run (docs/results.md: ~300k frames in ~90 s)")
+    p.add_argument(
+        "--frames-per-s",
+        type=float,
+        default=3300.0,
+        help="collection rate of the default run (docs/results.md: ~300k frames in ~90 s)",
+    )
     a = p.parse_args()
     torch.set_num_threads(1)
     cfg = compose(["logging.mcap=false"])
@@ -45,7 +49,8 @@ def main() -> None:
     env = make_env(cfg, scenario, make_reward(cfg, scenario))
     agent = make_agent(cfg.agent, env)
     batch = env.rollout(16, break_when_any_done=False).reshape(-1).select(*TRANSITION_KEYS)  # 1024 transitions
-    per_ckpt = int(a.every_s * a.frames_per_s)
+    per_ckpt = max(1, int(a.every_s * a.frames_per_s) // 1024) * 1024  # whole batches of 1024
+    a.transitions = max(1024, a.transitions // 1024 * 1024)
     with tempfile.TemporaryDirectory() as d:
         run = RunDir(d)
         ck = Checkpointer(cfg, run)
@@ -65,11 +70,15 @@ def main() -> None:
             ck.save(cfg, state, agent, env, None, stats, None)
             times.append(time.perf_counter() - t0)
             sizes.append(du(run.path) - before)
-        print(f"buffer {len(buffer):,} transitions; {len(times)} checkpoints of {per_ckpt:,} new transitions "
-              f"({a.every_s:g} s at {a.frames_per_s:g} frames/s)")
-        print(f"checkpoint time: median {sorted(times)[len(times) // 2]:.3f} s, max {max(times):.3f} s; "
-              f"written per checkpoint: median {sorted(sizes)[len(sizes) // 2] / 1e6:.1f} MB; "
-              f"run directory {du(run.path) / 1e6:.0f} MB; last.pt {run.checkpoint_path.stat().st_size / 1e6:.2f} MB")
+        print(
+            f"buffer {len(buffer):,} transitions; {len(times)} checkpoints of {per_ckpt:,} new transitions "
+            f"({a.every_s:g} s at {a.frames_per_s:g} frames/s)"
+        )
+        print(
+            f"checkpoint time: median {sorted(times)[len(times) // 2]:.3f} s, max {max(times):.3f} s; "
+            f"written per checkpoint: median {sorted(sizes)[len(sizes) // 2] / 1e6:.1f} MB; "
+            f"run directory {du(run.path) / 1e6:.0f} MB; last.pt {run.checkpoint_path.stat().st_size / 1e6:.2f} MB"
+        )
         print(f"share of training time at the default interval: {100 * max(times) / a.every_s:.2f} % (max)")
         saved = run.load_checkpoint()
         t0 = time.perf_counter()
@@ -77,8 +86,10 @@ def main() -> None:
         buffer2 = make_replay_buffer(cfg)
         Checkpointer(cfg, run).restore(saved, TrainState(), agent2, env, buffer2, EpisodeStats(torch.zeros(64)))
         agent2.update(buffer2)
-        print(f"resume to the first update (load last.pt, {len(saved['buffer_chunks'])} chunks, "
-              f"{len(buffer2):,} transitions): {time.perf_counter() - t0:.2f} s")
+        print(
+            f"resume to the first update (load last.pt, {len(saved['buffer_chunks'])} chunks, "
+            f"{len(buffer2):,} transitions): {time.perf_counter() - t0:.2f} s"
+        )
 
 
 if __name__ == "__main__":

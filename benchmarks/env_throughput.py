@@ -59,7 +59,7 @@ class RawStep:
         self.step_len, self.max_turn, self.max_steps = env.step_length, env.max_turn, env.max_steps
         self.world = sc.world
         self.goal = sc.goal
-        self.goal_r2 = sc.goal_radius ** 2
+        self.goal_r2 = sc.goal_radius**2
         self.zones = [(cx, cy, r * r) for cx, cy, r in sc.zones]
         s1 = torch.linalg.inv(torch.tensor(rw.S1, dtype=torch.float64))
         s2 = torch.linalg.inv(torch.tensor(rw.S2, dtype=torch.float64))
@@ -69,8 +69,9 @@ class RawStep:
         self.w1, self.w2 = rw.w1, rw.w2
         self.k_energy = -rw.w3 * (180.0 / math.pi) ** 2
         self.step_penalty = rw.step_penalty
-        self.terminal = torch.tensor([0.0, rw.goal_bonus, -rw.collision_penalty, -rw.out_of_bounds_penalty,
-                                      -rw.timeout_penalty])  # by outcome code
+        self.terminal = torch.tensor(
+            [0.0, rw.goal_bonus, -rw.collision_penalty, -rw.out_of_bounds_penalty, -rw.timeout_penalty]
+        )  # by outcome code
         self.scale = rw.scale
 
     def potential(self, x, y):
@@ -157,7 +158,9 @@ def bench(n, args):
     nxt = env.step(td)["next"]
     assert torch.allclose(raw_obs, nxt["observation"], atol=1e-3), "raw step and env.step disagree (observation)"
     assert torch.equal(raw_outcome, nxt["outcome"]), "raw step and env.step disagree (outcome)"
-    assert torch.allclose(raw_reward, nxt["reward"][:, 0], rtol=1e-4, atol=1e-2), "raw step and env.step disagree (reward)"
+    assert torch.allclose(raw_reward, nxt["reward"][:, 0], rtol=1e-4, atol=1e-2), (
+        "raw step and env.step disagree (reward)"
+    )
 
     out = {}
     raw.reset(obs0[:, 0], obs0[:, 1], obs0[:, 2])
@@ -187,7 +190,10 @@ def bench(n, args):
     env.reset()
     out["rollout"] = rate(
         lambda: env.rollout(args.rollout_steps, policy, break_when_any_done=False),
-        n, args.seconds, args.repeats, steps_per_call=args.rollout_steps,
+        n,
+        args.seconds,
+        args.repeats,
+        steps_per_call=args.rollout_steps,
     )
     return out
 
@@ -199,9 +205,13 @@ def main(argv=None):
     p.add_argument("--seconds", type=float, default=0.3, help="length of one timed run")
     p.add_argument("--repeats", type=int, default=7, help="timed runs per cell; the best is kept")
     p.add_argument("--rollout-steps", type=int, default=50)
-    p.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
-                   help="wall: elapsed time (default); cpu: this process's CPU time, which leaves out the time "
-                        "other processes held the cores (an estimate for an idle machine)")
+    p.add_argument(
+        "--clock",
+        choices=sorted(CLOCKS),
+        default="wall",
+        help="wall: elapsed time (default); cpu: this process's CPU time, which leaves out the time "
+        "other processes held the cores (an estimate for an idle machine)",
+    )
     p.add_argument("--scenario", default="single")
     p.add_argument("--reward", default="apf_delta")
     args = p.parse_args(argv)
@@ -210,10 +220,15 @@ def main(argv=None):
     clock = CLOCKS[args.clock]
 
     print(f"# env throughput: scenario={args.scenario} reward={args.reward}, collision tests on")
-    print(f"# torch {torch.__version__}, threads {torch.get_num_threads()}, {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores, load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    print(f"# million agent-steps/s ({args.clock} clock), best of {args.repeats} runs of ~{args.seconds:g} s; "
-          f"rollout T={args.rollout_steps}")
+    print(
+        f"# torch {torch.__version__}, threads {torch.get_num_threads()}, "
+        f"{platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}"
+    )
+    print(
+        f"# million agent-steps/s ({args.clock} clock), best of {args.repeats} runs of ~{args.seconds:g} s; "
+        f"rollout T={args.rollout_steps}"
+    )
     cols = ["raw", "env._step", "env.step", "step_and_maybe_reset", "rollout"]
     print("| N | " + " | ".join(cols) + " | env.step / raw | env.step, us a call |")
     print("|---:|" + "---:|" * (len(cols) + 2))

@@ -57,8 +57,13 @@ class Updates:
 
     def __init__(self, n: int):
         self.n = n
-        mlp = lambda i, o: torch.nn.Sequential(torch.nn.Linear(i, 128), torch.nn.ReLU(), torch.nn.Linear(128, 128),
-                                               torch.nn.ReLU(), torch.nn.Linear(128, o))
+        mlp = lambda i, o: torch.nn.Sequential(  # noqa: E731
+            torch.nn.Linear(i, 128),
+            torch.nn.ReLU(),
+            torch.nn.Linear(128, 128),
+            torch.nn.ReLU(),
+            torch.nn.Linear(128, o),
+        )
         self.actor, self.critic = mlp(5, 1), mlp(6, 1)
         self.opt_a = torch.optim.Adam(self.actor.parameters(), 3e-4)
         self.opt_c = torch.optim.Adam(self.critic.parameters(), 1e-3)
@@ -93,8 +98,11 @@ def train_stage(tmp: Path, batches: int, rounds: int, ks, updates: int) -> None:
     episodes = {v: [0, 0] for v in variants}
     for r in range(rounds):
         for v in variants:
-            log = None if v is None else EpisodeLogger.from_env(
-                tmp / f"train_k{v}_{updates}_{r}.mcap", env, train_every=v)
+            log = (
+                None
+                if v is None
+                else EpisodeLogger.from_env(tmp / f"train_k{v}_{updates}_{r}.mcap", env, train_every=v)
+            )
             t0 = time.perf_counter()
             for _ in range(batches):
                 batch = next(it)
@@ -149,8 +157,10 @@ def grid_stage(tmp: Path, n_side: int):
             ids = log.log_rollout(td, "grid")
             t = time.perf_counter() - t0
         mean_steps = sum(e["steps"] for e in read_log(path, steps=False).episodes) / len(ids)
-        print(f"grid_steps={steps!s:<5}: {len(ids)} episodes (mean {mean_steps:.0f} steps), log {t:.2f} s "
-              f"= {t / t_roll:.2f}x the rollout, {path.stat().st_size / 1e6:.1f} MB")
+        print(
+            f"grid_steps={steps!s:<5}: {len(ids)} episodes (mean {mean_steps:.0f} steps), log {t:.2f} s "
+            f"= {t / t_roll:.2f}x the rollout, {path.stat().st_size / 1e6:.1f} MB"
+        )
     return env, td
 
 
@@ -169,8 +179,9 @@ def big_log(tmp: Path, env, td, size_mb: float) -> Path:
 def timed_cli(*args) -> tuple[float, str, str]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "pathrl.inspect", *map(str, args)], capture_output=True, text=True,
-                       env=env, cwd=ROOT)
+    r = subprocess.run(
+        [sys.executable, "-m", "pathrl.inspect", *map(str, args)], capture_output=True, text=True, env=env, cwd=ROOT
+    )
     return time.perf_counter() - t0, r.stdout, r.stderr
 
 
@@ -187,7 +198,7 @@ def inspect_stage(path: Path, tmp: Path) -> None:
         ("plot= (last 20)", (path, f"plot={tmp / 'plot.png'}")),
         ("summary of a copy cut at 50%", (cut,)),
     ]
-    print(f"python -m pathrl.inspect on it (wall clock, Python start-up included):")
+    print("python -m pathrl.inspect on it (wall clock, Python start-up included):")
     for name, args in cases:
         t, out, err = timed_cli(*args)
         first = (err.strip().splitlines() or out.strip().splitlines() or [""])[0]

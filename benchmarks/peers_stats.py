@@ -30,8 +30,11 @@ def runs(dirs: list[Path], method: str) -> list[dict]:
         for f in sorted(d.glob(f"{method}_s*/result.json")):
             r = json.loads(f.read_text())
             t99, f99 = time_to(r, 99.0), frames_to(r, 99.0)
-            out[r["seed"]] = {"t99": math.inf if t99 is None else t99, "f99": math.inf if f99 is None else f99,
-                              "ups": r["updates_per_s"]}
+            out[r["seed"]] = {
+                "t99": math.inf if t99 is None else t99,
+                "f99": math.inf if f99 is None else f99,
+                "ups": r["updates_per_s"],
+            }
     return [out[s] for s in sorted(out)]
 
 
@@ -46,13 +49,18 @@ def main() -> None:
         mine, theirs = runs(dirs, f"pathrl-{algo}"), runs(dirs, f"sb3-{algo}")
         if not mine or not theirs:
             continue
-        for key, name, fmt in (("t99", "minutes to 99 %", "{:g}"), ("f99", "k-frames to 99 %", "{:.0f}"),
-                               ("ups", "updates/s", "{:.0f}")):
+        for key, name, fmt in (
+            ("t99", "minutes to 99 %", "{:g}"),
+            ("f99", "k-frames to 99 %", "{:.0f}"),
+            ("ups", "updates/s", "{:.0f}"),
+        ):
             x, y = [r[key] for r in mine], [r[key] for r in theirs]
             scale = 1e-3 if key == "f99" else 1.0
             p = mannwhitneyu(x, y, alternative="two-sided").pvalue
-            print(f"| {algo} | {len(x)} / {len(y)} | {name} | {fmt.format(statistics.median(x) * scale)} | "
-                  f"{fmt.format(statistics.median(y) * scale)} | {p:.3f} |")
+            print(
+                f"| {algo} | {len(x)} / {len(y)} | {name} | {fmt.format(statistics.median(x) * scale)} | "
+                f"{fmt.format(statistics.median(y) * scale)} | {p:.3f} |"
+            )
 
 
 if __name__ == "__main__":

@@ -106,10 +106,15 @@ def time_case(starts: torch.Tensor, planners: dict, policy, env, repeats: int) -
 
 
 def main(argv=None) -> None:
-    args, _ = parse(sys.argv[1:] if argv is None else argv,
-                    [Arg("run", str, None, "a finished run (default: train a smoke run)"),
-                     Arg("repeats", int, 5, "timed repeats (median)"), Arg("seed", int, 0, "seed of the starts")],
-                    tool="plan_timing")
+    args, _ = parse(
+        sys.argv[1:] if argv is None else argv,
+        [
+            Arg("run", str, None, "a finished run (default: train a smoke run)"),
+            Arg("repeats", int, 5, "timed repeats (median)"),
+            Arg("seed", int, 0, "seed of the starts"),
+        ],
+        tool="plan_timing",
+    )
     torch.set_num_threads(1)
     tmp = Path(tempfile.mkdtemp(prefix="plan_timing_"))
     try:
@@ -124,15 +129,18 @@ def main(argv=None) -> None:
         if onnx_run is not None:
             planners["plan (onnx)"] = Planner.from_run(onnx_run, backend="onnx", threads=1)
         ort = importlib.metadata.version("onnxruntime") if onnx_run is not None else "not installed"
-        print(f"python {platform.python_version()}, torch {torch.__version__}, onnxruntime {ort}, "
-              f"{platform.machine()}, 1 thread; run {run} "
-              f"(hidden {list(cfg.agent.hidden)}, max_steps {cfg.env.max_steps}); median of {args['repeats']}")
+        print(
+            f"python {platform.python_version()}, torch {torch.__version__}, onnxruntime {ort}, "
+            f"{platform.machine()}, 1 thread; run {run} "
+            f"(hidden {list(cfg.agent.hidden)}, max_steps {cfg.env.max_steps}); median of {args['repeats']}"
+        )
         random = sc.sample_free_starts(200, torch.Generator().manual_seed(args["seed"]))
         cases = (torch.tensor([[400.0, 400.0]]), torch.cat((torch.tensor([[400.0, 400.0]]), random)))
         print(f"{'N':>4} {'method':<24} {'decisions':>9} {'ms/rollout':>11} {'us/decision':>12} {'ms/path':>9}")
         for starts in cases:
-            time_case(starts, planners, policy, make_eval_env(cfg, sc, reward, num_envs=starts.shape[0]),
-                      args["repeats"])
+            time_case(
+                starts, planners, policy, make_eval_env(cfg, sc, reward, num_envs=starts.shape[0]), args["repeats"]
+            )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -42,16 +42,30 @@ def run(cmd: list[str]) -> None:
 def retrain(label: str, weights: dict, seeds: list[int], extra: list[str], out: Path, launcher: str) -> list[dict]:
     """Train ``weights`` on each seed (one Hydra multirun); the feasible sets of the runs."""
     sweep_dir = out / label
-    cmd = [sys.executable, "-m", "pathrl.train", "-m", f"seed={','.join(map(str, seeds))}",
-           *[f"{k}={v!r}" for k, v in weights.items()], *extra, f"hydra.sweep.dir={sweep_dir}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pathrl.train",
+        "-m",
+        f"seed={','.join(map(str, seeds))}",
+        *[f"{k}={v!r}" for k, v in weights.items()],
+        *extra,
+        f"hydra.sweep.dir={sweep_dir}",
+    ]
     if launcher != "basic":
         cmd.append(f"hydra/launcher={launcher}")
     run(cmd)
     results = []
     for job, seed in enumerate(seeds):  # hydra.sweep.subdir is the job number, in the order of the seeds
         fs = json.loads((sweep_dir / str(job) / "feasible_set.json").read_text())
-        results.append({"seed": seed, "feasible_area": fs["feasible_area"], "coverage": fs["coverage"],
-                        "run_dir": str(sweep_dir / str(job))})
+        results.append(
+            {
+                "seed": seed,
+                "feasible_area": fs["feasible_area"],
+                "coverage": fs["coverage"],
+                "run_dir": str(sweep_dir / str(job)),
+            }
+        )
     return results
 
 
@@ -60,14 +74,19 @@ def mean_std(xs: list[float]) -> tuple[float, float]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], epilog=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--trials", type=int, default=30, help="hydra.sweeper.n_trials (the study's total)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[100, 101, 102], help="fresh seeds for the retraining")
     ap.add_argument("--sampler", default="tpe", help="hydra/sweeper/sampler: tpe, gp, cmaes")
     ap.add_argument("--launcher", default="basic", help="hydra/launcher for sweep and retraining: basic or joblib")
-    ap.add_argument("--budget-minutes", type=float, default=None,
-                    help="training.max_minutes of the retraining (default: the sweep's per-trial budget)")
+    ap.add_argument(
+        "--budget-minutes",
+        type=float,
+        default=None,
+        help="training.max_minutes of the retraining (default: the sweep's per-trial budget)",
+    )
     ap.add_argument("--skip-sweep", action="store_true", help="use the study's current best.yaml")
     ap.add_argument("--smoke", action="store_true", help="debug=smoke, 3 trials, 2 seeds: checks the pipeline")
     ap.add_argument("overrides", nargs="*", help="more overrides for the sweep and the retraining")
@@ -96,28 +115,43 @@ def main() -> None:
     best = yaml.safe_load((study_dir / "best.yaml").read_text())
     if not isinstance(best, dict) or "params" not in best:
         sys.exit(f"{study_dir / 'best.yaml'}: no trial has completed")
-    budget = args.budget_minutes if args.budget_minutes is not None else cfg.hydra.sweeper.params.get("training.max_minutes")
+    budget = (
+        args.budget_minutes if args.budget_minutes is not None else cfg.hydra.sweeper.params.get("training.max_minutes")
+    )
     train_extra = [*extra, f"training.max_minutes={'null' if budget in (None, 'null') else budget}"]
 
     # 2. best and paper weights on fresh seeds, the same budget
-    rows = {"paper": (PAPER, retrain("paper", PAPER, args.seeds, train_extra, out, args.launcher)),
-            "tuned": (best["params"], retrain("tuned", best["params"], args.seeds, train_extra, out, args.launcher))}
+    rows = {
+        "paper": (PAPER, retrain("paper", PAPER, args.seeds, train_extra, out, args.launcher)),
+        "tuned": (best["params"], retrain("tuned", best["params"], args.seeds, train_extra, out, args.launcher)),
+    }
 
     # 3. the table
-    lines = [f"Sweep: study `{best['study_name']}`, {best['n_trials']} trials ({best['n_complete']} complete, "
-             f"{best['n_failed']} failed), sampler {args.sampler}; best trial {best['trial']}: feasible_area "
-             f"{best['value']:,.0f} on the sweep's seed. Retraining budget: training.max_minutes={budget}; "
-             f"seeds {args.seeds}.", "",
-             "| weights | w1 | w2 | w3 | feasible_area per seed | feasible_area mean ± std | coverage mean ± std (%) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        f"Sweep: study `{best['study_name']}`, {best['n_trials']} trials ({best['n_complete']} complete, "
+        f"{best['n_failed']} failed), sampler {args.sampler}; best trial {best['trial']}: feasible_area "
+        f"{best['value']:,.0f} on the sweep's seed. Retraining budget: training.max_minutes={budget}; "
+        f"seeds {args.seeds}.",
+        "",
+        "| weights | w1 | w2 | w3 | feasible_area per seed | feasible_area mean ± std | coverage mean ± std (%) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     summary = {}
     for label, (w, res) in rows.items():
         areas, covs = [r["feasible_area"] for r in res], [r["coverage"] for r in res]
         (am, asd), (cm, csd) = mean_std(areas), mean_std(covs)
-        summary[label] = {"weights": w, "runs": res, "feasible_area_mean": am, "feasible_area_std": asd,
-                          "coverage_mean": cm, "coverage_std": csd}
-        lines.append(f"| {label} | {w['reward.w1']:.4g} | {w['reward.w2']:.4g} | {w['reward.w3']:.4g} | "
-                     f"{', '.join(f'{a:,.0f}' for a in areas)} | {am:,.0f} ± {asd:,.0f} | {cm:.1f} ± {csd:.1f} |")
+        summary[label] = {
+            "weights": w,
+            "runs": res,
+            "feasible_area_mean": am,
+            "feasible_area_std": asd,
+            "coverage_mean": cm,
+            "coverage_std": csd,
+        }
+        lines.append(
+            f"| {label} | {w['reward.w1']:.4g} | {w['reward.w2']:.4g} | {w['reward.w3']:.4g} | "
+            f"{', '.join(f'{a:,.0f}' for a in areas)} | {am:,.0f} ± {asd:,.0f} | {cm:.1f} ± {csd:.1f} |"
+        )
     diff = summary["tuned"]["feasible_area_mean"] - summary["paper"]["feasible_area_mean"]
     verdict = f"tuned - paper: {diff:+,.0f} square units"
     try:
@@ -127,17 +161,24 @@ def main() -> None:
         b = [r["feasible_area"] for r in rows["paper"][1]]
         p = float(ttest_ind(a, b, equal_var=False).pvalue)
         summary["welch_p"] = p
-        verdict += f", Welch p = {p:.3g}: " + ("tuning helped" if diff > 0 and p < 0.05 else
-                                                "no significant difference on these seeds" if p >= 0.05 else
-                                                "the paper's weights did better")
+        verdict += f", Welch p = {p:.3g}: " + (
+            "tuning helped"
+            if diff > 0 and p < 0.05
+            else "no significant difference on these seeds"
+            if p >= 0.05
+            else "the paper's weights did better"
+        )
     except Exception as err:  # constant samples, or scipy missing
         verdict += f" (no t-test: {err})"
     if all(abs(float(best["params"][k]) - v) <= 1e-9 * abs(v) for k, v in PAPER.items()):
         verdict += " (the sweep's best trial is the paper's weights: it found nothing better)"
     lines += ["", verdict, "", f"Total time {time.perf_counter() - t0:.0f} s (sweep {t_sweep:.0f} s)."]
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps({"best": best, "budget_minutes": budget, "seeds": args.seeds,
-                                                  **summary, "verdict": verdict}, indent=2))
+    (out / "results.json").write_text(
+        json.dumps(
+            {"best": best, "budget_minutes": budget, "seeds": args.seeds, **summary, "verdict": verdict}, indent=2
+        )
+    )
     (out / "results.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -30,9 +30,9 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from pathrl.baselines.tangent_graph import shortest_path
+from pathrl.build import make_env, make_reward, make_scenario
 from pathrl.config import CONF_DIR
 from pathrl.rewards import Outcome
-from pathrl.train import make_env_from_cfg, make_reward, make_scenario
 
 START = (400.0, 400.0)
 STEP = 10.0
@@ -88,7 +88,7 @@ def behaviours(scenario) -> dict[str, np.ndarray]:
 def discounted_return(cfg, points: np.ndarray, gamma: float) -> tuple[float, str, int]:
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
-    env = make_env_from_cfg(cfg, scenario, reward, num_envs=1, seed=0, max_steps=10**9)
+    env = make_env(cfg, scenario, reward, num_envs=1, seed=0, max_steps=10**9)
     p = torch.as_tensor(points, dtype=torch.float32)
     p0, p1 = p[:-1], p[1:]
     t = torch.arange(1, len(p), dtype=torch.float32)

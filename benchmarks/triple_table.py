@@ -5,7 +5,8 @@
 For each run: seed, final coverage (``feasible_set.json``), the deterministic path of
 ``policy.pt2`` from (400, 400) re-flown in the run's env (outcome, steps, length over the exact
 shortest path to the goal disc, and whether it crosses the passage: the segment between the
-facing points of the zones at (0, 0) and (200, -400)), the training time (``time/total_s``: the training loop with its periodic
+facing points of the zones at (0, 0) and (200, -400)), the training time (``time/total_s``: the training loop
+with its periodic
 evaluations) and updates (``metrics/``). Then the mean and sample std of the coverage over the runs of each group (the
 run directory's name without ``_s<seed>``).
 """
@@ -33,8 +34,11 @@ START = (400.0, 400.0)
 
 def crosses(path: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
     """Whether the polyline ``path`` [T, 2] crosses the segment ``a -> b`` (proper intersection)."""
+
     def side(p, q, r):  # sign of the turn p -> q -> r, r [..., 2]
-        return np.sign((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
+        return np.sign(
+            (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+        )
 
     p0, p1 = path[:-1], path[1:]
     return bool(((side(a, b, p0) * side(a, b, p1) < 0) & (side(p0, p1, a) * side(p0, p1, b) < 0)).any())
@@ -66,21 +70,34 @@ def row(run: Path) -> dict:
         return int(float(frames)), float(value)
 
     total, updates = last("time/total_s"), last("train/updates")
-    return {"run": run.name, "seed": int(cfg.seed), "coverage": fs["coverage"],
-            "outcome": Outcome.name(int(outcome[0])), "steps": n, "ratio": length / opt if success else None,
-            "passage": crosses(path, *gate), "train_s": None if total is None else round(total[1]),
-            "updates": None if updates is None else int(updates[1]), "frames": None if total is None else total[0]}
+    return {
+        "run": run.name,
+        "seed": int(cfg.seed),
+        "coverage": fs["coverage"],
+        "outcome": Outcome.name(int(outcome[0])),
+        "steps": n,
+        "ratio": length / opt if success else None,
+        "passage": crosses(path, *gate),
+        "train_s": None if total is None else round(total[1]),
+        "updates": None if updates is None else int(updates[1]),
+        "frames": None if total is None else total[0],
+    }
 
 
 def main() -> None:
     runs = [Path(a) for a in sys.argv[1:]]
     rows = [row(r) for r in runs]
-    print("| run | seed | coverage | from (400, 400) | steps | length / optimum | through the passage | training | updates |")
+    print(
+        "| run | seed | coverage | from (400, 400) | steps | length / optimum | through the passage | training "
+        "| updates |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         ratio = "-" if r["ratio"] is None else f"{r['ratio']:.3f}"
-        print(f"| {r['run']} | {r['seed']} | {r['coverage']:.2f} % | {r['outcome']} | {r['steps']} | {ratio} | "
-              f"{'yes' if r['passage'] else 'no'} | {r['train_s']} s | {r['updates']} |")
+        print(
+            f"| {r['run']} | {r['seed']} | {r['coverage']:.2f} % | {r['outcome']} | {r['steps']} | {ratio} | "
+            f"{'yes' if r['passage'] else 'no'} | {r['train_s']} s | {r['updates']} |"
+        )
     groups: dict[str, list[dict]] = {}
     for r in rows:
         groups.setdefault(re.sub(r"_s\d+$", "", r["run"]), []).append(r)
@@ -91,8 +108,10 @@ def main() -> None:
         through = sum(r["outcome"] == "success" and r["passage"] for r in rs)
         sd = statistics.stdev(cov) if len(cov) > 1 else 0.0
         t = [r["train_s"] for r in rs if r["train_s"] is not None]
-        print(f"{g}: coverage {statistics.mean(cov):.2f} ± {sd:.2f} % over {len(rs)} runs; from (400, 400): "
-              f"{ok}/{len(rs)} success, {through}/{len(rs)} through the passage; training {statistics.mean(t):.0f} s mean")
+        print(
+            f"{g}: coverage {statistics.mean(cov):.2f} ± {sd:.2f} % over {len(rs)} runs; from (400, 400): "
+            f"{ok}/{len(rs)} success, {through}/{len(rs)} through the passage; training {statistics.mean(t):.0f} s mean"
+        )
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ batch size, interleaved in one process so that machine load hits both alike:
   Polyak update with ``torch._foreach_lerp_``;
 * ``torchrl``: what ``pathrl.train`` runs: ``TensorDictReplayBuffer.sample()``,
   ``DDPGLoss``, one backward, two Adam steps, ``SoftUpdate.step()``
-  (with ``pathrl.train.make_update`` — the same function the training loop calls).
+  (``pathrl.build.make_agent``'s update — the same function the training loop calls).
 """
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ def main() -> None:
 
     from omegaconf import OmegaConf
 
-    from pathrl.agents import QNet, PolicyNet, make_actor, make_critic, make_loss
+    from pathrl.agents import PolicyNet, QNet
+    from pathrl.build import TRANSITION_KEYS, make_agent, make_replay_buffer
     from pathrl.config import load_group
     from pathrl.env import make_env
-    from pathrl.train import make_optimizers, make_replay_buffer, make_update
 
     env = make_env("single", "apf_delta", num_envs=64, seed=0)
     cfg = OmegaConf.create({"agent": load_group("agent", "ddpg"), "training": load_group("training", "default")})
@@ -49,16 +49,12 @@ def main() -> None:
     data = env.rollout(160, break_when_any_done=False).reshape(-1)  # 10240 frames
 
     # --- torchrl pipeline
-    actor, critic = make_actor(env), make_critic(env)
-    loss = make_loss(cfg.agent, actor, critic, env.action_spec)
-    from pathrl.agents import FastSoftUpdate
-    from pathrl.train import TRANSITION_KEYS
-
-    updater = FastSoftUpdate(loss, tau=cfg.agent.tau)
-    oa, oc = make_optimizers(cfg, loss)
+    agent = make_agent(cfg.agent, env)
     buffer = make_replay_buffer(cfg)
     buffer.extend(data.select(*TRANSITION_KEYS))
-    update = make_update(loss, buffer, oa, oc, updater)
+
+    def update():
+        return agent.update(buffer)
 
     # --- plain pytorch, same networks
     L, T, M = 500.0, env.max_steps, env.max_turn

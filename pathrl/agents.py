@@ -12,15 +12,23 @@ so that an exported policy needs no pre-processing. The actor's last layer is
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.objectives import SoftUpdate
 
-__all__ = ["ObservationScaler", "PolicyNet", "QNet", "make_actor", "make_critic", "make_loss", "FastSoftUpdate",
-           "network_scales"]
+__all__ = [
+    "ObservationScaler",
+    "PolicyNet",
+    "QNet",
+    "make_actor",
+    "make_critic",
+    "make_loss",
+    "FastSoftUpdate",
+    "network_scales",
+]
 
 
 class DirectTensorDictModule(TensorDictModule):
@@ -101,7 +109,9 @@ class PolicyNet(nn.Module):
         (torch.Size([1, 1]), True)
     """
 
-    def __init__(self, length_scale: float, max_steps: int, max_turn: float, hidden: Sequence[int] = (128, 128)) -> None:
+    def __init__(
+        self, length_scale: float, max_steps: int, max_turn: float, hidden: Sequence[int] = (128, 128)
+    ) -> None:
         super().__init__()
         self.scaler = ObservationScaler(length_scale, max_steps)
         self.mlp = _mlp(5, hidden, 1)
@@ -114,7 +124,9 @@ class PolicyNet(nn.Module):
 class QNet(nn.Module):
     """Critic: ``Q(observation, action)``, raw observation and action in rad."""
 
-    def __init__(self, length_scale: float, max_steps: int, max_turn: float, hidden: Sequence[int] = (128, 128)) -> None:
+    def __init__(
+        self, length_scale: float, max_steps: int, max_turn: float, hidden: Sequence[int] = (128, 128)
+    ) -> None:
         super().__init__()
         self.scaler = ObservationScaler(length_scale, max_steps)
         self.mlp = _mlp(6, hidden, 1)
@@ -151,7 +163,9 @@ def make_loss(agent_cfg, actor, critic, action_spec):
 
     name = agent_cfg.get("name", "ddpg")
     if name == "ddpg":
-        loss = DDPGLoss(actor, critic, loss_function=agent_cfg.get("loss_function", "l2"), delay_actor=True, delay_value=True)
+        loss = DDPGLoss(
+            actor, critic, loss_function=agent_cfg.get("loss_function", "l2"), delay_actor=True, delay_value=True
+        )
     elif name == "td3":
         loss = TD3Loss(
             actor,

@@ -19,9 +19,10 @@ Examples:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import torch
 from omegaconf import OmegaConf
@@ -112,7 +113,8 @@ def make_eval_env(cfg, scenario, reward, num_envs: int, **overrides):
 
 
 def eval_env_factory(cfg, scenario, reward, **overrides) -> Callable[[int], Any]:
-    """``n -> make_eval_env(cfg, scenario, reward, n)``: what :func:`~pathrl.feasible_set.evaluate_feasible_set` takes."""
+    """``n -> make_eval_env(cfg, scenario, reward, n)``: the factory
+    :func:`~pathrl.feasible_set.evaluate_feasible_set` takes."""
     return lambda n: make_eval_env(cfg, scenario, reward, n, **overrides)
 
 

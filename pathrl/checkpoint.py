@@ -93,16 +93,19 @@ def check_resume(cfg) -> ResumePoint:
     if not run.path.is_dir():
         raise ConfigError(f"resume={run.path}: no such run directory")
     if run.is_finished:
-        raise ConfigError(f"resume={run.path}: the run is finished (feasible_set.json and policy.pt2 are written); "
-                          f"re-evaluate it with: python -m pathrl.evaluate run={run.path}")
+        raise ConfigError(
+            f"resume={run.path}: the run is finished (feasible_set.json and policy.pt2 are written); "
+            f"re-evaluate it with: python -m pathrl.evaluate run={run.path}"
+        )
     if run.checkpoint_path.is_file():
         checkpoint = run.load_checkpoint()
         saved = checkpoint["config"]
     elif run.config_path.is_file():  # killed before its first checkpoint: it starts again
         checkpoint, saved = None, OmegaConf.to_container(run.load_config(key="resume"), resolve=True)
     else:
-        raise ConfigError(f"resume={run.path}: not a pathrl run directory (no checkpoints/last.pt, "
-                          "no .hydra/config.yaml)")
+        raise ConfigError(
+            f"resume={run.path}: not a pathrl run directory (no checkpoints/last.pt, no .hydra/config.yaml)"
+        )
     mine = OmegaConf.to_container(cfg, resolve=True)
     _reject(run, saved, mine, first_difference(saved, mine))
     return ResumePoint(run, checkpoint, saved)
@@ -113,10 +116,14 @@ def _reject(run: RunDir, saved: dict, mine: dict, diff) -> None:
         return
     key, was, now = diff
     if key.startswith("scenario."):
-        raise ConfigError(f"resume={run.path}: its checkpoint is for scenario {saved['scenario'].get('name')!r}, "
-                          f"not for this run's scenario {mine['scenario'].get('name')!r} ({key} differs)")
-    raise ConfigError(f"resume={run.path}: {key} is {now!r} here but {was!r} in the run; only "
-                      f"{', '.join(RESUMABLE_KEYS[1:])} may change on resume")
+        raise ConfigError(
+            f"resume={run.path}: its checkpoint is for scenario {saved['scenario'].get('name')!r}, "
+            f"not for this run's scenario {mine['scenario'].get('name')!r} ({key} differs)"
+        )
+    raise ConfigError(
+        f"resume={run.path}: {key} is {now!r} here but {was!r} in the run; only "
+        f"{', '.join(RESUMABLE_KEYS[1:])} may change on resume"
+    )
 
 
 def resumed_config(cfg, overrides=()):
@@ -135,8 +142,9 @@ def resumed_config(cfg, overrides=()):
     elif run.config_path.is_file():
         saved = OmegaConf.to_container(run.load_config(key="resume"), resolve=True)
     else:
-        raise ConfigError(f"resume={run.path}: not a pathrl run directory (no checkpoints/last.pt, "
-                          "no .hydra/config.yaml)")
+        raise ConfigError(
+            f"resume={run.path}: not a pathrl run directory (no checkpoints/last.pt, no .hydra/config.yaml)"
+        )
     mine = OmegaConf.to_container(cfg, resolve=True)
     for item in overrides:
         key = item.split("=", 1)[0].lstrip("+~")
@@ -201,21 +209,27 @@ class Checkpointer:
         self.buffer_dir.mkdir(parents=True, exist_ok=True)
         self._save_chunk()
         carrier = getattr(collector, "_carrier", None)
-        path = self.run.save_checkpoint({
-            "config": OmegaConf.to_container(cfg, resolve=True),
-            **agent.state_dict(),
-            "counters": state.counters(),
-            "state": {k: getattr(state, k) for k in ("next_eval", "done", "init_random", "loss")},
-            "best": state.best,
-            "stats": {"running_return": stats.running_return.clone(), "episodes": stats.episodes,
-                      "success": stats.success, "return_sum": stats.return_sum},
-            "torch_rng": torch.get_rng_state(),
-            "env_rng": env._rng.get_state(),
-            "env_state": {k: getattr(env, k).clone() for k in ("_x", "_y", "_phi", "_t", "_v")},
-            "carrier": None if carrier is None else carrier.clone(),
-            "buffer_chunks": list(self.chunks),
-            "mcap": None if mcap is None else mcap.state_dict(),
-        })
+        path = self.run.save_checkpoint(
+            {
+                "config": OmegaConf.to_container(cfg, resolve=True),
+                **agent.state_dict(),
+                "counters": state.counters(),
+                "state": {k: getattr(state, k) for k in ("next_eval", "done", "init_random", "loss")},
+                "best": state.best,
+                "stats": {
+                    "running_return": stats.running_return.clone(),
+                    "episodes": stats.episodes,
+                    "success": stats.success,
+                    "return_sum": stats.return_sum,
+                },
+                "torch_rng": torch.get_rng_state(),
+                "env_rng": env._rng.get_state(),
+                "env_state": {k: getattr(env, k).clone() for k in ("_x", "_y", "_phi", "_t", "_v")},
+                "carrier": None if carrier is None else carrier.clone(),
+                "buffer_chunks": list(self.chunks),
+                "mcap": None if mcap is None else mcap.state_dict(),
+            }
+        )
         self.last_frames, self.last_time = state.frames, time.perf_counter()
         return path
 
@@ -227,7 +241,9 @@ class Checkpointer:
         try:
             agent.load_state_dict(saved)
         except (RuntimeError, KeyError) as err:
-            raise ConfigError(f"{self.run.checkpoint_path}: does not fit this agent ({str(err).splitlines()[0]})") from None
+            raise ConfigError(
+                f"{self.run.checkpoint_path}: does not fit this agent ({str(err).splitlines()[0]})"
+            ) from None
         for k, v in saved["counters"].items():
             setattr(state, k, v)
         for k, v in saved["state"].items():

@@ -23,8 +23,9 @@ Examples:
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from pathrl.errors import ConfigError
 

@@ -8,7 +8,8 @@ dimension is the batch, and no Python code loops over agents.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -123,7 +124,7 @@ class PathPlanningEnv(EnvBase):
             self.register_buffer(name, torch.zeros(*n, device=dev), persistent=False)
         # constants of the step's segment tests: (x, y, squared radius) of each zone
         self._zone_xyr2 = [(cx, cy, r * r) for cx, cy, r in scenario.zones]
-        self._goal_r2 = scenario.goal_radius ** 2
+        self._goal_r2 = scenario.goal_radius**2
         self.register_buffer("_outcome_by_key", _outcome_table().to(dev), persistent=False)
         # where random starts are drawn: boxes (low corner, size) around scenario.start and over
         # scenario.start_region, and whether a draw can fall outside the world
@@ -133,10 +134,15 @@ class PathPlanningEnv(EnvBase):
             (sx, sy), w = scenario.start, scenario.start_spread
             boxes.insert(0, ((sx - w, sx + w), (sy - w, sy + w)))
         self._start_boxes = [(torch.tensor([x0, y0]), torch.tensor([x1 - x0, y1 - y0])) for (x0, x1), (y0, y1) in boxes]
-        self._starts_check_world = any(not (wx0 <= x0 and x1 <= wx1 and wy0 <= y0 and y1 <= wy1)
-                                       for (x0, x1), (y0, y1) in boxes[: 1 if self.start_mix == 0 else 2])
-        self._starts_from = (f"scenario.start {list(scenario.start)} +/- scenario.start_spread {scenario.start_spread}"
-                             if scenario.start is not None else f"scenario.start_region {scenario.start_region}")
+        self._starts_check_world = any(
+            not (wx0 <= x0 and x1 <= wx1 and wy0 <= y0 and y1 <= wy1)
+            for (x0, x1), (y0, y1) in boxes[: 1 if self.start_mix == 0 else 2]
+        )
+        self._starts_from = (
+            f"scenario.start {list(scenario.start)} +/- scenario.start_spread {scenario.start_spread}"
+            if scenario.start is not None
+            else f"scenario.start_region {scenario.start_region}"
+        )
 
         obs = Composite(
             observation=Unbounded(shape=(*n, 4), device=dev),
@@ -312,8 +318,17 @@ def _outcome_table() -> torch.Tensor:
     codes = []
     for key in range(16):
         timeout, leaves, success, hit = ((key >> bit) & 1 for bit in range(4))
-        codes.append(Outcome.COLLISION if hit else Outcome.SUCCESS if success else
-                     Outcome.OUT_OF_BOUNDS if leaves else Outcome.TIMEOUT if timeout else Outcome.RUNNING)
+        codes.append(
+            Outcome.COLLISION
+            if hit
+            else Outcome.SUCCESS
+            if success
+            else Outcome.OUT_OF_BOUNDS
+            if leaves
+            else Outcome.TIMEOUT
+            if timeout
+            else Outcome.RUNNING
+        )
     return torch.tensor(codes, dtype=torch.int64)
 
 
@@ -351,7 +366,9 @@ def _check_env_args(num_envs, speed, dt, max_turn_deg, max_steps, initial_headin
             if not math.isfinite(float(initial_heading)):
                 raise ValueError
         except (TypeError, ValueError):
-            raise ConfigError(f"env.initial_heading must be 'goal' or an angle in degrees, got {initial_heading!r}") from None
+            raise ConfigError(
+                f"env.initial_heading must be 'goal' or an angle in degrees, got {initial_heading!r}"
+            ) from None
     if not (math.isfinite(float(heading_inflate)) and float(heading_inflate) >= 1.0):
         raise ConfigError(f"env.heading_inflate must be >= 1, got {heading_inflate!r}")
 

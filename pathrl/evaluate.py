@@ -83,8 +83,13 @@ def evaluate_run(run: str | Path, overrides: list[str] = (), out: str | Path | N
         fs = evaluate_feasible_set(policy, eval_env_factory(cfg, scenario, reward), grid=int(cfg.evaluation.grid))
     out.mkdir(parents=True, exist_ok=True)
     rd.save_feasible_set(fs, out)
-    rd.plot_feasible_set(fs, scenario, out=out, examples=int(cfg.evaluation.examples),
-                         title=f"{rd.path.name} on {scenario.name}: coverage {fs.coverage:.1f}%")
+    rd.plot_feasible_set(
+        fs,
+        scenario,
+        out=out,
+        examples=int(cfg.evaluation.examples),
+        title=f"{rd.path.name} on {scenario.name}: coverage {fs.coverage:.1f}%",
+    )
     atomic_write(out / "overrides.yaml", yaml.safe_dump({"run": str(rd.path), "overrides": list(overrides)}))
     return fs, out
 

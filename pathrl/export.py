@@ -64,7 +64,7 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
     if not onnx_available():
         if missing_ok:
             return None
-        raise ConfigError(f"{path}: exporting ONNX needs the onnx extra (pip install -e \".[onnx]\")")
+        raise ConfigError(f'{path}: exporting ONNX needs the onnx extra (pip install -e ".[onnx]")')
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     net = copy.deepcopy(policy_net).cpu().eval()
@@ -111,7 +111,7 @@ def load_onnx(path: str | os.PathLike, threads: int | None = 1):
     try:
         import onnxruntime as ort
     except ImportError:
-        raise ConfigError(f"{path}: running ONNX needs onnxruntime (pip install -e \".[onnx]\")") from None
+        raise ConfigError(f'{path}: running ONNX needs onnxruntime (pip install -e ".[onnx]")') from None
     options = ort.SessionOptions()
     if threads is not None:
         options.intra_op_num_threads = int(threads)

@@ -11,9 +11,9 @@ its first episode ends in ``success``.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import torch
 from tensordict import TensorDict
@@ -192,12 +192,12 @@ def evaluate_feasible_set(
     )
 
 
-
 OUTCOME_COLORS = {k: _PALETTE[k] for k in _OUTCOMES}  # the project's one palette (pathrl.outcomes)
 
 
-def evaluate_policy(policy_net: torch.nn.Module, env_factory: Callable[[int], PathPlanningEnv], grid: int,
-                    keep_rollout: bool = False) -> FeasibleSet:
+def evaluate_policy(
+    policy_net: torch.nn.Module, env_factory: Callable[[int], PathPlanningEnv], grid: int, keep_rollout: bool = False
+) -> FeasibleSet:
     """:func:`evaluate_feasible_set` of a training actor: in eval mode, without gradients, deterministic
     (TorchRL's ``ExplorationType.DETERMINISTIC``), keeping the paths; back in train mode afterwards."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -261,9 +261,14 @@ def plot_feasible_set(fs: FeasibleSet, scenario, path: str | Path, title: str = 
             ok = bool(fs.feasible[i])
             ax.plot(p[:, 0], p[:, 1], color="#145214" if ok else "black", lw=1.3, ls="-" if ok else ":")
             ax.plot(p[:1, 0], p[:1, 1], "o", color="#145214" if ok else "black", ms=3)
-    handles = [Line2D([], [], marker="s", ls="", color=c, label=f"{k} ({fs.counts().get(k, 0)})") for k, c in OUTCOME_COLORS.items()]
-    handles += [Line2D([], [], color="#145214", label="path from a feasible start"),
-                Line2D([], [], color="black", ls=":", label="path from an infeasible start")]
+    handles = [
+        Line2D([], [], marker="s", ls="", color=c, label=f"{k} ({fs.counts().get(k, 0)})")
+        for k, c in OUTCOME_COLORS.items()
+    ]
+    handles += [
+        Line2D([], [], color="#145214", label="path from a feasible start"),
+        Line2D([], [], color="black", ls=":", label="path from an infeasible start"),
+    ]
     ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
     pad = 0.05 * (x1 - x0)
     (wx0, wx1), (wy0, wy1) = scenario.world
@@ -276,4 +281,3 @@ def plot_feasible_set(fs: FeasibleSet, scenario, path: str | Path, title: str = 
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
-

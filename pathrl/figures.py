@@ -33,8 +33,8 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import torch
@@ -44,8 +44,16 @@ from pathrl import cli
 from pathrl.config import CONF_DIR, load_group, to_dict
 from pathrl.errors import ConfigError, one_line_errors
 
-__all__ = ["reward2_field", "heatmap_grid", "plot_heatmap", "outcome_image", "plot_feasible", "plot_paths",
-           "plot_triple", "main"]
+__all__ = [
+    "reward2_field",
+    "heatmap_grid",
+    "plot_heatmap",
+    "outcome_image",
+    "plot_feasible",
+    "plot_paths",
+    "plot_triple",
+    "main",
+]
 
 FIG_DIR = CONF_DIR.parent / "docs" / "figures"
 DPI = 110
@@ -91,7 +99,9 @@ def _scenario(cfg):
 
 
 def _label(cfg) -> str:
-    heading = "smart heading" if cfg.env.smart_heading else f"no smart heading (initial heading {cfg.env.initial_heading})"
+    heading = (
+        "smart heading" if cfg.env.smart_heading else f"no smart heading (initial heading {cfg.env.initial_heading})"
+    )
     return f"{cfg.reward.name}, {heading}"
 
 
@@ -152,8 +162,10 @@ def plot_heatmap(path: str | Path, run: str | Path | None = None, n: int = 201) 
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.8), dpi=DPI)
     extent = (xs[0], xs[-1], ys[0], ys[-1])
-    for ax, v, title in ((axes[0], vals, f"eq. e:reward2, w3 = 0: w1 = {float(rcfg['w1']):g}, w2 = {float(rcfg['w2']):g}"),
-                         (axes[1], rep, "its repulsive part, -w2 sum Ñ(P, P_i, S2)")):
+    for ax, v, title in (
+        (axes[0], vals, f"eq. e:reward2, w3 = 0: w1 = {float(rcfg['w1']):g}, w2 = {float(rcfg['w2']):g}"),
+        (axes[1], rep, "its repulsive part, -w2 sum Ñ(P, P_i, S2)"),
+    ):
         im = ax.imshow(v, origin="lower", extent=extent, cmap="jet", interpolation="nearest")
         ax.contour(xs, ys, v, levels=12, colors="white", linewidths=0.4, alpha=0.7)
         for cx, cy, r in scenario.zones:
@@ -172,8 +184,12 @@ def plot_heatmap(path: str | Path, run: str | Path | None = None, n: int = 201) 
 
 
 # ----------------------------------------------------------------------------- outcome maps
-OUTCOME_RGB = {"success": (0.17, 0.63, 0.17), "collision": (0.84, 0.15, 0.16),
-               "out_of_bounds": (0.58, 0.40, 0.74), "timeout": (1.0, 0.50, 0.05)}
+OUTCOME_RGB = {
+    "success": (0.17, 0.63, 0.17),
+    "collision": (0.84, 0.15, 0.16),
+    "out_of_bounds": (0.58, 0.40, 0.74),
+    "timeout": (1.0, 0.50, 0.05),
+}
 
 
 def outcome_image(fs: dict) -> tuple[np.ndarray, tuple[float, float, float, float]]:
@@ -233,10 +249,16 @@ def plot_feasible(static_run: str | Path, delta_run: str | Path, path: str | Pat
         _limits(ax, scenario)
         area = fs.get("feasible_area", math.nan)
         paper = ("apf_static", False) if fig_name == "feasibleArea1" else ("apf_delta", True)
-        warn = "" if (cfg.reward.name, bool(cfg.env.smart_heading)) == paper else (
-            f"\n(not the paper's setting: {paper[0]}, smart heading {'on' if paper[1] else 'off'})")
-        ax.set_title(f"Fig. {fig_name}: {Path(run).name}\n{_label(cfg)}\ncoverage {fs['coverage']:.2f} %, "
-                     f"feasible area {area:,.0f}{warn}", fontsize=8)
+        warn = (
+            ""
+            if (cfg.reward.name, bool(cfg.env.smart_heading)) == paper
+            else (f"\n(not the paper's setting: {paper[0]}, smart heading {'on' if paper[1] else 'off'})")
+        )
+        ax.set_title(
+            f"Fig. {fig_name}: {Path(run).name}\n{_label(cfg)}\ncoverage {fs['coverage']:.2f} %, "
+            f"feasible area {area:,.0f}{warn}",
+            fontsize=8,
+        )
     fig.tight_layout()
     return _save(fig, path)
 
@@ -281,15 +303,20 @@ def _draw_paths(ax, names, paths, headings0, expected=None, ok_color="#145214", 
         ax.plot(p[:1, 0], p[:1, 1], "o", color=ok_color if ok else "black", ms=3.5)
         if heading_color is not None:
             h = float(headings0[k])
-            ax.annotate("", xy=(p[0, 0] + 60 * math.cos(h), p[0, 1] + 60 * math.sin(h)), xytext=(p[0, 0], p[0, 1]),
-                        arrowprops=dict(arrowstyle="->", color=heading_color, lw=1.5))
+            ax.annotate(
+                "",
+                xy=(p[0, 0] + 60 * math.cos(h), p[0, 1] + 60 * math.sin(h)),
+                xytext=(p[0, 0], p[0, 1]),
+                arrowprops=dict(arrowstyle="->", color=heading_color, lw=1.5),
+            )
         if expected is not None and expected[k] != name:
             mismatches += 1
     return mismatches
 
 
-def plot_paths(run: str | Path, path: str | Path | None = None, examples: int = 4, seed: int = 0,
-               out_dir: str | Path = FIG_DIR) -> Path:
+def plot_paths(
+    run: str | Path, path: str | Path | None = None, examples: int = 4, seed: int = 0, out_dir: str | Path = FIG_DIR
+) -> Path:
     """Figs. path_no_heading / paths_smart_heading: example paths inside and outside the run's feasible set."""
     from matplotlib.lines import Line2D
 
@@ -307,23 +334,28 @@ def plot_paths(run: str | Path, path: str | Path | None = None, examples: int = 
     fig, ax = plt.subplots(figsize=(6.6, 6.6), dpi=DPI)
     _draw_outcomes(ax, fs, scenario, alpha=0.3)
     bad = _draw_paths(ax, names, paths, heads, expected, heading_color="#e377c2")
-    handles = [Line2D([], [], color="#145214", label="path from a start inside the set"),
-               Line2D([], [], color="black", ls=":", label="path from a start outside the set"),
-               Line2D([], [], color="#e377c2", label="initial heading")]
+    handles = [
+        Line2D([], [], color="#145214", label="path from a start inside the set"),
+        Line2D([], [], color="black", ls=":", label="path from a start outside the set"),
+        Line2D([], [], color="#e377c2", label="initial heading"),
+    ]
     ax.add_artist(ax.get_legend())
     ax.legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.85)
     _limits(ax, scenario, paths)
     note = "re-flown outcomes match feasible_set.json" if not bad else f"{bad} re-flown outcome(s) differ from the json"
-    ax.set_title(f"Fig. {fig_name}: {Path(run).name} ({_label(cfg)})\ncoverage {fs['coverage']:.2f} %; "
-                 f"{len(idx)} examples re-flown with policy.pt2; {note}", fontsize=8)
+    ax.set_title(
+        f"Fig. {fig_name}: {Path(run).name} ({_label(cfg)})\ncoverage {fs['coverage']:.2f} %; "
+        f"{len(idx)} examples re-flown with policy.pt2; {note}",
+        fontsize=8,
+    )
     fig.tight_layout()
     return _save(fig, path)
 
 
 def plot_triple(run: str | Path, path: str | Path, examples: int = 4, seed: int = 0) -> Path:
     """Fig. training4: a three-zone run's feasible set, its start, the optimal path, green test paths."""
-    from matplotlib.lines import Line2D
     import matplotlib.patches as mpatches
+    from matplotlib.lines import Line2D
 
     from pathrl.baselines import TangentGraph
 
@@ -344,8 +376,9 @@ def plot_triple(run: str | Path, path: str | Path, examples: int = 4, seed: int 
         opt = TangentGraph(scenario).query((sx, sy))
         if opt.feasible:
             ax.plot(opt.waypoints[:, 0], opt.waypoints[:, 1], color="blue", lw=1.2, ls="--", zorder=6)
-            handles.append(Line2D([], [], color="blue", ls="--",
-                                  label=f"shortest path from the training start ({opt.length:.0f})"))
+            handles.append(
+                Line2D([], [], color="blue", ls="--", label=f"shortest path from the training start ({opt.length:.0f})")
+            )
         handles.append(Line2D([], [], marker="D", ls="", color="blue", label=f"training start {[sx, sy]} +/- {sp:g}"))
     if examples and (Path(run) / "policy.pt2").is_file():
         idx = _pick_examples(fs, examples, seed)
@@ -354,16 +387,22 @@ def plot_triple(run: str | Path, path: str | Path, examples: int = 4, seed: int 
             starts = np.vstack((np.asarray([scenario.start]), starts))
         names, paths, heads = refly(run, starts)
         _draw_paths(ax, names, paths, heads, ok_color="#00a000", heading_color="#e377c2")
-        handles += [Line2D([], [], color="#00a000", label="test path (success)"),
-                    Line2D([], [], color="black", ls=":", label="test path (failure)"),
-                    Line2D([], [], color="#e377c2",
-                           label="smart initial heading" if cfg.env.smart_heading else "initial heading")]
+        handles += [
+            Line2D([], [], color="#00a000", label="test path (success)"),
+            Line2D([], [], color="black", ls=":", label="test path (failure)"),
+            Line2D(
+                [], [], color="#e377c2", label="smart initial heading" if cfg.env.smart_heading else "initial heading"
+            ),
+        ]
     if handles:
         ax.add_artist(ax.get_legend())
         ax.legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.85)
     _limits(ax, scenario, paths)
-    ax.set_title(f"Fig. training4: {Path(run).name} ({scenario.name}, {_label(cfg)})\n"
-                 f"coverage {fs['coverage']:.2f} %, feasible area {fs.get('feasible_area', math.nan):,.0f}", fontsize=8)
+    ax.set_title(
+        f"Fig. training4: {Path(run).name} ({scenario.name}, {_label(cfg)})\n"
+        f"coverage {fs['coverage']:.2f} %, feasible area {fs.get('feasible_area', math.nan):,.0f}",
+        fontsize=8,
+    )
     fig.tight_layout()
     return _save(fig, path)
 
@@ -391,18 +430,33 @@ def _at_least(minimum: int):
 
 _OUT = cli.Arg("out", str, str(FIG_DIR), "output folder")
 FIGURE_ARGS = {
-    "heatmap": (cli.Arg("run", str, None, "take the scenario and weights from this run (None: the shipped config)"),
-                cli.Arg("n", _at_least(2), 201, "grid points per side"), _OUT),
-    "feasible": (cli.Arg("static", str, help="the apf_static run without smart heading"),
-                 cli.Arg("delta", str, help="the apf_delta run with smart heading"), _OUT),
-    "paths": (cli.Arg("run", str, help="run directories, comma-separated (one figure each)"),
-              cli.Arg("examples", _at_least(0), 4, "starts inside and outside the set"),
-              cli.Arg("seed", int, 0, "seed of the examples' choice"), _OUT),
-    "triple": (cli.Arg("run", str, help="the three-zone run"),
-               cli.Arg("examples", _at_least(0), 4, "starts inside and outside the set"), _OUT),
-    "all": (cli.Arg("static", str, None, "apf_static run without smart heading"),
-            cli.Arg("delta", str, None, "apf_delta run with smart heading"),
-            cli.Arg("triple", str, None, "three-zone run"), _OUT),
+    "heatmap": (
+        cli.Arg("run", str, None, "take the scenario and weights from this run (None: the shipped config)"),
+        cli.Arg("n", _at_least(2), 201, "grid points per side"),
+        _OUT,
+    ),
+    "feasible": (
+        cli.Arg("static", str, help="the apf_static run without smart heading"),
+        cli.Arg("delta", str, help="the apf_delta run with smart heading"),
+        _OUT,
+    ),
+    "paths": (
+        cli.Arg("run", str, help="run directories, comma-separated (one figure each)"),
+        cli.Arg("examples", _at_least(0), 4, "starts inside and outside the set"),
+        cli.Arg("seed", int, 0, "seed of the examples' choice"),
+        _OUT,
+    ),
+    "triple": (
+        cli.Arg("run", str, help="the three-zone run"),
+        cli.Arg("examples", _at_least(0), 4, "starts inside and outside the set"),
+        _OUT,
+    ),
+    "all": (
+        cli.Arg("static", str, None, "apf_static run without smart heading"),
+        cli.Arg("delta", str, None, "apf_delta run with smart heading"),
+        cli.Arg("triple", str, None, "three-zone run"),
+        _OUT,
+    ),
 }
 
 
@@ -416,10 +470,10 @@ def _join_runs(argv: Sequence[str]) -> list[str]:
             old, i = True, i + 2
             continue
         if a.startswith("--run="):
-            values.append(a[len("--run="):])
+            values.append(a[len("--run=") :])
             old = True
         elif a.startswith("run="):
-            values.append(a[len("run="):])
+            values.append(a[len("run=") :])
         else:
             rest.append(a)
         i += 1
@@ -470,8 +524,14 @@ def main(argv: list[str] | None = None) -> None:
                 made.append(plot_paths(r, out_dir=out))
         if triple:
             made.append(plot_triple(triple, out / "training4.png"))
-        skipped = [f for f, ok in (("feasibleArea1_vs_2 (needs static= and delta=)", static and delta),
-                                   ("training4 (needs triple=)", triple)) if not ok]
+        skipped = [
+            f
+            for f, ok in (
+                ("feasibleArea1_vs_2 (needs static= and delta=)", static and delta),
+                ("training4 (needs triple=)", triple),
+            )
+            if not ok
+        ]
         if skipped:
             print("skipped: " + "; ".join(skipped))
     for p in made:

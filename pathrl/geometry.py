@@ -102,7 +102,9 @@ def segment_hits_circle(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor,
     return segment_circle_distance(a, b, centers) < radii
 
 
-def segment_entry_fraction(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor, radii: torch.Tensor) -> torch.Tensor:
+def segment_entry_fraction(
+    a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor, radii: torch.Tensor
+) -> torch.Tensor:
     """Fraction along ``a -> b`` where the segment first enters each circle, ``[N, Z]``.
 
     ``inf`` where the segment does not enter the circle. Used to find the first

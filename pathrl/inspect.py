@@ -26,9 +26,9 @@ import json
 import math
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Sequence
 
 from pathrl.cli import Arg, boolean, parse, usage, wants_help
 from pathrl.errors import ConfigError, one_line_errors
@@ -91,8 +91,12 @@ ARGS = (
     Arg("run", str, help="a run directory (its episodes.mcap) or an .mcap file; also the bare first word"),
     Arg("episode", int, None, help="print the step table of this episode"),
     Arg("plot", str, None, help="OUT.png: draw the chosen episodes' paths over the zones and goal"),
-    Arg("episodes", _episodes, None,
-        help=f"episodes to plot: {_episodes.__doc__}; None: the last 20 (of stage if given)"),
+    Arg(
+        "episodes",
+        _episodes,
+        None,
+        help=f"episodes to plot: {_episodes.__doc__}; None: the last 20 (of stage if given)",
+    ),
     Arg("stage", _stage, None, help="only this stage's episodes (table and default plot): " + ", ".join(STAGES)),
     Arg("json", boolean, False, help="print machine-readable JSON instead of tables"),
 )
@@ -120,8 +124,16 @@ def summarize(data: LogData, stage: str | None = None) -> dict:
     stages = {s: _stats([e for e in eps if e["stage"] == s]) for s in STAGES}
     return {
         "file": str(data.path),
-        "parts": [{"file": str(p.path), "part": p.number, "episodes": p.episodes, "complete": p.complete,
-                   "continues_from_frame": p.continues_from_frame} for p in data.parts],
+        "parts": [
+            {
+                "file": str(p.path),
+                "part": p.number,
+                "episodes": p.episodes,
+                "complete": p.complete,
+                "continues_from_frame": p.continues_from_frame,
+            }
+            for p in data.parts
+        ],
         "recovered": data.recovered,
         "notice": data.notice,
         "scenario": (data.scenario or {}).get("name"),
@@ -150,15 +162,19 @@ def format_summary(s: dict) -> str:
     parts = f"log: {n} part{'s' if n != 1 else ''} ({names})"
     cols = ["stage", "episodes", *OUTCOMES, "success_rate", "mean_return", "mean_steps", "mean_path"]
     widths = [max(len(c), 6) for c in cols]
-    lines = [head, parts,
-             "  ".join(f"{c:>{w}}" if i else f"{c:<{w}}" for i, (c, w) in enumerate(zip(cols, widths)))]
+    lines = [head, parts, "  ".join(f"{c:>{w}}" if i else f"{c:<{w}}" for i, (c, w) in enumerate(zip(cols, widths)))]
     rows = list(s["stages"].items())
     if len(rows) != 1:
         rows.append(("all", s["all"]))
     for name, st in rows:
-        vals = [st["episodes"], *(st["outcomes"][k] for k in OUTCOMES),
-                f"{100 * st['success_rate']:.1f}%" if st["episodes"] else "-",
-                st["mean_return"], st["mean_steps"], st["mean_path_length"]]
+        vals = [
+            st["episodes"],
+            *(st["outcomes"][k] for k in OUTCOMES),
+            f"{100 * st['success_rate']:.1f}%" if st["episodes"] else "-",
+            st["mean_return"],
+            st["mean_steps"],
+            st["mean_path_length"],
+        ]
         cells = [f"{name:<{widths[0]}}"] + [_fmt(v, w) for v, w in zip(vals, widths[1:])]
         lines.append("  ".join(cells))
     return "\n".join(lines)
@@ -174,8 +190,10 @@ def format_episode(ep: dict, steps: list[dict]) -> str:
     if ep.get("info"):
         lines.append(f"info: {json.dumps(ep['info'])}")
     if not steps:
-        lines.append("no /step messages for this episode (grid episodes log a summary and a path; "
-                     "EpisodeLogger(grid_steps=True) logs their steps)")
+        lines.append(
+            "no /step messages for this episode (grid episodes log a summary and a path; "
+            "EpisodeLogger(grid_steps=True) logs their steps)"
+        )
         return "\n".join(lines)
     terms = [k for k in TERM_NAMES if k in steps[0]["terms"]] + sorted(set(steps[0]["terms"]) - set(TERM_NAMES))
     cols = ["step", "time", "x", "y", "phi_deg", "action_deg", "reward", *terms, "outcome"]
@@ -183,8 +201,16 @@ def format_episode(ep: dict, steps: list[dict]) -> str:
     widths[0] = 5
     lines.append("  ".join(f"{c:>{w}}" for c, w in zip(cols, widths)))
     for s in steps:
-        vals = [s["step"], s["time"], s["x"], s["y"], math.degrees(s["phi"]), math.degrees(s["action"]),
-                s["reward"], *(s["terms"][k] for k in terms)]
+        vals = [
+            s["step"],
+            s["time"],
+            s["x"],
+            s["y"],
+            math.degrees(s["phi"]),
+            math.degrees(s["action"]),
+            s["reward"],
+            *(s["terms"][k] for k in terms),
+        ]
         cells = [_fmt(s["step"], widths[0])]
         for i, (v, w) in enumerate(zip(vals[1:], widths[1:]), start=1):  # reward and terms: 5 significant digits
             cells.append(f"{float(v) + 0.0:>{w}.5g}" if i >= 6 else _fmt(float(v), w, 3 if i == 5 else 2))
@@ -224,8 +250,11 @@ def plot_paths(data: LogData, ids: Sequence[int], out: Path) -> None:
         starts.setdefault(ep["outcome"], []).append(ep["start"])
     lw = 1.2 if len(ids) <= 50 else 0.4
     for name, paths in by_outcome.items():
-        ax.add_collection(LineCollection(paths, colors=colors.get(name, "black"), linewidths=lw, alpha=0.9,
-                                         label=f"{name} ({len(paths)})"))
+        ax.add_collection(
+            LineCollection(
+                paths, colors=colors.get(name, "black"), linewidths=lw, alpha=0.9, label=f"{name} ({len(paths)})"
+            )
+        )
         sx, sy = zip(*starts[name])
         ax.scatter(sx, sy, s=10 if len(ids) <= 50 else 2, color=colors.get(name, "black"), zorder=4)
     if "world" in sc:
@@ -295,8 +324,13 @@ def _run(args) -> int:
         ep = data.episode(args.episode)
         steps = data.steps.get(args.episode, [])
         if args.json:
-            result = {"file": str(data.path), "recovered": data.recovered, "notice": data.notice,
-                      "episode": ep, "steps": steps}
+            result = {
+                "file": str(data.path),
+                "recovered": data.recovered,
+                "notice": data.notice,
+                "episode": ep,
+                "steps": steps,
+            }
         else:
             print(format_episode(ep, steps))
     else:

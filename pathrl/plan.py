@@ -121,8 +121,15 @@ class Plan:
 
     def table(self) -> str:
         """One line per start: outcome, steps, length, optimum, ratio."""
-        head = (("start", 20), ("heading0", 9), ("outcome", 13), ("steps", 5), ("length", 9), ("optimum", 9),
-                ("ratio", 7))
+        head = (
+            ("start", 20),
+            ("heading0", 9),
+            ("outcome", 13),
+            ("steps", 5),
+            ("length", 9),
+            ("optimum", 9),
+            ("ratio", 7),
+        )
         lines = [" ".join(name.rjust(width) for name, width in head)]
         for i in range(len(self)):
             x, y = self.starts[i]
@@ -174,8 +181,9 @@ class _Outcomes:
         return code
 
 
-def lengths_to_goal_disc(paths: np.ndarray, steps: np.ndarray, codes: np.ndarray, goal,
-                         goal_radius: float) -> np.ndarray:
+def lengths_to_goal_disc(
+    paths: np.ndarray, steps: np.ndarray, codes: np.ndarray, goal, goal_radius: float
+) -> np.ndarray:
     """Length flown until success, ``[N]`` float64 (NaN where the path did not succeed).
 
     ``paths`` is ``[T+1, N, 2]`` (as :func:`pathrl.feasible_set.fly` returns them). The sum of the
@@ -246,7 +254,11 @@ class Planner:
         heading_inflate: float = 1.05,
         backend: str = "torch",
     ) -> None:
-        if isinstance(max_steps, bool) or int(max_steps) != max_steps or int(max_steps) < 1:
+        try:
+            ok = not isinstance(max_steps, bool) and int(max_steps) == max_steps and int(max_steps) >= 1
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
             raise ConfigError(f"max_steps must be a positive integer, got {max_steps!r}")
         self.scenario = scenario
         self.policy = policy
@@ -374,7 +386,13 @@ class Planner:
         """
         s = _check_starts(starts, self.scenario, key)
         if headings0 is not None:
-            headings0 = torch.as_tensor(headings0, dtype=torch.float32).reshape(-1).expand(s.shape[0])
+            try:
+                h = np.asarray(headings0, dtype=np.float64).reshape(-1)
+            except (TypeError, ValueError):
+                h = np.array([np.nan])
+            if h.shape[0] not in (1, s.shape[0]) or not np.isfinite(h).all():
+                raise ConfigError(f"headings0 must be one angle or one per start (rad), got {headings0!r}")
+            headings0 = wrap_angle(torch.from_numpy(h)).to(torch.float32).expand(s.shape[0])  # in (-pi, pi]
         t0 = time.perf_counter()
         codes, steps, h0, paths, decisions = self.rollout(s, headings0)
         seconds = time.perf_counter() - t0
@@ -412,8 +430,16 @@ def onnx_policy(session) -> Callable[[torch.Tensor], torch.Tensor]:
     return policy
 
 
-def plan(run, starts, *, max_steps: int | None = None, backend: str = "torch", headings0=None,
-         key: str = "start", reference: bool = True) -> Plan:
+def plan(
+    run,
+    starts,
+    *,
+    max_steps: int | None = None,
+    backend: str = "torch",
+    headings0=None,
+    key: str = "start",
+    reference: bool = True,
+) -> Plan:
     """Plan paths from ``starts`` with the finished run ``run``'s policy (module docstring).
 
     Args:
@@ -496,8 +522,11 @@ def _start(text: str) -> list[float]:
 def _starts(text: str) -> list[list[float]]:
     """a list of points [[x, y], ...]"""
     v = _numbers(text)
-    if not (isinstance(v, list) and v and all(isinstance(p, list) and len(p) == 2 and all(_is_number(c) for c in p)
-                                              for p in v)):
+    if not (
+        isinstance(v, list)
+        and v
+        and all(isinstance(p, list) and len(p) == 2 and all(_is_number(c) for c in p) for p in v)
+    ):
         raise ValueError("")
     return [[float(c) for c in p] for p in v]
 
@@ -551,8 +580,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     result = planner(args[key], key=key)
     print(result.table())
     ok = int(result.success.sum())
-    print(f"{ok}/{len(result)} success; {result.decisions} decisions of the batched loop in "
-          f"{result.seconds * 1e3:.1f} ms ({args['backend']})")
+    print(
+        f"{ok}/{len(result)} success; {result.decisions} decisions of the batched loop in "
+        f"{result.seconds * 1e3:.1f} ms ({args['backend']})"
+    )
     if args["json"]:
         out = atomic_write(Path(args["json"]), json.dumps({"run": str(rd.path), **result.to_json()}))
         print(f"wrote {out}")

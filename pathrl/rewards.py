@@ -28,8 +28,9 @@ change which policy is optimal.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import torch
 
@@ -134,15 +135,26 @@ class APFReward:
     def __post_init__(self) -> None:
         if self.name not in REWARD_NAMES:
             raise ConfigError(f"reward.name must be one of {', '.join(REWARD_NAMES)}, got {self.name!r}")
-        for key in ("w1", "w2", "w3", "step_penalty", "goal_bonus", "collision_penalty",
-                    "out_of_bounds_penalty", "timeout_penalty", "scale"):
+        for key in (
+            "w1",
+            "w2",
+            "w3",
+            "step_penalty",
+            "goal_bonus",
+            "collision_penalty",
+            "out_of_bounds_penalty",
+            "timeout_penalty",
+            "scale",
+        ):
             setattr(self, key, _finite(getattr(self, key), f"reward.{key}"))
         if self.shaping_gamma is not None:
             g = _finite(self.shaping_gamma, "reward.shaping_gamma")
             if not 0.0 < g <= 1.0:
                 raise ConfigError(f"reward.shaping_gamma must be in (0, 1] or null, got {self.shaping_gamma!r}")
             if self.name == "apf_static":
-                raise ConfigError("reward.shaping_gamma applies to the difference rewards (apf_delta, apf_multi), not apf_static")
+                raise ConfigError(
+                    "reward.shaping_gamma applies to the difference rewards (apf_delta, apf_multi), not apf_static"
+                )
             self.shaping_gamma = g
         self._gamma1 = 1.0 if self.shaping_gamma is None else self.shaping_gamma
         s1 = _covariance(self.S1, "reward.S1")
@@ -171,8 +183,11 @@ class APFReward:
         k2 = _gaussian_coefficients(s2_inv)
         self._means += [(float(cx), float(cy), k2) for cx, cy in self._centers.tolist()]
         k = self._gamma1
-        weights = {"apf_delta": ((k * w1, -k * w2), (w1, -w2)), "apf_multi": ((k * w1, -w2), (w1, 0.0)),
-                   "apf_static": ((0.0, 0.0), (-w1, w2))}[self.name]
+        weights = {
+            "apf_delta": ((k * w1, -k * w2), (w1, -w2)),
+            "apf_multi": ((k * w1, -w2), (w1, 0.0)),
+            "apf_static": ((0.0, 0.0), (-w1, w2)),
+        }[self.name]
         (self._ug, self._uc), (self._vg, self._vc) = ((a * s, b * s) for a, b in weights)
         # -w3 |A[deg]|^2 = k_energy A[rad]^2
         self._k_energy = -self.w3 * (180.0 / math.pi) ** 2 * s
@@ -180,10 +195,23 @@ class APFReward:
         self._offsets = (self._terminal - self.step_penalty * torch.tensor([1.0, 0.0, 1.0, 1.0, 1.0])) * s
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any], goal, centers) -> "APFReward":
+    def from_config(cls, cfg: Mapping[str, Any], goal, centers) -> APFReward:
         """Build from the ``reward`` config group and the scenario's goal and zone centres."""
-        known = {"name", "w1", "w2", "w3", "S1", "S2", "step_penalty", "goal_bonus", "collision_penalty",
-                 "out_of_bounds_penalty", "timeout_penalty", "scale", "shaping_gamma"}
+        known = {
+            "name",
+            "w1",
+            "w2",
+            "w3",
+            "S1",
+            "S2",
+            "step_penalty",
+            "goal_bonus",
+            "collision_penalty",
+            "out_of_bounds_penalty",
+            "timeout_penalty",
+            "scale",
+            "shaping_gamma",
+        }
         unknown = sorted(set(cfg) - known)
         if unknown:
             raise ConfigError(f"reward.{unknown[0]} is not a reward key (known: {', '.join(sorted(known))})")
@@ -219,14 +247,18 @@ class APFReward:
             return u, u
         return u, torch.mul(g, self._vg).add_(c, alpha=self._vc)
 
-    def from_potentials(self, u1: torch.Tensor, v0: torch.Tensor, action_rad: torch.Tensor, outcome: torch.Tensor) -> torch.Tensor:
+    def from_potentials(
+        self, u1: torch.Tensor, v0: torch.Tensor, action_rad: torch.Tensor, outcome: torch.Tensor
+    ) -> torch.Tensor:
         """The total reward ``[N]`` from ``u(P_{t+1})``, ``v(P_t)`` (:meth:`potentials`),
         the heading change (rad) and the outcome code; equal to :meth:`__call__`."""
         r = torch.sub(u1, v0).addcmul_(action_rad, action_rad, value=self._k_energy)
         return r.add_(self._offsets.to(r).index_select(0, outcome))
 
     # ------------------------------------------------------------ reference path
-    def terms(self, p0: torch.Tensor, p1: torch.Tensor, action_rad: torch.Tensor, outcome: torch.Tensor) -> dict[str, torch.Tensor]:
+    def terms(
+        self, p0: torch.Tensor, p1: torch.Tensor, action_rad: torch.Tensor, outcome: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
         """Each term of the reward for steps ``p0 -> p1``, ``[N]`` each (already scaled).
 
         Args:
@@ -242,10 +274,13 @@ class APFReward:
             repulsive = -self.w2 * normalized_gaussian(p0, centers, s2).sum(-1)
         else:
             k = self._gamma1  # 1 (the paper) or shaping_gamma
-            attractive = self.w1 * (k * normalized_gaussian(p1, goal, s1)[:, 0] - normalized_gaussian(p0, goal, s1)[:, 0])
+            attractive = self.w1 * (
+                k * normalized_gaussian(p1, goal, s1)[:, 0] - normalized_gaussian(p0, goal, s1)[:, 0]
+            )
             if self.name == "apf_delta":
-                repulsive = -self.w2 * (k * normalized_gaussian(p1, centers, s2).sum(-1)
-                                        - normalized_gaussian(p0, centers, s2).sum(-1))
+                repulsive = -self.w2 * (
+                    k * normalized_gaussian(p1, centers, s2).sum(-1) - normalized_gaussian(p0, centers, s2).sum(-1)
+                )
             else:  # apf_multi
                 repulsive = -self.w2 * normalized_gaussian(p1, centers, s2).sum(-1)
         energy = -self.w3 * torch.rad2deg(action_rad) ** 2

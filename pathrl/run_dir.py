@@ -168,14 +168,6 @@ class RunDir:
             raise ConfigError(f"{path}: not a pathrl checkpoint")
         return state
 
-    def new_mcap_path(self, resumed: bool) -> Path:
-        """``episodes.mcap``; a resumed run that already has one starts ``episodes.resume<k>.mcap``."""
-        path, k = self.mcap_path, 1
-        while resumed and path.exists():
-            path = self.path / f"episodes.resume{k}.mcap"
-            k += 1
-        return path
-
     def load_best_at(self, minutes: float) -> dict:
         return torch.load(self.best_at_path(minutes), map_location="cpu", weights_only=False)
 

@@ -7,8 +7,9 @@ Hydra configs build it with :meth:`Scenario.from_config`; tests build it directl
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import torch
 
@@ -87,7 +88,9 @@ class Scenario:
         gx, gy = self.goal
         for i, (cx, cy, r) in enumerate(zones):
             if math.hypot(gx - cx, gy - cy) < r:
-                raise ConfigError(f"scenario.goal {[gx, gy]} lies inside scenario.zones[{i}] (center [{cx}, {cy}], radius {r})")
+                raise ConfigError(
+                    f"scenario.goal {[gx, gy]} lies inside scenario.zones[{i}] (center [{cx}, {cy}], radius {r})"
+                )
         (wx0, wx1), (wy0, wy1) = self.world
         if not (wx0 <= gx <= wx1 and wy0 <= gy <= wy1):
             raise ConfigError(f"scenario.goal {[gx, gy]} lies outside scenario.world {self.world}")
@@ -96,7 +99,7 @@ class Scenario:
 
     # ------------------------------------------------------------------ builders
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> "Scenario":
+    def from_config(cls, cfg: Mapping[str, Any]) -> Scenario:
         """Build from the ``scenario`` config group (SPEC section 9 key names)."""
         zones = []
         for i, z in enumerate(cfg.get("zones") or []):
@@ -159,7 +162,9 @@ class Scenario:
             raise ConfigError(f"{key} {[round(v, 3) for v in starts[i].tolist()]} lies inside a no-go zone")
         if bad_world.any():
             i = int(bad_world.nonzero()[0])
-            raise ConfigError(f"{key} {[round(v, 3) for v in starts[i].tolist()]} lies outside scenario.world {self.world}")
+            raise ConfigError(
+                f"{key} {[round(v, 3) for v in starts[i].tolist()]} lies outside scenario.world {self.world}"
+            )
 
     def sample_free_starts(
         self,
@@ -227,9 +232,7 @@ class Scenario:
         """
         (x0, x1), (y0, y1) = self.start_region
         box = (x1 - x0) * (y1 - y0)
-        inside = all(
-            cx - r >= x0 and cx + r <= x1 and cy - r >= y0 and cy + r <= y1 for cx, cy, r in self.zones
-        )
+        inside = all(cx - r >= x0 and cx + r <= x1 and cy - r >= y0 and cy + r <= y1 for cx, cy, r in self.zones)
         if inside and not _zones_overlap(self.zones):
             return box - sum(math.pi * r * r for _, _, r in self.zones)
         n = samples or 2001

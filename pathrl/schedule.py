@@ -25,8 +25,9 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any
 
 import torch
 from omegaconf import OmegaConf
@@ -118,11 +119,21 @@ class Schedule:
         self.every_frames = int(every_frames)
 
     @classmethod
-    def from_config(cls, cfg) -> "Schedule":
-        raw = OmegaConf.to_container(cfg.training.stages, resolve=True) if OmegaConf.is_config(
-            cfg.training.stages) else list(cfg.training.stages)
-        stages = [Stage(str(s["name"]), int(s["frames"]), float(s["sigma_deg"]),
-                        None if s.get("until_coverage") is None else float(s["until_coverage"])) for s in raw]
+    def from_config(cls, cfg) -> Schedule:
+        raw = (
+            OmegaConf.to_container(cfg.training.stages, resolve=True)
+            if OmegaConf.is_config(cfg.training.stages)
+            else list(cfg.training.stages)
+        )
+        stages = [
+            Stage(
+                str(s["name"]),
+                int(s["frames"]),
+                float(s["sigma_deg"]),
+                None if s.get("until_coverage") is None else float(s["until_coverage"]),
+            )
+            for s in raw
+        ]
         return cls(stages, int(cfg.evaluation.every_frames))
 
     def stage(self, state: TrainState) -> Stage:
@@ -130,15 +141,16 @@ class Schedule:
 
     def start(self, state: TrainState) -> None:
         """Set ``next_eval`` and, on resume, hand over a stage that had spent its budget."""
-        while (state.stage + 1 < len(self.stages)
-               and state.frames - state.stage_start >= self.stages[state.stage].frames):
+        while (
+            state.stage + 1 < len(self.stages) and state.frames - state.stage_start >= self.stages[state.stage].frames
+        ):
             state.stage += 1
             state.stage_start = state.frames
         state.next_eval = self._next_eval(state.frames)
 
     def remaining_frames(self, state: TrainState) -> int:
         """Frames still to collect: the rest of this stage's budget and the later stages' budgets."""
-        budget = state.stage_start + sum(s.frames for s in self.stages[state.stage:])
+        budget = state.stage_start + sum(s.frames for s in self.stages[state.stage :])
         return max(0, budget - state.frames)
 
     def _next_eval(self, frames: int) -> int:
@@ -185,14 +197,16 @@ class BestKeeper:
 
     def __init__(self, mode: str, max_steps: int, start=None) -> None:
         if mode not in KEEP_BEST or (mode == "start" and start is None):
-            raise ConfigError("evaluation.keep_best must be 'coverage', 'coverage_then_steps' or 'start' "
-                              f"(with scenario.start set), got {mode!r}")
+            raise ConfigError(
+                "evaluation.keep_best must be 'coverage', 'coverage_then_steps' or 'start' "
+                f"(with scenario.start set), got {mode!r}"
+            )
         self.mode = mode
         self.max_steps = int(max_steps)
         self.start = None if start is None else torch.tensor(start, dtype=torch.float32)
 
     @classmethod
-    def from_config(cls, cfg, scenario) -> "BestKeeper":
+    def from_config(cls, cfg, scenario) -> BestKeeper:
         return cls(cfg.evaluation.keep_best, int(cfg.env.max_steps), scenario.start)
 
     def score(self, fs: FeasibleSet) -> float:

@@ -24,7 +24,6 @@ import hydra
 import torch
 from omegaconf import DictConfig
 
-from pathrl.checkpoint import Checkpointer, check_resume, resumed_config
 from pathrl.build import (
     TRANSITION_KEYS,
     eval_env_factory,
@@ -38,6 +37,7 @@ from pathrl.build import (
     make_reward,
     make_scenario,
 )
+from pathrl.checkpoint import Checkpointer, check_resume, resumed_config
 from pathrl.errors import ConfigError
 from pathrl.outcomes import Outcome
 from pathrl.run_dir import RunDir, register_resolvers
@@ -85,26 +85,45 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     if saved is not None:
         checkpoints.restore(saved, state, agent, env, buffer, stats)
     else:
-        state.init_random = (min(int(cfg.training.init_random_frames),
-                                 math.ceil(schedule.remaining_frames(state) / fpb) * fpb) // fpb) * fpb
+        state.init_random = (
+            min(int(cfg.training.init_random_frames), math.ceil(schedule.remaining_frames(state) / fpb) * fpb) // fpb
+        ) * fpb
     schedule.start(state)
     remaining = math.ceil(schedule.remaining_frames(state) / fpb) * fpb if not state.done else 0
     total_frames = state.frames + schedule.remaining_frames(state)
     if resume is not None:
         checkpoints.discard_after(saved)  # the first write of a resumed run
     log = make_metrics_logger(cfg, run.path)
-    mcap = make_mcap_logger(cfg, run.mcap_path, scenario, env, resume=resume is not None,
-                            state=None if saved is None else saved["mcap"])
-    minutes = CheckpointMinutes(cfg.evaluation.checkpoint_minutes, state.elapsed_s, lambda m, elapsed: run.save_best_at(
-        m, {"minutes": m, "saved_at_elapsed_s": elapsed, "counters": state.counters(), "best": state.best}))
-    deadline = None if cfg.training.max_minutes is None else (
-        t_start + 60.0 * float(cfg.training.max_minutes) - state.elapsed_s)
-    collector = (make_collector(env, explore_policy, cfg, remaining, max(0, state.init_random - state.frames))
-                 if remaining else [])
+    mcap = make_mcap_logger(
+        cfg, run.mcap_path, scenario, env, resume=resume is not None, state=None if saved is None else saved["mcap"]
+    )
+    minutes = CheckpointMinutes(
+        cfg.evaluation.checkpoint_minutes,
+        state.elapsed_s,
+        lambda m, elapsed: run.save_best_at(
+            m, {"minutes": m, "saved_at_elapsed_s": elapsed, "counters": state.counters(), "best": state.best}
+        ),
+    )
+    deadline = (
+        None
+        if cfg.training.max_minutes is None
+        else (t_start + 60.0 * float(cfg.training.max_minutes) - state.elapsed_s)
+    )
+    collector = (
+        make_collector(env, explore_policy, cfg, remaining, max(0, state.init_random - state.frames))
+        if remaining
+        else []
+    )
     if saved is not None:
         checkpoints.restore_rollout(saved, env, collector)
-    bar = tqdm(total=total_frames, initial=state.frames, unit="fr", disable=not cfg.logging.progress,
-               dynamic_ncols=True, desc="train")
+    bar = tqdm(
+        total=total_frames,
+        initial=state.frames,
+        unit="fr",
+        disable=not cfg.logging.progress,
+        dynamic_ncols=True,
+        desc="train",
+    )
     set_sigma(noise, schedule.stage(state).sigma_deg)
 
     # --- the loop: collect, extend, update, evaluate, checkpoint
@@ -118,8 +137,12 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         n = env.batch_size[0]
         if mcap is not None:
             mcap.log_rollout(data.reshape(n, -1), "train", info={"frames": state.frames})
-        state.episodes += stats.add_batch(data["next", "reward"].reshape(n, -1), data["next", "done"].reshape(n, -1),
-                                          data["next", "outcome"].reshape(n, -1), Outcome.SUCCESS)
+        state.episodes += stats.add_batch(
+            data["next", "reward"].reshape(n, -1),
+            data["next", "done"].reshape(n, -1),
+            data["next", "outcome"].reshape(n, -1),
+            Outcome.SUCCESS,
+        )
         if state.frames > state.init_random and len(buffer) >= int(cfg.agent.batch_size):
             for _ in range(int(cfg.training.updates_per_batch)):
                 losses = agent.update(buffer)
@@ -128,15 +151,22 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
             if not all(math.isfinite(v) for v in state.loss.values()):
                 raise FloatingPointError(f"training diverged at frame {state.frames}: {state.loss}")
         bar.update(data.numel())
-        bar.set_postfix(stage=schedule.stage(state).name, best=f"{state.best['coverage']:.1f}%",
-                        lv=f"{state.loss['loss/value']:.3g}", refresh=False)
+        bar.set_postfix(
+            stage=schedule.stage(state).name,
+            best=f"{state.best['coverage']:.1f}%",
+            lv=f"{state.loss['loss/value']:.3g}",
+            refresh=False,
+        )
         stop = None
         if schedule.evaluation_due(state):
             elapsed = state.elapsed_s + time.perf_counter() - t_loop
-            fs = evaluate_policy(agent.policy, eval_envs, int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None)
+            fs = evaluate_policy(
+                agent.policy, eval_envs, int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None
+            )
             if mcap is not None:  # summaries and paths; per-step messages with logging.mcap_eval_steps=true
-                mcap.log_rollout(fs.rollout, "eval", info={"frames": state.frames},
-                                 steps=bool(cfg.logging.mcap_eval_steps))
+                mcap.log_rollout(
+                    fs.rollout, "eval", info={"frames": state.frames}, steps=bool(cfg.logging.mcap_eval_steps)
+                )
             minutes.save_due(elapsed)  # the best of the evaluations before this one
             state.best = keeper.offer(state.best, fs, state.frames, agent.policy.state_dict)
             log(periodic_metrics(state, fs, elapsed, schedule.stage(state).sigma_deg) | stats.metrics(), state.frames)
@@ -174,16 +204,27 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         mcap.close()
     run.save_feasible_set(fs)
     heading = "on" if cfg.env.smart_heading else "off"
-    run.plot_feasible_set(fs, scenario, examples=int(cfg.evaluation.examples),
-                          title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: "
-                                f"coverage {fs.coverage:.1f}%")
+    run.plot_feasible_set(
+        fs,
+        scenario,
+        examples=int(cfg.evaluation.examples),
+        title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%",
+    )
     total_s = time.perf_counter() - t_start
-    log({"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
-        state.frames)
-    run.export_policy(agent.policy)
-    print(f"feasible set: coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f}; "
-          f"best policy from frame {state.best['frames']}; {state.updates} updates; {total_s:.0f} s; "
-          f"run dir {run.path}")
+    log(
+        {"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
+        state.frames,
+    )
+    if cfg.logging.onnx:  # policy.onnx beside policy.pt2 (the onnx extra; skipped without it)
+        from pathrl.export import export_onnx
+
+        export_onnx(agent.policy, run.path / "policy.onnx", missing_ok=True)
+    run.export_policy(agent.policy)  # last: a run with policy.pt2 is finished
+    print(
+        f"feasible set: coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f}; "
+        f"best policy from frame {state.best['frames']}; {state.updates} updates; {total_s:.0f} s; "
+        f"run dir {run.path}"
+    )
     return float(fs.feasible_area)
 
 
@@ -225,6 +266,12 @@ def _is_multirun() -> bool:
         return False
 
 
+def _sweeper_target() -> str | None:
+    from hydra.core.hydra_config import HydraConfig
+
+    return HydraConfig.get().sweeper.get("_target_")
+
+
 def _discard_stub(run_dir: Path) -> None:
     """A run that failed its checks wrote nothing: remove the stub Hydra made for it (``.hydra``, the log)."""
     import shutil
@@ -246,8 +293,8 @@ def main(cfg: DictConfig) -> Any:
     except ConfigError as err:
         if not cfg.resume:
             _discard_stub(run_dir)
-        if _is_multirun():
-            raise
+        if _is_multirun() and _sweeper_target() == "hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper":
+            raise  # pathrl's sweeper records it as a failed trial, or stops the sweep (docs/sweeps.md)
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
 

@@ -21,7 +21,9 @@ def validate_cfg(cfg) -> None:
         if not isinstance(v, int) or v <= 0 if key != "updates_per_batch" else not isinstance(v, int) or v < 0:
             raise ConfigError(f"training.{key} must be a positive integer, got {v!r}")
     if int(t.frames_per_batch) % int(cfg.env.num_envs):
-        raise ConfigError(f"training.frames_per_batch ({t.frames_per_batch}) must be a multiple of env.num_envs ({cfg.env.num_envs})")
+        raise ConfigError(
+            f"training.frames_per_batch ({t.frames_per_batch}) must be a multiple of env.num_envs ({cfg.env.num_envs})"
+        )
     if not t.get("stages"):
         raise ConfigError("training.stages must list at least one stage {name, frames, sigma_deg}")
     for i, st in enumerate(t.stages):
@@ -30,7 +32,9 @@ def validate_cfg(cfg) -> None:
                 raise ConfigError(f"training.stages[{i}].{k} is missing")
         unknown = sorted(set(st) - {"name", "frames", "sigma_deg", "until_coverage"})
         if unknown:
-            raise ConfigError(f"training.stages[{i}].{unknown[0]} is not a stage key (name, frames, sigma_deg, until_coverage)")
+            raise ConfigError(
+                f"training.stages[{i}].{unknown[0]} is not a stage key (name, frames, sigma_deg, until_coverage)"
+            )
         if int(st.frames) < 0:
             raise ConfigError(f"training.stages[{i}].frames must be >= 0, got {st.frames}")
         s = float(st.sigma_deg)

@@ -156,7 +156,9 @@ def _sampled_visibility_length(sc: Scenario, start, m: int = 240) -> float:
 
 def test_overlapping_zones_against_a_sampled_visibility_graph():
     # two overlapping zones form a wall (arcs inside the other zone must be dropped)
-    sc = Scenario(name="wall", zones=[(0.0, 0.0, 150.0), (180.0, 60.0, 120.0), (-200.0, 300.0, 80.0)], goal=(50.0, -400.0))
+    sc = Scenario(
+        name="wall", zones=[(0.0, 0.0, 150.0), (180.0, 60.0, 120.0), (-200.0, 300.0, 80.0)], goal=(50.0, -400.0)
+    )
     g = TangentGraph(sc)
     for start in ((60.0, 400.0), (400.0, 100.0), (-350.0, 150.0)):
         p = g.query(start)

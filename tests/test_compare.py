@@ -50,8 +50,15 @@ def test_compare_runs_end_to_end_on_a_smoke_run(comparison):
         assert (out / name).is_file(), name
     assert (out / "compare_paths.png").stat().st_size < 300_000
     rows = {r["key"]: r for r in csv.DictReader(open(out / "compare.csv"))}
-    assert set(rows) == {"ddpg_single", "ddpg_batched", "pseudo_spectral", "pseudo_spectral_heading", "tangent_graph",
-                         "policy_decision", "replan_decision"}
+    assert set(rows) == {
+        "ddpg_single",
+        "ddpg_batched",
+        "pseudo_spectral",
+        "pseudo_spectral_heading",
+        "tangent_graph",
+        "policy_decision",
+        "replan_decision",
+    }
     assert all(int(rows[k]["starts"]) == 6 for k in ("ddpg_batched", "pseudo_spectral", "tangent_graph"))
     # the reference: the pseudo-spectral planner solves every start within 0.5 % of the exact optimum
     assert float(rows["pseudo_spectral"]["success"]) == 100.0
@@ -79,27 +86,59 @@ def test_compare_runs_end_to_end_on_a_smoke_run(comparison):
     assert (tg.lengths_to_disc <= tg.lengths).all()
 
 
-STARTS_COLUMNS = ("x", "y", "heading0", "tg_length", "tg_length_disc", "ddpg_outcome", "ddpg_steps", "ddpg_length",
-                  "ddpg_ratio", "ddpg_single_outcome", "ddpg_single_ms", "ps_success", "ps_length", "ps_ratio", "ps_ms",
-                  "psh_success", "psh_length", "psh_ratio", "psh_ms", "tg_ms")
+STARTS_COLUMNS = (
+    "x",
+    "y",
+    "heading0",
+    "tg_length",
+    "tg_length_disc",
+    "ddpg_outcome",
+    "ddpg_steps",
+    "ddpg_length",
+    "ddpg_ratio",
+    "ddpg_single_outcome",
+    "ddpg_single_ms",
+    "ps_success",
+    "ps_length",
+    "ps_ratio",
+    "ps_ms",
+    "psh_success",
+    "psh_length",
+    "psh_ratio",
+    "psh_ms",
+    "tg_ms",
+)
 
 
 def _result(success, lengths, **kw):
     n = len(success)
-    return compare.MethodResult(success=np.asarray(success, bool), lengths=np.asarray(lengths, float),
-                                seconds=np.full(n, 0.002), cpu_seconds=np.full(n, 0.001),
-                                paths=[np.zeros((2, 2))] * n, wall_s=0.002 * n, cpu_s=0.001 * n, **kw)
+    return compare.MethodResult(
+        success=np.asarray(success, bool),
+        lengths=np.asarray(lengths, float),
+        seconds=np.full(n, 0.002),
+        cpu_seconds=np.full(n, 0.001),
+        paths=[np.zeros((2, 2))] * n,
+        wall_s=0.002 * n,
+        cpu_s=0.001 * n,
+        **kw,
+    )
 
 
 def test_rows_are_built_from_one_result_per_method(tmp_path):
     """Each method's row: its success share, its lengths over the optimum its paths are comparable with."""
     tg = _result([True, True], [200.0, 400.0], lengths_to_disc=np.array([180.0, 380.0]))
     codes = torch.tensor([1, 2])  # success, collision
-    ddpg = _result([True, False], [198.0, math.nan], outcomes=codes, steps=torch.tensor([20, 7]),
-                   headings0=torch.zeros(2))
+    ddpg = _result(
+        [True, False], [198.0, math.nan], outcomes=codes, steps=torch.tensor([20, 7]), headings0=torch.zeros(2)
+    )
     ps = _result([True, False], [202.0, math.nan])
-    cmp = compare.Comparison(tmp_path, torch.tensor([[1.0, 2.0], [3.0, 4.0]]),
-                             {"tangent_graph": tg, "pseudo_spectral": ps, "ddpg_batched": ddpg}, decision={}, seed=0)
+    cmp = compare.Comparison(
+        tmp_path,
+        torch.tensor([[1.0, 2.0], [3.0, 4.0]]),
+        {"tangent_graph": tg, "pseudo_spectral": ps, "ddpg_batched": ddpg},
+        decision={},
+        seed=0,
+    )
     assert list(cmp.methods) == ["ddpg_batched", "pseudo_spectral", "tangent_graph"]  # the tables' order
     rows = {r["key"]: r for r in cmp.rows}
     assert rows["ddpg_batched"]["ratio_median"] == pytest.approx(198.0 / 180.0)  # to the goal disc
@@ -230,8 +269,9 @@ def test_three_zone_map_from_a_saved_json(tmp_path):
     cfg = smoke_cfg("scenario=triple", "scenario.start=[400,400]", "scenario.start_spread=100")
     sc = make_scenario(cfg)
     rw = make_reward(cfg, sc)
-    fs = evaluate_feasible_set(random_policy(math.radians(15), seed=0),
-                               lambda n: make_env(cfg, sc, rw, num_envs=n), grid=9)
+    fs = evaluate_feasible_set(
+        random_policy(math.radians(15), seed=0), lambda n: make_env(cfg, sc, rw, num_envs=n), grid=9
+    )
     (tmp_path / ".hydra").mkdir()
     OmegaConf.save(cfg, tmp_path / ".hydra" / "config.yaml")
     fs.save(tmp_path / "feasible_set.json")
@@ -252,8 +292,12 @@ def test_figures_cli_rejects_a_bad_run_dir_in_one_line(tmp_path, capsys):
     note, msg = capsys.readouterr().err.strip().splitlines()
     assert note.startswith("note: pathrl.figures paths:") and f"run={tmp_path / 'nope'},{tmp_path / 'b'}" in note
     assert msg.startswith("error: run=") and "nope" in msg
-    for argv, words in ((["heatmap", "n=1"], "n must be an integer >= 2"), (["feasible", "static=a"], "delta=..."),
-                        (["nope"], "not a figure"), (["paths", "runs=a"], "runs is not an argument")):
+    for argv, words in (
+        (["heatmap", "n=1"], "n must be an integer >= 2"),
+        (["feasible", "static=a"], "delta=..."),
+        (["nope"], "not a figure"),
+        (["paths", "runs=a"], "runs is not an argument"),
+    ):
         with pytest.raises(SystemExit) as err:
             figures.main(argv)
         assert err.value.code == 2 and words in capsys.readouterr().err, argv

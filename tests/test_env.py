@@ -38,8 +38,16 @@ def step(env, td, action):
 def tiny_zone_env(**kw):
     """One zone of radius 3 (smaller than half a 10-unit step) at the origin, the goal far away."""
     scenario = Scenario("tiny", zones=[(0.0, 0.0, 3.0)], goal=(500.0, 500.0))
-    reward = APFReward("apf_delta", 5000, 10, 0.1, [[57600, 100], [100, 57600]], [[57100, 100], [100, 57100]],
-                       goal=scenario.goal, centers=[(0.0, 0.0)])
+    reward = APFReward(
+        "apf_delta",
+        5000,
+        10,
+        0.1,
+        [[57600, 100], [100, 57600]],
+        [[57100, 100], [100, 57100]],
+        goal=scenario.goal,
+        centers=[(0.0, 0.0)],
+    )
     return PathPlanningEnv(scenario, reward, **kw)
 
 
@@ -164,8 +172,16 @@ def test_success_tests_the_segment_and_collision_wins_a_tie():
     # The step (-30, 40) -> (-20, 40) ends hypot(20, 18) = 26.9 from the goal: running;
     # (-10, 33) -> (0, 33) ends 11 from it: success.
     scenario = Scenario("tie", zones=[(0.0, 0.0, 5.0)], goal=(0.0, 22.0))
-    reward = APFReward("apf_delta", 5000, 10, 0.1, [[57600, 100], [100, 57600]], [[57100, 100], [100, 57100]],
-                       goal=scenario.goal, centers=[(0.0, 0.0)])
+    reward = APFReward(
+        "apf_delta",
+        5000,
+        10,
+        0.1,
+        [[57600, 100], [100, 57600]],
+        [[57100, 100], [100, 57100]],
+        goal=scenario.goal,
+        centers=[(0.0, 0.0)],
+    )
     env = PathPlanningEnv(scenario, reward, num_envs=3, smart_heading=False, initial_heading=0.0)
     td = given(env, [[-5.0, 3.0], [-30.0, 40.0], [-10.0, 33.0]])
     nxt, _ = step(env, td, 0.0)
@@ -178,26 +194,59 @@ def test_classify_takes_any_segments():
     # the public classify: segments of any length, [N, 2] end points (same cases as above, plus a
     # 100-unit segment (-50, 0) -> (50, 0) straight through the zone and a zero-length one at the goal)
     scenario = Scenario("tie", zones=[(0.0, 0.0, 5.0)], goal=(0.0, 22.0))
-    reward = APFReward("apf_delta", 5000, 10, 0.1, [[57600, 100], [100, 57600]], [[57100, 100], [100, 57100]],
-                       goal=scenario.goal, centers=[(0.0, 0.0)])
+    reward = APFReward(
+        "apf_delta",
+        5000,
+        10,
+        0.1,
+        [[57600, 100], [100, 57600]],
+        [[57100, 100], [100, 57100]],
+        goal=scenario.goal,
+        centers=[(0.0, 0.0)],
+    )
     env = PathPlanningEnv(scenario, reward, num_envs=1, max_steps=10)
-    p0 = torch.tensor([[-5.0, 3.0], [-30.0, 40.0], [-10.0, 33.0], [-50.0, 0.0], [0.0, 22.0], [740.0, 0.0], [100.0, 100.0]])
+    p0 = torch.tensor(
+        [[-5.0, 3.0], [-30.0, 40.0], [-10.0, 33.0], [-50.0, 0.0], [0.0, 22.0], [740.0, 0.0], [100.0, 100.0]]
+    )
     p1 = torch.tensor([[5.0, 3.0], [-20.0, 40.0], [0.0, 33.0], [50.0, 0.0], [0.0, 22.0], [760.0, 0.0], [100.0, 110.0]])
     t = torch.tensor([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 10.0])
-    assert env.classify(p0, p1, t).tolist() == [Outcome.COLLISION, Outcome.RUNNING, Outcome.SUCCESS, Outcome.COLLISION,
-                                                Outcome.SUCCESS, Outcome.OUT_OF_BOUNDS, Outcome.TIMEOUT]
+    assert env.classify(p0, p1, t).tolist() == [
+        Outcome.COLLISION,
+        Outcome.RUNNING,
+        Outcome.SUCCESS,
+        Outcome.COLLISION,
+        Outcome.SUCCESS,
+        Outcome.OUT_OF_BOUNDS,
+        Outcome.TIMEOUT,
+    ]
     # at the step limit every other outcome still wins over the timeout
     assert env.classify(p0, p1, torch.full((7,), 10.0)).tolist() == [
-        Outcome.COLLISION, Outcome.TIMEOUT, Outcome.SUCCESS, Outcome.COLLISION, Outcome.SUCCESS, Outcome.OUT_OF_BOUNDS,
-        Outcome.TIMEOUT]
+        Outcome.COLLISION,
+        Outcome.TIMEOUT,
+        Outcome.SUCCESS,
+        Outcome.COLLISION,
+        Outcome.SUCCESS,
+        Outcome.OUT_OF_BOUNDS,
+        Outcome.TIMEOUT,
+    ]
 
 
 def test_terminal_penalty_and_bonus_are_paid_on_the_last_step():
-    cfg = {"name": "apf_delta", "w1": 5000, "w2": 10, "w3": 0.1, "S1": [[57600, 100], [100, 57600]],
-           "S2": [[57100, 100], [100, 57100]], "goal_bonus": 100, "collision_penalty": 50,
-           "out_of_bounds_penalty": 30, "timeout_penalty": 7}
-    env = make_env("single", cfg, num_envs=4, smart_heading=False, initial_heading=-90.0, max_steps=1,
-                   reward_terms=True)
+    cfg = {
+        "name": "apf_delta",
+        "w1": 5000,
+        "w2": 10,
+        "w3": 0.1,
+        "S1": [[57600, 100], [100, 57600]],
+        "S2": [[57100, 100], [100, 57100]],
+        "goal_bonus": 100,
+        "collision_penalty": 50,
+        "out_of_bounds_penalty": 30,
+        "timeout_penalty": 7,
+    }
+    env = make_env(
+        "single", cfg, num_envs=4, smart_heading=False, initial_heading=-90.0, max_steps=1, reward_terms=True
+    )
     # (-205, -385) -> (-205, -395): 5 from the goal, success; (0, 245) -> (0, 235): inside the zone;
     # (0, -745) -> (0, -755): out of the world; (-600, 0) -> (-600, -10): the 1-step limit
     td = given(env, [[-205.0, -385.0], [0.0, 245.0], [0.0, -745.0], [-600.0, 0.0]])
@@ -282,7 +331,9 @@ def test_random_starts_are_in_the_region_and_outside_the_zones():
 
 
 def test_fixed_start_with_spread():
-    scenario = Scenario("spec", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0), start=(400.0, 400.0), start_spread=25.0)
+    scenario = Scenario(
+        "spec", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0), start=(400.0, 400.0), start_spread=25.0
+    )
     env = make_env(scenario, "apf_delta", num_envs=256, seed=0)
     xy = env.reset()["observation"][:, :2]
     assert ((xy - torch.tensor([400.0, 400.0])).abs() <= 25.0).all()
@@ -290,7 +341,9 @@ def test_fixed_start_with_spread():
 
 
 def test_start_mix_draws_some_starts_over_the_start_region():
-    scenario = Scenario("spec", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0), start=(400.0, 400.0), start_spread=25.0)
+    scenario = Scenario(
+        "spec", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0), start=(400.0, 400.0), start_spread=25.0
+    )
     env = make_env(scenario, "apf_delta", num_envs=2000, seed=0, start_mix=0.5)
     xy = env.reset()["observation"][:, :2]
     near = ((xy - torch.tensor([400.0, 400.0])).abs() <= 25.0).all(-1)

@@ -13,10 +13,11 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import full_cfg, smoke_cfg
 
 from pathrl.outcomes import Outcome
 from pathrl.train import train
+
+from conftest import full_cfg, smoke_cfg
 
 STORED = json.loads((Path(__file__).parent / "data" / "fingerprints.json").read_text())
 

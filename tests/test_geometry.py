@@ -48,7 +48,9 @@ def test_tangent_points_lie_on_circle_and_touch_it():
     p0 = center + dist.unsqueeze(-1) * torch.stack((angle.cos(), angle.sin()), -1)
     for p in tangent_points(p0, center, radius):
         # on the circle: |P - C| = r; a tangent: the radius is perpendicular to P - P0
-        assert torch.allclose(torch.linalg.vector_norm(p - center, dim=-1), torch.full((200,), radius, dtype=torch.float64))
+        assert torch.allclose(
+            torch.linalg.vector_norm(p - center, dim=-1), torch.full((200,), radius, dtype=torch.float64)
+        )
         assert ((p - center) * (p - p0)).sum(-1).abs().max() < 1e-8
 
 
@@ -177,8 +179,11 @@ def ref_smart_heading(p0, goal, zones, inflate):
 
 
 @pytest.mark.parametrize("inflate", [1.0, 1.05])
-@pytest.mark.parametrize("zones", [[(0.0, 0.0, 240.0)], [(0.0, 0.0, 240.0), (200.0, -400.0, 150.0), (-300.0, 200.0, 100.0)]],
-                         ids=["single", "triple"])
+@pytest.mark.parametrize(
+    "zones",
+    [[(0.0, 0.0, 240.0)], [(0.0, 0.0, 240.0), (200.0, -400.0, 150.0), (-300.0, 200.0, 100.0)]],
+    ids=["single", "triple"],
+)
 def test_smart_heading_matches_a_plain_python_version(zones, inflate):
     gen = torch.Generator().manual_seed(1)
     starts = (torch.rand(3000, 2, generator=gen, dtype=torch.float64) - 0.5) * 1000
@@ -189,8 +194,9 @@ def test_smart_heading_matches_a_plain_python_version(zones, inflate):
     centers = torch.tensor([z[:2] for z in zones], dtype=torch.float64)
     radii = torch.tensor([z[2] for z in zones], dtype=torch.float64)
     got = smart_heading(starts, GOAL, centers, radii, inflate=inflate)
-    ref = torch.tensor([ref_smart_heading(p, (-200.0, -400.0), zones, inflate) for p in starts.tolist()],
-                       dtype=torch.float64)
+    ref = torch.tensor(
+        [ref_smart_heading(p, (-200.0, -400.0), zones, inflate) for p in starts.tolist()], dtype=torch.float64
+    )
     assert wrap_angle(got - ref).abs().max() < 1e-6
     assert ((got > -math.pi) & (got <= math.pi)).all()
 

@@ -82,8 +82,11 @@ def arrays(td, row, a, e):
     s = slice(a, e + 1)
     nxt = td["next", "observation"][row, s].numpy()
     return {
-        "x": nxt[:, 0], "y": nxt[:, 1], "phi": nxt[:, 2],
-        "action": td["action"][row, s, 0].numpy(), "reward": td["next", "reward"][row, s, 0].numpy(),
+        "x": nxt[:, 0],
+        "y": nxt[:, 1],
+        "phi": nxt[:, 2],
+        "action": td["action"][row, s, 0].numpy(),
+        "reward": td["next", "reward"][row, s, 0].numpy(),
         "outcome": td["next", "outcome"][row, s].numpy(),
         "done": td["next", "done"][row, s, 0].numpy(),
         **{k: td["next", "terms", k][row, s].numpy() for k in TERM_NAMES},
@@ -109,8 +112,14 @@ def write_log(path, env, td, train_every=1, **kw):
 def run_cli(*args, timeout=60):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     env.pop("PATHRL_TRACEBACK", None)
-    return subprocess.run([sys.executable, "-m", "pathrl.inspect", *map(str, args)], capture_output=True,
-                          text=True, cwd=ROOT, env=env, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "pathrl.inspect", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -118,8 +127,15 @@ def run(tmp_path_factory):
     env, td = make_rollout()
     path = tmp_path_factory.mktemp("run")
     eval_ids, train_ids = write_log(path, env, td)
-    return {"env": env, "td": td, "dir": path, "file": path / "episodes.mcap",
-            "eval_ids": eval_ids, "train_ids": train_ids, "data": read_log(path)}
+    return {
+        "env": env,
+        "td": td,
+        "dir": path,
+        "file": path / "episodes.mcap",
+        "eval_ids": eval_ids,
+        "train_ids": train_ids,
+        "data": read_log(path),
+    }
 
 
 # ---------------------------------------------------------------- round trip
@@ -272,8 +288,9 @@ def test_grid_logs_summaries_and_paths_and_only_the_first_episode_of_each_row(tm
     for ep in data.episodes:
         a, e = ref[ep["row"]]
         assert ep["stage"] == "grid" and not ep["has_steps"] and ep["steps"] == e - a + 1
-        xy = np.concatenate([td["observation"][ep["row"], a : a + 1, :2],
-                             td["next", "observation"][ep["row"], a : e + 1, :2]])
+        xy = np.concatenate(
+            [td["observation"][ep["row"], a : a + 1, :2], td["next", "observation"][ep["row"], a : e + 1, :2]]
+        )
         np.testing.assert_allclose(data.path_xy(ep["episode"]), xy, atol=0.006)  # drawn at 0.01 units
         want = td["next", "reward"][ep["row"], a : e + 1].double().sum().item()
         assert ep["return"] == pytest.approx(want, rel=1e-9)
@@ -346,8 +363,13 @@ def test_a_run_killed_with_sigkill_keeps_every_finished_episode(tmp_path):
             total += len(log.log_rollout(env.rollout(60, break_when_any_done=False), "eval"))
             print(total, flush=True)
     """)
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=ROOT,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     try:
         reported = 0
         deadline = time.monotonic() + 60
@@ -373,8 +395,9 @@ N_ROWS = ENV_KW["num_envs"]
 
 
 def logger_kw(env, train_every=3):
-    return dict(scenario=env.scenario, config=CFG, speed=env.speed, dt=env.dt, max_turn=env.max_turn,
-                train_every=train_every)
+    return dict(
+        scenario=env.scenario, config=CFG, speed=env.speed, dt=env.dt, max_turn=env.max_turn, train_every=train_every
+    )
 
 
 def resume_calls(td):
@@ -449,8 +472,14 @@ def run_killed_writer(tmp_path, run_dir, rollout, state, resume):
     args = json.dumps({"run": str(run_dir), "rollout": str(rollout), "state": str(state), "resume": resume})
     err = tmp_path / f"writer{int(resume)}.err"
     with open(err, "w") as ferr:
-        proc = subprocess.Popen([sys.executable, "-c", script, args], stdout=subprocess.PIPE, stderr=ferr, text=True,
-                                cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        proc = subprocess.Popen(
+            [sys.executable, "-c", script, args],
+            stdout=subprocess.PIPE,
+            stderr=ferr,
+            text=True,
+            cwd=ROOT,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
         try:
             line = proc.stdout.readline()
         finally:
@@ -532,11 +561,14 @@ def test_a_resumed_run_is_one_log_equal_to_the_uninterrupted_one(resumed):
     assert data.steps == ref.steps and data.scenes == ref.scenes
     assert data.metadata["config"] == ref.metadata["config"] and data.settings["train_every"] == 3
     # some training episode that started before the checkpoint was logged whole after it
-    assert any(ep["stage"] == "train" and ep["episode"] >= n_ab and ep["index"] < state["counts"]["train"]
-               for ep in data.episodes)
+    assert any(
+        ep["stage"] == "train" and ep["episode"] >= n_ab and ep["index"] < state["counts"]["train"]
+        for ep in data.episodes
+    )
     assert [(p.path.name, p.number, p.episodes, p.complete, p.continues_from_frame) for p in data.parts] == [
         ("episodes.mcap", 0, n_ab, True, None),
-        ("episodes.part1.mcap", 1, len(ref.episodes) - n_ab, True, 8 * N_ROWS * BATCH)]
+        ("episodes.part1.mcap", 1, len(ref.episodes) - n_ab, True, 8 * N_ROWS * BATCH),
+    ]
     # one episode's steps from each part, found by the search of the summary pass
     some = read_log(resumed["dir"], steps=[1, n_ab + 1])
     assert some.steps == {i: ref.steps[i] for i in (1, n_ab + 1)}
@@ -552,8 +584,15 @@ def test_a_resumed_run_is_one_log_equal_to_the_uninterrupted_one(resumed):
     assert m0 + m1 == mref
     assert {t for t, _, _ in m0} == {t for t, _, _ in m1} == {"/step", "/episode", "/scene", "/world"}
     assert meta0 == metaref
-    assert meta1 == {**metaref, "part": {"part": "1", "continues_from_frame": str(8 * N_ROWS * BATCH),
-                                         "first_episode": str(n_ab), "previous": '"episodes.mcap"'}}
+    assert meta1 == {
+        **metaref,
+        "part": {
+            "part": "1",
+            "continues_from_frame": str(8 * N_ROWS * BATCH),
+            "first_episode": str(n_ab),
+            "previous": '"episodes.mcap"',
+        },
+    }
     assert meta0["part"] == {"part": "0", "continues_from_frame": "null", "first_episode": "0", "previous": "null"}
 
 
@@ -576,7 +615,9 @@ def test_inspector_summarises_a_log_in_parts_once(resumed, capsys):
     got = json.loads(capsys.readouterr().out)
     assert got["all"]["episodes"] == n and not got["recovered"]
     assert [(Path(p["file"]).name, p["episodes"], p["continues_from_frame"]) for p in got["parts"]] == [
-        ("episodes.mcap", n0, None), ("episodes.part1.mcap", n - n0, 8 * N_ROWS * BATCH)]
+        ("episodes.mcap", n0, None),
+        ("episodes.part1.mcap", n - n0, 8 * N_ROWS * BATCH),
+    ]
     eid = n - 3  # an episode of the second part, with its steps
     assert main([str(resumed["dir"]), f"episode={eid}", "json=true"]) == 0
     got = json.loads(capsys.readouterr().out)
@@ -750,7 +791,7 @@ def test_scenes_inspector_and_feasible_set_share_the_outcome_palette(run):
     assert pathrl.inspect.PALETTE is PALETTE
     by_outcome = {}
     with open(run["file"], "rb") as f:
-        for _, ch, m in make_reader(f).iter_messages(topics=["/scene"]):
+        for _, _ch, m in make_reader(f).iter_messages(topics=["/scene"]):
             for ent in json.loads(m.data)["entities"]:
                 outcome = {kv["key"]: kv["value"] for kv in ent["metadata"]}["outcome"]
                 want = dict(zip("rgba", rgba(outcome)))
@@ -882,21 +923,24 @@ def test_inspector_keeps_the_old_argparse_spelling_with_a_notice(run, tmp_path, 
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and new.err == ""
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["{dir}", "episodes=5-2"], "episodes must be ids like 0-9,12 or 'all', got '5-2' (5-2 is a reversed range)"),
-    (["{dir}", "--episodes", "5-2"], "got '5-2' (5-2 is a reversed range)"),
-    (["{dir}", "episodes=-1"], "episodes must be ids like"),
-    (["{dir}", "stage=test"], "stage must be one of train, eval, grid, got 'test'"),
-    (["{dir}", "episode=three"], "episode must be an integer, got 'three'"),
-    (["{dir}", "json=maybe"], "json must be true or false"),
-    (["{dir}", "colour=red"], "colour is not an argument"),
-    (["{dir}", "--colour", "red"], "--colour is not an argument"),
-    (["{dir}", "{dir}"], "is not key=value"),
-    (["{dir}", "run={dir}"], "run is given twice"),
-    (["episode=3"], "run=... is required"),
-    (["{dir}", "plot={tmp}/no/such/dir/p.png"], "the directory {tmp}/no/such/dir does not exist"),
-    (["{dir}", "plot={tmp}/p.png", "episodes=9999"], "episode 9999 is not in"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["{dir}", "episodes=5-2"], "episodes must be ids like 0-9,12 or 'all', got '5-2' (5-2 is a reversed range)"),
+        (["{dir}", "--episodes", "5-2"], "got '5-2' (5-2 is a reversed range)"),
+        (["{dir}", "episodes=-1"], "episodes must be ids like"),
+        (["{dir}", "stage=test"], "stage must be one of train, eval, grid, got 'test'"),
+        (["{dir}", "episode=three"], "episode must be an integer, got 'three'"),
+        (["{dir}", "json=maybe"], "json must be true or false"),
+        (["{dir}", "colour=red"], "colour is not an argument"),
+        (["{dir}", "--colour", "red"], "--colour is not an argument"),
+        (["{dir}", "{dir}"], "is not key=value"),
+        (["{dir}", "run={dir}"], "run is given twice"),
+        (["episode=3"], "run=... is required"),
+        (["{dir}", "plot={tmp}/no/such/dir/p.png"], "the directory {tmp}/no/such/dir does not exist"),
+        (["{dir}", "plot={tmp}/p.png", "episodes=9999"], "episode 9999 is not in"),
+    ],
+)
 def test_inspector_argument_errors_are_one_line(run, tmp_path, capsys, monkeypatch, argv, words):
     from pathrl.inspect import main
 
@@ -985,18 +1029,35 @@ def test_step_messages_are_the_bytes_json_dumps_would_write():
 
     rng = np.random.default_rng(0)
     n = 5
-    ep = {"xy": rng.normal(size=(n, 2)).astype(np.float32) * 300, "phi": rng.normal(size=n).astype(np.float32),
-          "action": rng.normal(size=n).astype(np.float32) * 0.1, "reward": rng.normal(size=n).astype(np.float32),
-          "terms": {k: rng.normal(size=n).astype(np.float32) for k in TERM_NAMES},
-          "outcome": np.array([0, 0, 0, 0, 2]), "done": np.array([0, 0, 0, 0, 1], bool),
-          "terminated": np.array([0, 0, 0, 0, 1], bool), "truncated": np.zeros(n, bool)}
+    ep = {
+        "xy": rng.normal(size=(n, 2)).astype(np.float32) * 300,
+        "phi": rng.normal(size=n).astype(np.float32),
+        "action": rng.normal(size=n).astype(np.float32) * 0.1,
+        "reward": rng.normal(size=n).astype(np.float32),
+        "terms": {k: rng.normal(size=n).astype(np.float32) for k in TERM_NAMES},
+        "outcome": np.array([0, 0, 0, 0, 2]),
+        "done": np.array([0, 0, 0, 0, 1], bool),
+        "terminated": np.array([0, 0, 0, 0, 1], bool),
+        "truncated": np.zeros(n, bool),
+    }
     got = _step_messages(7, "eval", 0.25, ep)
     for k, data in enumerate(got):
-        want = {"episode": 7, "stage": "eval", "step": k + 1, "time": (k + 1) * 0.25,
-                "x": float(ep["xy"][k, 0]), "y": float(ep["xy"][k, 1]), "phi": float(ep["phi"][k]),
-                "action": float(ep["action"][k]), "reward": float(ep["reward"][k]),
-                "terms": {t: float(ep["terms"][t][k]) for t in TERM_NAMES}, "outcome": int(ep["outcome"][k]),
-                "done": bool(ep["done"][k]), "terminated": bool(ep["terminated"][k]), "truncated": False}
+        want = {
+            "episode": 7,
+            "stage": "eval",
+            "step": k + 1,
+            "time": (k + 1) * 0.25,
+            "x": float(ep["xy"][k, 0]),
+            "y": float(ep["xy"][k, 1]),
+            "phi": float(ep["phi"][k]),
+            "action": float(ep["action"][k]),
+            "reward": float(ep["reward"][k]),
+            "terms": {t: float(ep["terms"][t][k]) for t in TERM_NAMES},
+            "outcome": int(ep["outcome"][k]),
+            "done": bool(ep["done"][k]),
+            "terminated": bool(ep["terminated"][k]),
+            "truncated": False,
+        }
         assert data == json.dumps(want, separators=(",", ":")).encode()
     ep["reward"][1] = np.nan  # not JSON's business, but it must not break the log
     assert math.isnan(json.loads(_step_messages(7, "eval", 0.25, ep)[1])["reward"])

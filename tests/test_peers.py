@@ -12,8 +12,8 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("gymnasium")
 
 from pathrl.env import make_env  # noqa: E402
-from pathrl.rewards import Outcome  # noqa: E402
 from pathrl.peers.sb3_env import PathPlanningVecEnv, sb3_policy_kwargs  # noqa: E402
+from pathrl.rewards import Outcome  # noqa: E402
 
 N, T, MAX_STEPS = 8, 90, 30
 
@@ -70,8 +70,10 @@ def test_sb3_networks_see_pathrls_inputs_and_bound():
         for mine, theirs in zip([m for m in net.mlp if isinstance(m, torch.nn.Linear)], linears, strict=True):
             theirs.weight.copy_(mine.weight)
             theirs.bias.copy_(mine.bias)
-    obs = np.array([[400.0, 400.0, 0.3, 0.0], [-300.0, 100.0, -2.0, 17.0], [0.0, -450.0, 3.1, 299.0],
-                    [-600.0, 20.0, 1.0, 150.0]], dtype=np.float32)
+    obs = np.array(
+        [[400.0, 400.0, 0.3, 0.0], [-300.0, 100.0, -2.0, 17.0], [0.0, -450.0, 3.1, 299.0], [-600.0, 20.0, 1.0, 150.0]],
+        dtype=np.float32,
+    )
     sb3_action, _ = model.predict(obs, deterministic=True)
     with torch.no_grad():
         ours = net(torch.from_numpy(obs)).numpy()
@@ -94,8 +96,10 @@ def test_the_table_reports_time_to_coverage_and_medians():
     from pathrl.peers.benchmark import markdown_table, summarize
 
     def result(seed, covs):
-        cps = [{"minutes": m, "coverage": c, "policy_frames": f}
-               for m, c, f in zip((0.5, 1.0, 1.5, 3.0), covs, (20480, 40960, 53248, 98304))]
+        cps = [
+            {"minutes": m, "coverage": c, "policy_frames": f}
+            for m, c, f in zip((0.5, 1.0, 1.5, 3.0), covs, (20480, 40960, 53248, 98304))
+        ]
         return {"method": "sb3-td3", "seed": seed, "checkpoints": cps, "updates_per_s": 200.0, "frames_per_s": 3200.0}
 
     results = [result(0, [50, 96, 99.5, 100]), result(1, [97, 99, 100, 100]), result(2, [10, 20, 30, 40])]

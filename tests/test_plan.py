@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -65,8 +66,15 @@ def random_starts(cfg, n: int, seed: int) -> torch.Tensor:
 def random_obs(n: int, seed: int, max_steps: int) -> torch.Tensor:
     g = torch.Generator().manual_seed(seed)
     u = torch.rand(n, 4, generator=g)
-    return torch.stack((u[:, 0] * 1500 - 750, u[:, 1] * 1500 - 750, (u[:, 2] * 2 - 1) * math.pi,
-                        torch.floor(u[:, 3] * (max_steps + 1))), 1)
+    return torch.stack(
+        (
+            u[:, 0] * 1500 - 750,
+            u[:, 1] * 1500 - 750,
+            (u[:, 2] * 2 - 1) * math.pi,
+            torch.floor(u[:, 3] * (max_steps + 1)),
+        ),
+        1,
+    )
 
 
 # ----------------------------------------------------------------------------- plan against the env
@@ -150,7 +158,7 @@ def test_classify_matches_the_env():
         # 1e-3 of the edge (float32 rounding of the same distance, computed in another order, is ~1e-5 there)
         for cx, cy, r in [*sc.zones, (*sc.goal, sc.goal_radius)]:
             th, s = torch.rand(n, generator=g) * 2 * math.pi, torch.rand(n, generator=g)
-            off = (torch.rand(n, generator=g) * 2 - 1)
+            off = torch.rand(n, generator=g) * 2 - 1
             u = torch.stack((-torch.sin(th), torch.cos(th)), 1)  # the segment's direction, tangent to the circle
             q = torch.stack((cx + (r + off) * torch.cos(th), cy + (r + off) * torch.sin(th)), 1)
             a = q - (s * 10).unsqueeze(1) * u
@@ -197,6 +205,9 @@ def test_cli_spellings_json_and_plot(run, tmp_path, capsys):
     main([f"run={path}", "start=-250,-350", "max_steps=4"])  # one start, without brackets
     out = capsys.readouterr().out.splitlines()
     assert out[1].split()[:2] == ["[-250,", "-350]"] and int(out[1].split()[4]) <= 4
+    main([f"run={path}", "start=[-250,-350]", "backend=onnx"])
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].split()[3:5] == [ref.outcomes[0], str(ref.steps[0])] and out[2].endswith("(onnx)")
 
 
 @pytest.mark.parametrize(
@@ -231,6 +242,12 @@ def test_plan_function_errors(run, tmp_path):
         plan(path, [math.nan, 0.0])
     with pytest.raises(ConfigError, match="not a finished pathrl run"):
         plan(tmp_path, [400.0, 400.0])
+    # a run without policy.onnx (trained before it was written, or without the onnx extra)
+    shutil.copytree(path / ".hydra", tmp_path / ".hydra")
+    shutil.copy(path / "policy.pt2", tmp_path / "policy.pt2")
+    assert plan(tmp_path, [400.0, 400.0], max_steps=2).backend == "torch"
+    with pytest.raises(ConfigError, match=r"policy.onnx: no such ONNX policy"):
+        plan(tmp_path, [400.0, 400.0], backend="onnx")
 
 
 # ----------------------------------------------------------------------------- ONNX
@@ -252,8 +269,9 @@ def test_onnx_matches_the_pytorch_actor(run, tmp_path):
         with torch.no_grad():
             np.testing.assert_allclose(got, net(obs).numpy(), rtol=0, atol=1e-5)
             np.testing.assert_allclose(got, pt2(obs).numpy(), rtol=0, atol=1e-5)
-            np.testing.assert_allclose(other_session.run(["action"], {"obs": obs.numpy()})[0], other(obs).numpy(),
-                                       rtol=0, atol=1e-5)
+            np.testing.assert_allclose(
+                other_session.run(["action"], {"obs": obs.numpy()})[0], other(obs).numpy(), rtol=0, atol=1e-5
+            )
         assert np.abs(got).max() <= math.radians(float(cfg.env.max_turn_deg)) + 1e-7
     (inp,), (out,) = session.get_inputs(), session.get_outputs()
     assert (inp.name, inp.shape[1], inp.type) == ("obs", 4, "tensor(float)")
@@ -280,9 +298,14 @@ def test_planning_loop_with_onnxruntime_and_numpy_only(run, tmp_path):
     assert "success" in ref.outcomes and ref.outcomes == plan(path, starts).outcomes
     sc = make_scenario(cfg)
     spec = {
-        "onnx": str(path / "policy.onnx"), "starts": starts, "headings0": ref.headings0.tolist(),
-        "step": float(cfg.env.speed) * float(cfg.env.dt), "max_steps": int(cfg.env.max_steps),
-        "goal": list(sc.goal), "goal_radius": sc.goal_radius, "zones": [list(z) for z in sc.zones],
+        "onnx": str(path / "policy.onnx"),
+        "starts": starts,
+        "headings0": ref.headings0.tolist(),
+        "step": float(cfg.env.speed) * float(cfg.env.dt),
+        "max_steps": int(cfg.env.max_steps),
+        "goal": list(sc.goal),
+        "goal_radius": sc.goal_radius,
+        "zones": [list(z) for z in sc.zones],
         "world": [list(w) for w in sc.world],
     }
     (tmp_path / "spec.json").write_text(json.dumps(spec))
@@ -327,8 +350,13 @@ def test_planning_loop_with_onnxruntime_and_numpy_only(run, tmp_path):
         assert "torch" not in sys.modules and "pathrl" not in sys.modules
         print(json.dumps(out))
     """)
-    done = subprocess.run([sys.executable, "-I", "-c", script, str(tmp_path / "spec.json")], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-I", "-c", script, str(tmp_path / "spec.json")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     for got, name, want in zip(json.loads(done.stdout), ref.outcomes, ref.paths):
         assert got["outcome"] == name
@@ -350,3 +378,11 @@ def test_planner_without_a_run_directory(run):
     center = np.array([400.0, -200.0]) + radius * np.array([-math.sin(turn / 2), math.cos(turn / 2)])
     np.testing.assert_allclose(np.linalg.norm(p - center, axis=1), radius, rtol=0, atol=1e-3)
     np.testing.assert_allclose(p[-1], p[0], rtol=0, atol=1e-3)
+    # a heading given outside (-pi, pi] is wrapped into it first: 2 pi flies the same circle
+    again = planner([[400.0, -200.0]], headings0=2 * math.pi, reference=False)
+    assert again.headings0[0] == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_allclose(again.paths[0], p, rtol=0, atol=1e-3)
+    with pytest.raises(ConfigError, match="^headings0 must be one angle or one per start"):
+        planner([[400.0, -200.0], [300.0, -300.0]], headings0=[0.0, 1.0, 2.0])
+    with pytest.raises(ConfigError, match="^max_steps must be a positive integer, got 'many'"):
+        Planner(sc, planner.policy, max_steps="many")

@@ -84,14 +84,23 @@ def outcomes_and_steps(run: Path):
 def actions(run: Path) -> torch.Tensor:
     policy = torch.export.load(str(run / "policy.pt2")).module()
     g = torch.Generator().manual_seed(0)
-    obs = torch.cat([torch.rand(200, 2, generator=g) * 1000 - 500, torch.rand(200, 1, generator=g) * 6 - 3,
-                     torch.randint(0, 120, (200, 1), generator=g).float()], 1)
+    obs = torch.cat(
+        [
+            torch.rand(200, 2, generator=g) * 1000 - 500,
+            torch.rand(200, 1, generator=g) * 6 - 3,
+            torch.randint(0, 120, (200, 1), generator=g).float(),
+        ],
+        1,
+    )
     return policy(obs)
 
 
 def tree_hashes(run: Path) -> dict[str, str]:
-    return {p.relative_to(run).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(run.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(run).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(run.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture(scope="module")
@@ -102,8 +111,11 @@ def reference(tmp_path_factory):
     return run
 
 
-@pytest.mark.parametrize("moment", [("collect", 100), ("evaluate", 2), ("checkpoint", 3), ("collect", 5)],
-                         ids=["mid-collection", "mid-evaluation", "mid-checkpoint-write", "before-first-checkpoint"])
+@pytest.mark.parametrize(
+    "moment",
+    [("collect", 100), ("evaluate", 2), ("checkpoint", 3), ("collect", 5)],
+    ids=["mid-collection", "mid-evaluation", "mid-checkpoint-write", "before-first-checkpoint"],
+)
 def test_a_killed_run_resumes_to_the_same_result(moment, reference, tmp_path):
     run = tmp_path / "run"
     killed = train_cli(*ARGS, f"hydra.run.dir={run}", kill=moment)
@@ -144,12 +156,16 @@ def killed_run(tmp_path):
     return run
 
 
-@pytest.mark.parametrize("change, needle", [
-    (["scenario=triple"], "scenario 'single'"),
-    (["agent.hidden=[64,64]"], "agent.hidden"),
-    (["env.speed=80"], "env.speed"),
-    ([], "cannot read the checkpoint"),
-], ids=["another-scenario", "another-network", "another-speed", "truncated-checkpoint"])
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        (["scenario=triple"], "scenario 'single'"),
+        (["agent.hidden=[64,64]"], "agent.hidden"),
+        (["env.speed=80"], "env.speed"),
+        ([], "cannot read the checkpoint"),
+    ],
+    ids=["another-scenario", "another-network", "another-speed", "truncated-checkpoint"],
+)
 def test_a_rejected_resume_leaves_the_run_directory_byte_identical(change, needle, killed_run):
     if not change:  # a truncated checkpoint
         ckpt = killed_run / "checkpoints" / "last.pt"

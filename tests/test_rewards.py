@@ -35,8 +35,25 @@ def ref_n(p, mu, s):
     return math.exp(-0.5 * q)
 
 
-def ref_terms(name, p0, p1, a_rad, outcome, w1, w2, w3, s1, s2, centers, step_penalty=10.0,
-              goal_bonus=0.0, collision_penalty=0.0, out_of_bounds_penalty=0.0, timeout_penalty=0.0, scale=1.0):
+def ref_terms(
+    name,
+    p0,
+    p1,
+    a_rad,
+    outcome,
+    w1,
+    w2,
+    w3,
+    s1,
+    s2,
+    centers,
+    step_penalty=10.0,
+    goal_bonus=0.0,
+    collision_penalty=0.0,
+    out_of_bounds_penalty=0.0,
+    timeout_penalty=0.0,
+    scale=1.0,
+):
     if name == "apf_delta":  # eq. e:reward
         att = w1 * (ref_n(p1, GOAL, s1) - ref_n(p0, GOAL, s1))
         rep = -w2 * sum(ref_n(p1, c, s2) - ref_n(p0, c, s2) for c in centers)
@@ -48,8 +65,12 @@ def ref_terms(name, p0, p1, a_rad, outcome, w1, w2, w3, s1, s2, centers, step_pe
         rep = -w2 * sum(ref_n(p1, c, s2) for c in centers)
     energy = -w3 * math.degrees(a_rad) ** 2
     step = 0.0 if outcome == Outcome.SUCCESS else -step_penalty
-    terminal = {Outcome.SUCCESS: goal_bonus, Outcome.COLLISION: -collision_penalty,
-                Outcome.OUT_OF_BOUNDS: -out_of_bounds_penalty, Outcome.TIMEOUT: -timeout_penalty}.get(outcome, 0.0)
+    terminal = {
+        Outcome.SUCCESS: goal_bonus,
+        Outcome.COLLISION: -collision_penalty,
+        Outcome.OUT_OF_BOUNDS: -out_of_bounds_penalty,
+        Outcome.TIMEOUT: -timeout_penalty,
+    }.get(outcome, 0.0)
     out = {"attractive": att, "repulsive": rep, "energy": energy, "step": step, "terminal": terminal}
     return {k: v * scale for k, v in out.items()}
 
@@ -109,8 +130,18 @@ TERMINAL = dict(goal_bonus=100.0, collision_penalty=50.0, out_of_bounds_penalty=
 
 def _reward(name, **extra):
     c = CASES[name]
-    return APFReward(name, c["w1"], c["w2"], c["w3"], c["s1"], c["s2"], goal=GOAL, centers=c["centers"],
-                     step_penalty=c.get("step_penalty", 10.0), **extra)
+    return APFReward(
+        name,
+        c["w1"],
+        c["w2"],
+        c["w3"],
+        c["s1"],
+        c["s2"],
+        goal=GOAL,
+        centers=c["centers"],
+        step_penalty=c.get("step_penalty", 10.0),
+        **extra,
+    )
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -148,12 +179,21 @@ def test_env_reward_equals_the_formula(name, reward_terms):
     scenario = "triple" if name == "apf_multi" else "single"
     cfg = dict(load_group("reward", name), **TERMINAL)  # the shipped weights, whatever their scale
     starts = torch.tensor([[300.0, 300.0], [-150.0, 260.0], [-205.0, -385.0], [600.0, -600.0]])
-    env = make_env(scenario, cfg, num_envs=4, smart_heading=False, initial_heading=-90.0,
-                   max_steps=3, reward_terms=reward_terms)
+    env = make_env(
+        scenario, cfg, num_envs=4, smart_heading=False, initial_heading=-90.0, max_steps=3, reward_terms=reward_terms
+    )
     td = env.reset(TensorDict({"start": starts}, [4]))
-    c = dict(w1=cfg["w1"], w2=cfg["w2"], w3=cfg["w3"], s1=cfg["S1"], s2=cfg["S2"],
-             centers=THREE_ZONES if name == "apf_multi" else ONE_ZONE, step_penalty=cfg["step_penalty"],
-             scale=cfg.get("scale", 1.0), **TERMINAL)
+    c = dict(
+        w1=cfg["w1"],
+        w2=cfg["w2"],
+        w3=cfg["w3"],
+        s1=cfg["S1"],
+        s2=cfg["S2"],
+        centers=THREE_ZONES if name == "apf_multi" else ONE_ZONE,
+        step_penalty=cfg["step_penalty"],
+        scale=cfg.get("scale", 1.0),
+        **TERMINAL,
+    )
     tol = 1e-3 * c["scale"]
     actions = [0.1, -0.3, 0.2]  # -0.3 is beyond the 15 deg bound: the env clamps it
     outcomes = []
@@ -182,8 +222,17 @@ def test_env_reward_equals_the_formula(name, reward_terms):
 def test_cached_potentials_give_the_same_reward(name, centers):
     """The env's fast path, u(P_{t+1}) - v(P_t) from APFReward.potentials, equals the reference call."""
     c = CASES[name]
-    r = APFReward(name, c["w1"], c["w2"], c["w3"], c["s1"], c["s2"], goal=GOAL,
-                  centers=c["centers"] if centers is None else centers, **dict(TERMINAL, scale=0.5))
+    r = APFReward(
+        name,
+        c["w1"],
+        c["w2"],
+        c["w3"],
+        c["s1"],
+        c["s2"],
+        goal=GOAL,
+        centers=c["centers"] if centers is None else centers,
+        **dict(TERMINAL, scale=0.5),
+    )
     gen = torch.Generator().manual_seed(0)
     p0 = (torch.rand(500, 2, generator=gen) - 0.5) * 1400
     p1 = p0 + 10 * torch.randn(500, 2, generator=gen)

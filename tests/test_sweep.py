@@ -45,18 +45,31 @@ optuna.logging.set_verbosity(optuna.logging.WARNING)
 
 
 def sweep_cmd(sweep_dir: Path, *overrides: str) -> list[str]:
-    return [sys.executable, "-m", "pathrl.train", "-m", "hydra/sweeper=optuna", *SMOKE,
-            f"hydra.sweep.dir={sweep_dir}", *overrides]
+    return [
+        sys.executable,
+        "-m",
+        "pathrl.train",
+        "-m",
+        "hydra/sweeper=optuna",
+        *SMOKE,
+        f"hydra.sweep.dir={sweep_dir}",
+        *overrides,
+    ]
 
 
 def _env() -> dict:
-    return {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1",
-            "PYTHONWARNINGS": f"ignore:{SCAN_WARNING}:UserWarning"}
+    return {
+        **os.environ,
+        "OMP_NUM_THREADS": "1",
+        "PYTHONUNBUFFERED": "1",
+        "PYTHONWARNINGS": f"ignore:{SCAN_WARNING}:UserWarning",
+    }
 
 
 def run_sweep(sweep_dir: Path, *overrides: str, timeout: float = 240) -> str:
-    proc = subprocess.run(sweep_cmd(sweep_dir, *overrides), cwd=ROOT, env=_env(), capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.run(
+        sweep_cmd(sweep_dir, *overrides), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=timeout
+    )
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-4000:]
     return out
@@ -64,8 +77,9 @@ def run_sweep(sweep_dir: Path, *overrides: str, timeout: float = 240) -> str:
 
 def run_failing(sweep_dir: Path, *overrides: str, timeout: float = 240) -> tuple[list[str], str]:
     """A sweep that must end with a config error: exit 2; ``(stderr lines, stdout + stderr)``."""
-    proc = subprocess.run(sweep_cmd(sweep_dir, *overrides), cwd=ROOT, env=_env(), capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.run(
+        sweep_cmd(sweep_dir, *overrides), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=timeout
+    )
     out = proc.stdout + proc.stderr
     assert proc.returncode == 2, out[-4000:]
     assert "Traceback" not in out, out[-4000:]
@@ -133,25 +147,37 @@ def test_sweeper_is_a_hydra_plugin_found_by_discovery(tmp_path):
         assert "pathrl.train" not in sys.modules, "pathrl.sweep imports pathrl.train"
         print("ok")
     """
-    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True, text=True,
-                          timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stdout + proc.stderr
     # the plugin module stays light: Hydra imports it in every Hydra app (Optuna comes with a sweep)
-    code = ("import sys, hydra_plugins.pathrl_sweeper.pathrl_sweeper, pathrl.sweep; "
-            "print(sorted(m for m in ('optuna', 'torch', 'sqlalchemy', 'pathrl.train') if m in sys.modules))")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True, text=True,
-                          timeout=120)
+    code = (
+        "import sys, hydra_plugins.pathrl_sweeper.pathrl_sweeper, pathrl.sweep; "
+        "print(sorted(m for m in ('optuna', 'torch', 'sqlalchemy', 'pathrl.train') if m in sys.modules))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=120
+    )
     assert proc.stdout.strip() == "[]", proc.stdout + proc.stderr
 
 
-@pytest.mark.xfail(reason="needs the plugin declared as an entry point too: pyproject.toml "
-                          "[project.entry-points.\"hydra.plugins\"] (docs/sweeps.md, Plugin registration)",
-                   strict=False)
+@pytest.mark.xfail(
+    reason="needs the plugin declared as an entry point too: pyproject.toml "
+    '[project.entry-points."hydra.plugins"] (docs/sweeps.md, Plugin registration)',
+    strict=False,
+)
 def test_no_plugin_scan_warning(tmp_path):
     """An editable install: Hydra's scan warns on every Hydra app unless the plugin is an entry point as well."""
     env = {k: v for k, v in _env().items() if k != "PYTHONWARNINGS"}
-    proc = subprocess.run([sys.executable, "-c", "from hydra.core.plugins import Plugins; Plugins.instance()"],
-                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", "from hydra.core.plugins import Plugins; Plugins.instance()"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0 and SCAN_WARNING not in proc.stderr, proc.stderr
 
 
@@ -181,8 +207,9 @@ def test_smoke_sweep_end_to_end_then_rerun_resumes(tmp_path):
     assert [float(r["feasible_area"]) for r in table] == pytest.approx([t.value for t in trials])
     for name in ("optimization_history", "param_importances", "slice"):
         assert (study_dir / f"{name}.png").stat().st_size > 1000, name
-    out = subprocess.run([sys.executable, "-m", "pathrl.sweep", "best", str(study_dir)], capture_output=True,
-                         text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "pathrl.sweep", "best", str(study_dir)], capture_output=True, text=True, check=True
+    ).stdout
     assert out.split() == best["overrides"]
 
     # the same command again: the study has its 3 trials, nothing runs
@@ -202,8 +229,13 @@ def test_sigkill_mid_trial_then_resume(tmp_path):
     db = tmp_path / STUDY / "study.db"
     # longer trials than smoke's (8k frames): the kill lands inside one
     longer = ["training.stages.0.frames=6144", "training.stages.1.frames=2048", "hydra.sweeper.plots=false"]
-    proc = subprocess.Popen(sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *longer), cwd=ROOT, env=_env(),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *longer),
+        cwd=ROOT,
+        env=_env(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     killed = None
     try:
         deadline = time.time() + 240
@@ -246,8 +278,9 @@ def test_sigkill_mid_trial_then_resume(tmp_path):
 
 def test_failing_trials_do_not_stop_the_sweep(tmp_path):
     """A diverging trial (w1=1e38: inf loss) and a raising one (w1=inf: ConfigError) fail; the rest run."""
-    out = run_sweep(tmp_path, "hydra.sweeper.n_trials=3", *TINY,
-                    "hydra.sweeper.enqueue=[{reward.w1:1e38},{reward.w1:inf}]")
+    out = run_sweep(
+        tmp_path, "hydra.sweeper.n_trials=3", *TINY, "hydra.sweeper.enqueue=[{reward.w1:1e38},{reward.w1:inf}]"
+    )
     trials = load(tmp_path).get_trials()
     assert [t.state for t in trials] == [TrialState.FAIL, TrialState.FAIL, TrialState.COMPLETE]
     assert trials[0].user_attrs["fail_reason"].startswith("FloatingPointError: training diverged")
@@ -265,8 +298,13 @@ def test_failing_trials_do_not_stop_the_sweep(tmp_path):
 def test_sigkill_in_the_enqueued_baseline_enqueues_it_again(tmp_path):
     """The paper's weights (enqueued trial 0) killed mid-training: on resume it is enqueued and run again."""
     run0 = tmp_path / STUDY / "trials" / "0"
-    proc = subprocess.Popen(sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY), cwd=ROOT, env=_env(),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY),
+        cwd=ROOT,
+        env=_env(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     kill_when(proc, lambda: (run0 / ".hydra").is_dir(), poll=0.1)  # trial 0 has started, long before its result
     assert not (run0 / "feasible_set.json").exists()
     (trial,) = load(tmp_path).get_trials()
@@ -288,8 +326,13 @@ def test_sigkill_in_the_enqueued_baseline_enqueues_it_again(tmp_path):
 def test_sigkill_after_the_result_is_written_completes_the_trial_from_its_run_dir(tmp_path):
     """Killed between writing feasible_set.json and telling the study: the trial is completed with that value."""
     run0 = tmp_path / STUDY / "trials" / "0"
-    proc = subprocess.Popen(sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY), cwd=ROOT, env=_env(),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY),
+        cwd=ROOT,
+        env=_env(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
 
     def written() -> bool:  # the whole file: it is not written atomically
         try:
@@ -372,8 +415,14 @@ def test_corrupt_study_db_is_one_line_naming_the_file(tmp_path):
     lines, _ = run_failing(tmp_path, "hydra.sweeper.n_trials=2")
     assert len(lines) == 1 and lines[0].startswith(f"error: {db}: not a readable Optuna study database"), lines
     assert db.stat().st_size == size // 2 and not (db.parent / "trials").exists()
-    proc = subprocess.run([sys.executable, "-m", "pathrl.sweep", "report", *SMOKE, f"hydra.sweep.dir={tmp_path}"],
-                          cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pathrl.sweep", "report", *SMOKE, f"hydra.sweep.dir={tmp_path}"],
+        cwd=ROOT,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and proc.stderr.strip().splitlines() == lines, proc.stdout + proc.stderr
 
 
@@ -381,8 +430,10 @@ def test_config_error_of_every_trial_stops_at_the_first(tmp_path):
     """`env.speed=-1` (a fixed override): trial 0 fails with it and the sweep stops there, exit 2, one line;
     the trial does not count and the baseline is enqueued again, so the fixed rerun starts with it."""
     lines, out = run_failing(tmp_path, "hydra.sweeper.n_trials=3", *TINY, "env.speed=-1")
-    assert lines[-1] == ("error: env.speed must be a positive float, got -1 (trial 0 of study "
-                         f"'{STUDY}'; every trial would fail the same way: the sweep stopped)"), lines
+    assert lines[-1] == (
+        "error: env.speed must be a positive float, got -1 (trial 0 of study "
+        f"'{STUDY}'; every trial would fail the same way: the sweep stopped)"
+    ), lines
     trials = load(tmp_path).get_trials()
     assert [t.state for t in trials] == [TrialState.FAIL, TrialState.WAITING]  # one trial ran, not three
     assert trials[0].user_attrs["config_error"] and "env.speed must be" in trials[0].user_attrs["fail_reason"]
@@ -400,8 +451,10 @@ def test_config_error_of_every_trial_stops_at_the_first(tmp_path):
 
 # ----------------------------------------------------------------------------- PostgreSQL
 def _postgres_bindir() -> Path | None:
-    dirs = sorted(glob.glob("/usr/lib/postgresql/*/bin"), key=lambda d: int(Path(d).parent.name)
-                  if Path(d).parent.name.isdigit() else 0)
+    dirs = sorted(
+        glob.glob("/usr/lib/postgresql/*/bin"),
+        key=lambda d: int(Path(d).parent.name) if Path(d).parent.name.isdigit() else 0,
+    )
     for d in reversed(dirs):
         if (Path(d) / "initdb").is_file() and (Path(d) / "pg_ctl").is_file():
             return Path(d)
@@ -441,15 +494,29 @@ def postgres_url():
     started = False
     try:
         run(bindir / "initdb", "-D", data, "-U", "postgres", "--auth=trust", "-E", "UTF8", "--locale=C")
-        run(bindir / "pg_ctl", "-D", data, "-l", root / "server.log", "-w", "-t", "30",
-            "-o", f"-p {port} -k {root} -c listen_addresses=127.0.0.1", "start")
+        run(
+            bindir / "pg_ctl",
+            "-D",
+            data,
+            "-l",
+            root / "server.log",
+            "-w",
+            "-t",
+            "30",
+            "-o",
+            f"-p {port} -k {root} -c listen_addresses=127.0.0.1",
+            "start",
+        )
         started = True
         run(bindir / "createdb", "-h", "127.0.0.1", "-p", port, "-U", "postgres", "pathrl")
         yield f"postgresql+psycopg2://postgres@127.0.0.1:{port}/pathrl"
     finally:
         if started:
-            subprocess.run([*as_user, str(bindir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"],
-                           capture_output=True, timeout=60)
+            subprocess.run(
+                [*as_user, str(bindir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"],
+                capture_output=True,
+                timeout=60,
+            )
         shutil.rmtree(root, ignore_errors=True)
 
 
@@ -457,17 +524,34 @@ def test_two_workers_on_postgresql_store_every_trial_once(tmp_path, postgres_url
     """`pathrl.sweep create`, then two workers on one study: n_trials trials, each stored and run once."""
     n_trials = 6
     common = [f"hydra.sweeper.storage={postgres_url}", f"hydra.sweeper.n_trials={n_trials}", *TINY]
-    subprocess.run([sys.executable, "-m", "pathrl.sweep", "create", *SMOKE, *common], cwd=ROOT, env=_env(),
-                   check=True, capture_output=True, text=True, timeout=120)
-    workers = [subprocess.Popen(sweep_cmd(tmp_path / f"machine{i}", *common), cwd=ROOT, env=_env(),
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for i in range(2)]
+    subprocess.run(
+        [sys.executable, "-m", "pathrl.sweep", "create", *SMOKE, *common],
+        cwd=ROOT,
+        env=_env(),
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    workers = [
+        subprocess.Popen(
+            sweep_cmd(tmp_path / f"machine{i}", *common),
+            cwd=ROOT,
+            env=_env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        for i in range(2)
+    ]
     outs = [w.communicate(timeout=400)[0] for w in workers]
     for w, out in zip(workers, outs):
         assert w.returncode == 0, out[-4000:]
 
     trials = load(tmp_path, storage=postgres_url).get_trials()
-    assert [t.number for t in trials if t.state == TrialState.COMPLETE] == list(range(n_trials)), \
-        [(t.number, t.state, t.user_attrs.get("fail_reason")) for t in trials]
+    assert [t.number for t in trials if t.state == TrialState.COMPLETE] == list(range(n_trials)), [
+        (t.number, t.state, t.user_attrs.get("fail_reason")) for t in trials
+    ]
     assert all(t.user_attrs.get("surplus") for t in trials if t.state != TrialState.COMPLETE)
     pids = {w.pid for w in workers}
     by_worker = {p: [t.number for t in trials if t.user_attrs.get("worker_pid") == p] for p in pids}
@@ -476,13 +560,21 @@ def test_two_workers_on_postgresql_store_every_trial_once(tmp_path, postgres_url
     for t in trials:
         if t.state != TrialState.COMPLETE:
             continue
-        found = [d for d in (tmp_path / "machine0", tmp_path / "machine1")
-                 if (d / STUDY / "trials" / str(t.number) / "feasible_set.json").is_file()]
+        found = [
+            d
+            for d in (tmp_path / "machine0", tmp_path / "machine1")
+            if (d / STUDY / "trials" / str(t.number) / "feasible_set.json").is_file()
+        ]
         assert len(found) == 1, (t.number, found)  # run once, by one worker
         assert t.value == pytest.approx(feasible_area(found[0] / STUDY / "trials" / str(t.number)))
     assert len({tuple(sorted(t.params.items())) for t in trials if t.state == TrialState.COMPLETE}) == n_trials
     # any machine can redraw the whole study's outputs from the server
-    subprocess.run([sys.executable, "-m", "pathrl.sweep", "report", *SMOKE, *common,
-                    f"hydra.sweep.dir={tmp_path / 'machine0'}"], cwd=ROOT, env=_env(), check=True,
-                   capture_output=True, timeout=120)
+    subprocess.run(
+        [sys.executable, "-m", "pathrl.sweep", "report", *SMOKE, *common, f"hydra.sweep.dir={tmp_path / 'machine0'}"],
+        cwd=ROOT,
+        env=_env(),
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
     assert len([r for r in rows(tmp_path / "machine0") if r["state"] == "COMPLETE"]) == n_trials

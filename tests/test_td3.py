@@ -8,9 +8,10 @@ import warnings
 
 import pytest
 import torch
-from conftest import smoke_cfg
 
 from pathrl.errors import ConfigError
+
+from conftest import smoke_cfg
 
 
 def td3_parts(policy_delay: int = 2):
@@ -36,8 +37,13 @@ def changed(before: dict, params) -> bool:
 
 def test_td3_smoke_run_writes_every_artifact(td3_run):
     run, area = td3_run
-    for name in ("feasible_set.json", "policy.pt2", "checkpoints/last.pt", "checkpoints/best_at_0.001min.pt",
-                 "checkpoints/best_at_100min.pt"):
+    for name in (
+        "feasible_set.json",
+        "policy.pt2",
+        "checkpoints/last.pt",
+        "checkpoints/best_at_0.001min.pt",
+        "checkpoints/best_at_100min.pt",
+    ):
         assert (run / name).exists(), name
     for metric in ("eval/coverage", "loss/value", "loss/actor", "time/updates_per_s"):
         assert (run / "metrics" / "scalars" / f"{metric}.csv").is_file(), metric
@@ -86,8 +92,12 @@ def test_td3_update_delays_the_actor_and_the_targets():
     loss, update = td3_parts(policy_delay=2)
     w = loss.qvalue_network_params["module", "mlp", "0", "weight"]
     assert not torch.equal(w[0], w[1])  # two independently initialised critics
-    names = ("actor_network_params", "qvalue_network_params", "target_actor_network_params",
-             "target_qvalue_network_params")
+    names = (
+        "actor_network_params",
+        "qvalue_network_params",
+        "target_actor_network_params",
+        "target_qvalue_network_params",
+    )
     moved = []
     for _ in range(4):
         before = {n: snapshot(getattr(loss, n)) for n in names}

@@ -9,10 +9,11 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import full_cfg, smoke_cfg
 
 from pathrl.config import CONF_DIR
 from pathrl.train import train
+
+from conftest import full_cfg, smoke_cfg
 
 ROOT = CONF_DIR.parent
 
@@ -21,8 +22,15 @@ def test_smoke_run_writes_every_artifact(smoke_run):
     run, area = smoke_run
     for name in ("feasible_set.json", "feasible_set.png", "policy.pt2", "checkpoints/last.pt", "episodes.mcap"):
         assert (run / name).exists(), name
-    for metric in ("eval/coverage", "eval/best_coverage", "loss/value", "loss/actor", "train/success_rate",
-                   "train/episode_return", "time/updates_per_s"):
+    for metric in (
+        "eval/coverage",
+        "eval/best_coverage",
+        "loss/value",
+        "loss/actor",
+        "train/success_rate",
+        "train/episode_return",
+        "time/updates_per_s",
+    ):
         assert (run / "metrics" / "scalars" / f"{metric}.csv").is_file(), metric
     fs = json.loads((run / "feasible_set.json").read_text())
     n = len(fs["starts"])
@@ -51,8 +59,13 @@ def test_exported_policy_matches_the_actor_without_pathrl(smoke_run, tmp_path):
         "import sys, torch; m = torch.export.load(sys.argv[1]).module(); "
         "x = torch.tensor(eval(sys.argv[2])); print(m(x).tolist())"
     )
-    out = subprocess.run([sys.executable, "-c", code, str(run / "policy.pt2"), str(obs.tolist())],
-                         capture_output=True, text=True, check=True, cwd=tmp_path)
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(run / "policy.pt2"), str(obs.tolist())],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
+    )
     exported = torch.tensor(eval(out.stdout))
     assert exported.shape == (3, 1)
     assert torch.allclose(exported, net(obs), atol=1e-6)
@@ -64,16 +77,28 @@ def test_smoke_agent_beats_a_random_policy(tmp_path):  # MCAP off here: the smok
     from pathrl.feasible_set import evaluate_feasible_set, random_policy
 
     # the default networks and update ratio, for 32768 frames (about 2000 updates)
-    cfg = smoke_cfg("env.num_envs=64", "env.max_steps=300", "agent.hidden=[128,128]", "agent.batch_size=256",
-                    "training.frames_per_batch=1024", "training.updates_per_batch=64", "training.init_random_frames=4096",
-                    "training.stages=[{name: explore, frames: 32768, sigma_deg: 5.0}]",
-                    "evaluation.grid=15", "evaluation.periodic_grid=11", "evaluation.every_frames=8192")
+    cfg = smoke_cfg(
+        "env.num_envs=64",
+        "env.max_steps=300",
+        "agent.hidden=[128,128]",
+        "agent.batch_size=256",
+        "training.frames_per_batch=1024",
+        "training.updates_per_batch=64",
+        "training.init_random_frames=4096",
+        "training.stages=[{name: explore, frames: 32768, sigma_deg: 5.0}]",
+        "evaluation.grid=15",
+        "evaluation.periodic_grid=11",
+        "evaluation.every_frames=8192",
+    )
     train(cfg, tmp_path)
     trained = json.loads((tmp_path / "feasible_set.json").read_text())["coverage"]
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
-    fs = evaluate_feasible_set(random_policy(torch.deg2rad(torch.tensor(15.0)).item(), seed=0),
-                               lambda n: make_env(cfg, scenario, reward, num_envs=n, seed=1), grid=15)
+    fs = evaluate_feasible_set(
+        random_policy(torch.deg2rad(torch.tensor(15.0)).item(), seed=0),
+        lambda n: make_env(cfg, scenario, reward, num_envs=n, seed=1),
+        grid=15,
+    )
     assert trained > fs.coverage + 20.0, (trained, fs.coverage)
 
 
@@ -88,7 +113,9 @@ def test_resume_continues_the_counters(tmp_path):
     train(smoke_cfg(short), tmp_path)
     first = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["counters"]
     assert first["frames"] == 1024
-    longer = "training.stages=[{name: explore, frames: 1024, sigma_deg: 5.0}, {name: retrain, frames: 1024, sigma_deg: 2.0}]"
+    longer = (
+        "training.stages=[{name: explore, frames: 1024, sigma_deg: 5.0}, {name: retrain, frames: 1024, sigma_deg: 2.0}]"
+    )
     train(smoke_cfg(longer, f"resume={tmp_path}"), tmp_path)
     second = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["counters"]
     assert second["frames"] == 2048
@@ -143,8 +170,8 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
     """evaluation.keep_best=coverage_then_steps: coverage decides; between equal coverages the
     policy whose successful paths take fewer steps on average wins; a 1 % coverage gain beats
     any path length."""
-    from pathrl.feasible_set import FeasibleSet
     from pathrl.build import make_scenario
+    from pathrl.feasible_set import FeasibleSet
     from pathrl.rewards import Outcome
     from pathrl.schedule import BestKeeper
 
@@ -158,8 +185,10 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
         return FeasibleSet(starts, torch.zeros(100), outcomes, torch.full((100,), steps), {}, 1.0)
 
     long99, short99, long100, short100 = fs(99, 290), fs(99, 40), fs(100, 290), fs(100, 40)
-    score = {k: keeper.score(v) for k, v in
-             {"long99": long99, "short99": short99, "long100": long100, "short100": short100}.items()}
+    score = {
+        k: keeper.score(v)
+        for k, v in {"long99": long99, "short99": short99, "long100": long100, "short100": short100}.items()
+    }
     # by hand: coverage - mean steps / max_steps (300)
     assert score["short100"] == pytest.approx(100 - 40 / 300)
     assert score["long99"] == pytest.approx(99 - 290 / 300)

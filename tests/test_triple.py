@@ -7,11 +7,12 @@ import json
 
 import pytest
 import torch
-from conftest import full_cfg
 
 from pathrl.build import make_env, make_reward, make_scenario
 from pathrl.schedule import BestKeeper
 from pathrl.train import train
+
+from conftest import full_cfg
 
 OVERLAYS = ("triple_specialised", "triple_generalist", "triple_paper")
 
@@ -73,12 +74,14 @@ def test_keep_best_start_ranks_success_then_shorter_path_then_coverage():
     def fs(outcomes, steps):
         return FeasibleSet(starts, torch.zeros(4), torch.tensor(outcomes), torch.tensor(steps), {}, 1.0)
 
-    fails_from_start_full_elsewhere = fs([C, S, S, S], [5, 100, 100, 100])        # coverage 75
-    around_the_zone = fs([S, C, C, C], [180, 5, 5, 5])                             # coverage 25, 180 steps
-    through_the_passage = fs([S, C, C, C], [110, 5, 5, 5])                         # coverage 25, 110 steps
-    through_the_passage_wider = fs([S, S, C, C], [110, 100, 5, 5])                 # coverage 50
-    score = [BestKeeper.from_config(cfg, scenario).score(f) for f in (fails_from_start_full_elsewhere, around_the_zone,
-                                                            through_the_passage, through_the_passage_wider)]
+    fails_from_start_full_elsewhere = fs([C, S, S, S], [5, 100, 100, 100])  # coverage 75
+    around_the_zone = fs([S, C, C, C], [180, 5, 5, 5])  # coverage 25, 180 steps
+    through_the_passage = fs([S, C, C, C], [110, 5, 5, 5])  # coverage 25, 110 steps
+    through_the_passage_wider = fs([S, S, C, C], [110, 100, 5, 5])  # coverage 50
+    score = [
+        BestKeeper.from_config(cfg, scenario).score(f)
+        for f in (fails_from_start_full_elsewhere, around_the_zone, through_the_passage, through_the_passage_wider)
+    ]
     assert score == sorted(score) and len(set(score)) == 4
     assert score[0] == 75.0
     # the coverage mode ranks by coverage alone

@@ -31,8 +31,9 @@ def test_covariance_not_symmetric(matrix):
     raises("reward.S1", matrix[1][0], lambda: make_env("single", reward(S1=matrix)))
 
 
-@pytest.mark.parametrize("matrix", [[[1, 0], [0, -1]], [[1, 2], [2, 1]], [[0, 0], [0, 0]]],
-                         ids=["negative", "indefinite", "singular"])
+@pytest.mark.parametrize(
+    "matrix", [[[1, 0], [0, -1]], [[1, 2], [2, 1]], [[0, 0], [0, 0]]], ids=["negative", "indefinite", "singular"]
+)
 def test_covariance_not_positive_definite(matrix):
     raises("reward.S2", "positive definite", lambda: make_env("single", reward(S2=matrix)))
 

@@ -20,3 +20,4 @@ evaluation:
   every_frames: 1024
 logging:
   progress: false
+  onnx: false               # the ONNX export costs seconds; tests/test_plan.py tests it

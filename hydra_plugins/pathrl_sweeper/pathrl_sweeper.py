@@ -43,16 +43,36 @@ class PathrlSweeper(Sweeper):
     ``error: ...``, exit status 2; ``PATHRL_TRACEBACK=1`` shows the traceback instead.
     """
 
-    def __init__(self, sampler: Any, direction: Any = "maximize", storage: str | None = None,
-                 study_name: str | None = None, n_trials: Any = 30, n_jobs: Any = None,
-                 params: DictConfig | None = None, custom_search_space: str | None = None,
-                 enqueue: Any = None, heartbeat_interval: Any = 60, grace_period: Any = None,
-                 plots: bool = True) -> None:
+    def __init__(
+        self,
+        sampler: Any,
+        direction: Any = "maximize",
+        storage: str | None = None,
+        study_name: str | None = None,
+        n_trials: Any = 30,
+        n_jobs: Any = None,
+        params: DictConfig | None = None,
+        custom_search_space: str | None = None,
+        enqueue: Any = None,
+        heartbeat_interval: Any = 60,
+        grace_period: Any = None,
+        plots: bool = True,
+    ) -> None:
         # only stored: Hydra wraps what __init__ raises; setup() validates (a ConfigError stays one)
-        self.kwargs = dict(sampler=sampler, direction=direction, storage=storage, study_name=study_name,
-                           n_trials=n_trials, n_jobs=n_jobs, params=params, custom_search_space=custom_search_space,
-                           enqueue=enqueue, heartbeat_interval=heartbeat_interval, grace_period=grace_period,
-                           plots=plots)
+        self.kwargs = dict(
+            sampler=sampler,
+            direction=direction,
+            storage=storage,
+            study_name=study_name,
+            n_trials=n_trials,
+            n_jobs=n_jobs,
+            params=params,
+            custom_search_space=custom_search_space,
+            enqueue=enqueue,
+            heartbeat_interval=heartbeat_interval,
+            grace_period=grace_period,
+            plots=plots,
+        )
         self.impl: Any = None
 
     @one_line_errors

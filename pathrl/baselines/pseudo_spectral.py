@@ -52,8 +52,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import torch
@@ -249,7 +249,9 @@ class PseudoSpectralPlanner:
         dist = np.linalg.norm(pts[:, None, :] - cen[None], axis=-1)
         return bool((dist < rad).any())
 
-    def _resimulate(self, start: np.ndarray, phi: np.ndarray, u: np.ndarray, t_final: float, sub: int = 20) -> np.ndarray:
+    def _resimulate(
+        self, start: np.ndarray, phi: np.ndarray, u: np.ndarray, t_final: float, sub: int = 20
+    ) -> np.ndarray:
         """End point of the unicycle flown with the node controls (linear between nodes), fine midpoint steps."""
         n = self.nodes
         hk = t_final / (n - 1)
@@ -284,8 +286,19 @@ class PseudoSpectralPlanner:
         n = self.nodes
         empty = np.zeros((0,))
         if not ref.feasible:
-            return PlannerResult(False, s[None, :], empty, empty, math.nan, math.inf, math.inf,
-                                 time.perf_counter() - t0, 0.0, "no_path_in_tangent_graph", guess_length=math.inf)
+            return PlannerResult(
+                False,
+                s[None, :],
+                empty,
+                empty,
+                math.nan,
+                math.inf,
+                math.inf,
+                time.perf_counter() - t0,
+                0.0,
+                "no_path_in_tangent_graph",
+                guess_length=math.inf,
+            )
         pos, phi, rate, t_guess = self._guess(ref.waypoints, ref.length)
         if heading0 is not None:
             h0 = float(heading0)
@@ -311,7 +324,7 @@ class PseudoSpectralPlanner:
         margin = float(1.5 * spacing**2 / (8.0 * radii.min())) + 1e-6 * float(radii.max()) if radii.size else 0.0
         ipopt_time = 0.0
         iterations = 0
-        for attempt in range(2):
+        for _attempt in range(2):
             rho = (radii + margin) / POS_SCALE
             d_start = np.linalg.norm(s - self.graph.centers, axis=-1)
             d_goal = np.linalg.norm(self.graph.goal - self.graph.centers, axis=-1)

@@ -16,13 +16,22 @@ import torch
 from pathrl.compare.results import MethodResult
 from pathrl.outcomes import Outcome
 
-__all__ = ["flown_lengths", "fly_ddpg", "make_planner", "fly_tangent_graph", "fly_pseudo_spectral", "fly_references",
-           "decision_times", "replan_states"]
+__all__ = [
+    "flown_lengths",
+    "fly_ddpg",
+    "make_planner",
+    "fly_tangent_graph",
+    "fly_pseudo_spectral",
+    "fly_references",
+    "decision_times",
+    "replan_states",
+]
 
 
 # ----------------------------------------------------------------------------- DDPG
-def flown_lengths(paths: torch.Tensor, steps: torch.Tensor, outcomes: torch.Tensor, goal,
-                  goal_radius: float) -> np.ndarray:
+def flown_lengths(
+    paths: torch.Tensor, steps: torch.Tensor, outcomes: torch.Tensor, goal, goal_radius: float
+) -> np.ndarray:
     """Length flown until success, per start, ``[N]`` (NaN where the episode did not succeed).
 
     The sum of the path's segments, the last one cut at the point where it enters the
@@ -61,14 +70,24 @@ def flown_lengths(paths: torch.Tensor, steps: torch.Tensor, outcomes: torch.Tens
 
 
 def _ddpg_result(outcomes, steps, headings0, paths, lengths, seconds, wall_s, cpu_seconds, cpu_s) -> MethodResult:
-    return MethodResult(success=(outcomes == Outcome.SUCCESS).numpy(), lengths=lengths, seconds=seconds,
-                        cpu_seconds=cpu_seconds, paths=paths, wall_s=wall_s, cpu_s=cpu_s, outcomes=outcomes,
-                        steps=steps, headings0=headings0)
+    return MethodResult(
+        success=(outcomes == Outcome.SUCCESS).numpy(),
+        lengths=lengths,
+        seconds=seconds,
+        cpu_seconds=cpu_seconds,
+        paths=paths,
+        wall_s=wall_s,
+        cpu_s=cpu_s,
+        outcomes=outcomes,
+        steps=steps,
+        headings0=headings0,
+    )
 
 
 @torch.no_grad()
-def fly_ddpg(policy: Callable, env_factory: Callable[[int], object], starts: torch.Tensor, batched: bool = True,
-             repeats: int = 3) -> MethodResult:
+def fly_ddpg(
+    policy: Callable, env_factory: Callable[[int], object], starts: torch.Tensor, batched: bool = True, repeats: int = 3
+) -> MethodResult:
     """Fly ``policy`` from each start: all in one batched rollout, or one path at a time.
 
     Args:
@@ -97,8 +116,17 @@ def fly_ddpg(policy: Callable, env_factory: Callable[[int], object], starts: tor
             wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
         per = [paths[: int(steps[i]) + 1, i].numpy() for i in range(n)]
         lengths = flown_lengths(paths, steps, outcomes, sc.goal, sc.goal_radius)
-        return _ddpg_result(outcomes, steps, headings0, per, lengths, np.full(n, wall / max(n, 1)), wall,
-                            np.full(n, cpu / max(n, 1)), cpu)
+        return _ddpg_result(
+            outcomes,
+            steps,
+            headings0,
+            per,
+            lengths,
+            np.full(n, wall / max(n, 1)),
+            wall,
+            np.full(n, cpu / max(n, 1)),
+            cpu,
+        )
     env = env_factory(1)
     fly(policy, env, starts[:1])  # warm-up
     outs, stps, heads, per, secs, cpus, lens = [], [], [], [], [], [], []
@@ -113,8 +141,17 @@ def fly_ddpg(policy: Callable, env_factory: Callable[[int], object], starts: tor
         per.append(p[: int(s[0]) + 1, 0].numpy())
         lens.append(flown_lengths(p, s, o, sc.goal, sc.goal_radius)[0])
     secs, cpus = np.asarray(secs), np.asarray(cpus)
-    return _ddpg_result(torch.cat(outs), torch.cat(stps), torch.cat(heads), per, np.asarray(lens), secs,
-                        float(secs.sum()), cpus, float(cpus.sum()))
+    return _ddpg_result(
+        torch.cat(outs),
+        torch.cat(stps),
+        torch.cat(heads),
+        per,
+        np.asarray(lens),
+        secs,
+        float(secs.sum()),
+        cpus,
+        float(cpus.sum()),
+    )
 
 
 # ----------------------------------------------------------------------------- references
@@ -122,8 +159,9 @@ def make_planner(cfg, scenario):
     """The pseudo-spectral planner for the run's vehicle (``env.speed``, ``env.max_turn_deg``, ``env.dt``)."""
     from pathrl.baselines.pseudo_spectral import PseudoSpectralPlanner
 
-    return PseudoSpectralPlanner(scenario, speed=float(cfg.env.speed), max_turn_deg=float(cfg.env.max_turn_deg),
-                                 dt=float(cfg.env.dt))
+    return PseudoSpectralPlanner(
+        scenario, speed=float(cfg.env.speed), max_turn_deg=float(cfg.env.max_turn_deg), dt=float(cfg.env.dt)
+    )
 
 
 def fly_tangent_graph(scenario, starts: torch.Tensor) -> MethodResult:
@@ -147,13 +185,22 @@ def fly_tangent_graph(scenario, starts: torch.Tensor) -> MethodResult:
         disc.append(q.length_to_goal_disc)
         paths.append(q.waypoints)
     length, sec, cpu = np.asarray(length), np.asarray(sec), np.asarray(cpu)
-    return MethodResult(success=np.isfinite(length), lengths=length, seconds=sec, cpu_seconds=cpu, paths=paths,
-                        wall_s=float(sec.sum()), cpu_s=float(cpu.sum()), lengths_to_disc=np.asarray(disc),
-                        build_s=build_s)
+    return MethodResult(
+        success=np.isfinite(length),
+        lengths=length,
+        seconds=sec,
+        cpu_seconds=cpu,
+        paths=paths,
+        wall_s=float(sec.sum()),
+        cpu_s=float(cpu.sum()),
+        lengths_to_disc=np.asarray(disc),
+        build_s=build_s,
+    )
 
 
-def fly_pseudo_spectral(planner, starts: torch.Tensor, headings0: torch.Tensor | None = None,
-                        build_s: float = 0.0) -> MethodResult:
+def fly_pseudo_spectral(
+    planner, starts: torch.Tensor, headings0: torch.Tensor | None = None, build_s: float = 0.0
+) -> MethodResult:
     """One pseudo-spectral solve from each start, the initial heading free or fixed at ``headings0 [N]`` (rad).
 
     ``seconds`` is the wall time of each whole query, ``lengths`` ``V T`` where solved (NaN otherwise).
@@ -168,12 +215,21 @@ def fly_pseudo_spectral(planner, starts: torch.Tensor, headings0: torch.Tensor |
         sec.append(r.solve_time_s)
         paths.append(r.path)
     sec, cpu = np.asarray(sec), np.asarray(cpu)
-    return MethodResult(success=np.asarray(ok, dtype=bool), lengths=np.asarray(ln), seconds=sec, cpu_seconds=cpu,
-                        paths=paths, wall_s=float(np.sum(sec)), cpu_s=float(np.sum(cpu)), build_s=build_s)
+    return MethodResult(
+        success=np.asarray(ok, dtype=bool),
+        lengths=np.asarray(ln),
+        seconds=sec,
+        cpu_seconds=cpu,
+        paths=paths,
+        wall_s=float(np.sum(sec)),
+        cpu_s=float(np.sum(cpu)),
+        build_s=build_s,
+    )
 
 
-def fly_references(cfg, scenario, starts: torch.Tensor,
-                   headings0: torch.Tensor | None = None) -> tuple[dict[str, MethodResult], object]:
+def fly_references(
+    cfg, scenario, starts: torch.Tensor, headings0: torch.Tensor | None = None
+) -> tuple[dict[str, MethodResult], object]:
     """Tangent-graph optimum and pseudo-spectral paths from each start, and the planner (for re-plans).
 
     Returns ``({"tangent_graph": ..., "pseudo_spectral": ...}, planner)``; with ``headings0``

@@ -24,11 +24,34 @@ from pathrl.compare.results import METHODS, Comparison, Method, MethodResult
 from pathrl.compare.starts import EXTRA_STARTS
 from pathrl.outcomes import PALETTE, Outcome
 
-__all__ = ["markdown_table", "write_outputs", "write_starts_csv", "example_starts", "plot_compare_paths",
-           "SEED_METRICS", "write_seed_table"]
+__all__ = [
+    "markdown_table",
+    "write_outputs",
+    "write_starts_csv",
+    "example_starts",
+    "plot_compare_paths",
+    "SEED_METRICS",
+    "write_seed_table",
+]
 
-CSV_KEYS = ["run", "key", "method", "starts", "success", "ratio_median", "ratio_mean", "ratio_p90", "ratio_max",
-            "within_5pct", "optimum", "ms_per_path", "cpu_ms_per_path", "total_s", "timing", "failures"]
+CSV_KEYS = [
+    "run",
+    "key",
+    "method",
+    "starts",
+    "success",
+    "ratio_median",
+    "ratio_mean",
+    "ratio_p90",
+    "ratio_max",
+    "within_5pct",
+    "optimum",
+    "ms_per_path",
+    "cpu_ms_per_path",
+    "total_s",
+    "timing",
+    "failures",
+]
 
 
 def _fmt(v, digits: int = 3) -> str:
@@ -40,8 +63,10 @@ def _fmt(v, digits: int = 3) -> str:
 
 
 def _machine() -> str:
-    return (f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
-            f"{torch.get_num_threads()} torch thread(s)")
+    return (
+        f"{platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
+        f"{torch.get_num_threads()} torch thread(s)"
+    )
 
 
 def _command(runs: str, cmp: Comparison) -> str:
@@ -52,14 +77,17 @@ def _command(runs: str, cmp: Comparison) -> str:
 # ----------------------------------------------------------------------------- one run
 def markdown_table(cmp: Comparison) -> str:
     """The method table and the per-decision table, in markdown."""
-    lines = ["| method | success % | length / optimum: median | mean | p90 | max | within 5 % | optimum | "
-             "ms per path (wall) | ms per path (CPU) | failures |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| method | success % | length / optimum: median | mean | p90 | max | within 5 % | optimum | "
+        "ms per path (wall) | ms per path (CPU) | failures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in cmp.rows:
         lines.append(
             f"| {r['method']} | {r['success']:.1f} | {_fmt(r['ratio_median'], 4)} | {_fmt(r['ratio_mean'], 4)} | "
             f"{_fmt(r['ratio_p90'], 4)} | {_fmt(r['ratio_max'], 4)} | {_fmt(r['within_5pct'], 1)} | {r['optimum']} | "
-            f"{_fmt(r['ms_per_path'], 3)} | {_fmt(r['cpu_ms_per_path'], 3)} | {r['failures']} |")
+            f"{_fmt(r['ms_per_path'], 3)} | {_fmt(r['cpu_ms_per_path'], 3)} | {r['failures']} |"
+        )
     d, s = cmp.decision, cmp.summary
     lines += [
         "",
@@ -87,13 +115,27 @@ def _write_methods_csv(cmp: Comparison, path: Path) -> None:
         for r in cmp.rows:
             w.writerow({"run": str(cmp.run), **{k: r[k] for k in CSV_KEYS if k != "run"}})
         d = cmp.decision
-        w.writerow({"run": str(cmp.run), "key": "policy_decision", "method": "DDPG: one policy forward [1, 4]",
-                    "ms_per_path": 1e3 * d["policy_s"], "cpu_ms_per_path": 1e3 * d["policy_cpu_s"],
-                    "timing": "median per decision"})
-        w.writerow({"run": str(cmp.run), "key": "replan_decision", "method": "pseudo-spectral: one re-plan",
-                    "success": 100 * d["replan_success"], "ms_per_path": 1e3 * d["replan_s"],
-                    "cpu_ms_per_path": 1e3 * d["replan_cpu_s"],
-                    "timing": f"median per decision over {d['replans']} states"})
+        w.writerow(
+            {
+                "run": str(cmp.run),
+                "key": "policy_decision",
+                "method": "DDPG: one policy forward [1, 4]",
+                "ms_per_path": 1e3 * d["policy_s"],
+                "cpu_ms_per_path": 1e3 * d["policy_cpu_s"],
+                "timing": "median per decision",
+            }
+        )
+        w.writerow(
+            {
+                "run": str(cmp.run),
+                "key": "replan_decision",
+                "method": "pseudo-spectral: one re-plan",
+                "success": 100 * d["replan_success"],
+                "ms_per_path": 1e3 * d["replan_s"],
+                "cpu_ms_per_path": 1e3 * d["replan_cpu_s"],
+                "timing": f"median per decision over {d['replans']} states",
+            }
+        )
 
 
 def _start_cell(column: str, m: Method, res: MethodResult, optimum: np.ndarray | None, i: int):
@@ -123,8 +165,13 @@ def write_starts_csv(cmp: Comparison, path: Path) -> None:
         w = csv.writer(f)
         w.writerow(head)
         for i in range(len(cmp.starts)):
-            row = [f"{float(cmp.starts[i, 0]):.4f}", f"{float(cmp.starts[i, 1]):.4f}", f"{float(b.headings0[i]):.6f}",
-                   f"{tg.lengths[i]:.4f}", f"{tg.lengths_to_disc[i]:.4f}"]
+            row = [
+                f"{float(cmp.starts[i, 0]):.4f}",
+                f"{float(cmp.starts[i, 1]):.4f}",
+                f"{float(b.headings0[i]):.6f}",
+                f"{tg.lengths[i]:.4f}",
+                f"{tg.lengths_to_disc[i]:.4f}",
+            ]
             for key, res in cmp.methods.items():
                 m = METHODS[key]
                 row += [_start_cell(c, m, res, optima[key], i) for c in m.start_columns]
@@ -210,7 +257,7 @@ def plot_compare_paths(cmp: Comparison, scenario, path: Path, examples: int = 6)
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.6 * rows), dpi=100, squeeze=False)
     (x0, x1), (y0, y1) = scenario.start_region
     pad = 0.08 * (x1 - x0)
-    for ax in axes.flat[len(idx):]:
+    for ax in axes.flat[len(idx) :]:
         ax.axis("off")
     ddpg = cmp.methods["ddpg_batched"]
     rd_all, rp_all = cmp.ratios("ddpg_batched"), cmp.ratios("pseudo_spectral")
@@ -225,8 +272,9 @@ def plot_compare_paths(cmp: Comparison, scenario, path: Path, examples: int = 6)
         ax.plot(p[:, 0], p[:, 1], color=PALETTE[name], lw=1.3, label="DDPG")
         ax.plot(p[:1, 0], p[:1, 1], "o", color="black", ms=3)
         tag = f"DDPG x{rd_all[i]:.3f}" if name == "success" else f"DDPG {name}"
-        ax.set_title(f"({float(cmp.starts[i, 0]):.0f}, {float(cmp.starts[i, 1]):.0f}): {tag}, PS x{_fmt(rp_all[i])}",
-                     fontsize=8)
+        ax.set_title(
+            f"({float(cmp.starts[i, 0]):.0f}, {float(cmp.starts[i, 1]):.0f}): {tag}, PS x{_fmt(rp_all[i])}", fontsize=8
+        )
         ax.set_xlim(x0 - pad, x1 + pad)
         ax.set_ylim(y0 - pad, y1 + pad)
         ax.tick_params(labelsize=6)
@@ -270,9 +318,16 @@ def write_seed_table(comps: Sequence[Comparison], names: Sequence[str], out: Pat
     runs = "runs=" + ",".join(str(c.run) for c in comps)
     cmd = _command(runs, comps[0]) if comps else f"python -m pathrl.compare {runs}"
     head = "| metric | " + " | ".join(names) + " | mean ± std |"
-    lines = [f"# DDPG against the reference solutions over {len(comps)} runs", "", f"    {cmd}", "",
-             f"Machine: {_machine()}. Std: sample standard deviation over the runs (n = {len(comps)}).", "",
-             head, "|" + "---|" * (len(names) + 2)]
+    lines = [
+        f"# DDPG against the reference solutions over {len(comps)} runs",
+        "",
+        f"    {cmd}",
+        "",
+        f"Machine: {_machine()}. Std: sample standard deviation over the runs (n = {len(comps)}).",
+        "",
+        head,
+        "|" + "---|" * (len(names) + 2),
+    ]
     rows = []
     for key, label, dg in SEED_METRICS:
         vals = [s[key] for s in sums]

@@ -94,14 +94,22 @@ class Method:
 _PS_COLUMNS = ("success", "length", "ratio", "ms")
 METHODS: dict[str, Method] = {
     "ddpg_single": Method("DDPG, one path at a time", "ddpg_single", "disc", "median per path", ("outcome", "ms")),
-    "ddpg_batched": Method("DDPG, all starts in one batched rollout", "ddpg", "disc",
-                           "batch time / starts (best of 3)", ("outcome", "steps", "length", "ratio")),
-    "pseudo_spectral": Method("pseudo-spectral, initial heading free", "ps", "point",
-                              "median solve (NLP built once)", _PS_COLUMNS),
-    "pseudo_spectral_heading": Method("pseudo-spectral, initial heading = DDPG's", "psh", "point",
-                                      "median solve (NLP built once)", _PS_COLUMNS),
-    "tangent_graph": Method("tangent graph (exact, no turn bound)", "tg", "itself", "median query (graph built once)",
-                            ("ms",), ms_digits=4),
+    "ddpg_batched": Method(
+        "DDPG, all starts in one batched rollout",
+        "ddpg",
+        "disc",
+        "batch time / starts (best of 3)",
+        ("outcome", "steps", "length", "ratio"),
+    ),
+    "pseudo_spectral": Method(
+        "pseudo-spectral, initial heading free", "ps", "point", "median solve (NLP built once)", _PS_COLUMNS
+    ),
+    "pseudo_spectral_heading": Method(
+        "pseudo-spectral, initial heading = DDPG's", "psh", "point", "median solve (NLP built once)", _PS_COLUMNS
+    ),
+    "tangent_graph": Method(
+        "tangent graph (exact, no turn bound)", "tg", "itself", "median query (graph built once)", ("ms",), ms_digits=4
+    ),
 }
 OPTIMA = {"disc": "to the goal disc", "point": "to the goal point", "itself": "itself"}
 
@@ -110,11 +118,20 @@ def ratio_stats(ratio: np.ndarray) -> dict:
     """Median, mean, p90, max and the share within 5 % of the finite ``ratio``s."""
     r = ratio[np.isfinite(ratio)]
     if not r.size:
-        return {"ratio_median": math.nan, "ratio_mean": math.nan, "ratio_p90": math.nan, "ratio_max": math.nan,
-                "within_5pct": math.nan}
-    return {"ratio_median": float(np.median(r)), "ratio_mean": float(r.mean()),
-            "ratio_p90": float(np.percentile(r, 90)), "ratio_max": float(r.max()),
-            "within_5pct": 100.0 * float((r <= 1.05).mean())}
+        return {
+            "ratio_median": math.nan,
+            "ratio_mean": math.nan,
+            "ratio_p90": math.nan,
+            "ratio_max": math.nan,
+            "within_5pct": math.nan,
+        }
+    return {
+        "ratio_median": float(np.median(r)),
+        "ratio_mean": float(r.mean()),
+        "ratio_p90": float(np.percentile(r, 90)),
+        "ratio_max": float(r.max()),
+        "within_5pct": 100.0 * float((r <= 1.05).mean()),
+    }
 
 
 def safe_div(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -165,10 +182,21 @@ class Comparison:
         rows = []
         for key, res in self.methods.items():
             m = METHODS[key]
-            rows.append({"key": key, "method": m.label, "starts": n, "success": res.success_percent(),
-                         **ratio_stats(self.ratios(key)), "optimum": OPTIMA[m.optimum],
-                         "ms_per_path": _median_ms(res.seconds), "cpu_ms_per_path": _median_ms(res.cpu_seconds),
-                         "total_s": res.wall_s, "timing": m.timing, "failures": res.failures()})
+            rows.append(
+                {
+                    "key": key,
+                    "method": m.label,
+                    "starts": n,
+                    "success": res.success_percent(),
+                    **ratio_stats(self.ratios(key)),
+                    "optimum": OPTIMA[m.optimum],
+                    "ms_per_path": _median_ms(res.seconds),
+                    "cpu_ms_per_path": _median_ms(res.cpu_seconds),
+                    "total_s": res.wall_s,
+                    "timing": m.timing,
+                    "failures": res.failures(),
+                }
+            )
         return rows
 
     @property

@@ -19,9 +19,16 @@ from pathrl.errors import ConfigError, one_line_errors
 __all__ = ["compare_run", "compare_runs", "default_out", "ARGS", "main"]
 
 
-def compare_run(run: str | Path, starts: int = 200, seed: int = 0, out: str | Path | None = None,
-                decisions: int = 20, repeats: int = 2000, examples: int = 6,
-                overrides: Sequence[str] = ()) -> Comparison:
+def compare_run(
+    run: str | Path,
+    starts: int = 200,
+    seed: int = 0,
+    out: str | Path | None = None,
+    decisions: int = 20,
+    repeats: int = 2000,
+    examples: int = 6,
+    overrides: Sequence[str] = (),
+) -> Comparison:
     """Compare ``run``'s policy with the reference solutions; write the tables and the figure.
 
     Args:

@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import os
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 __all__ = ["MAGIC", "ChunkRef", "Scan", "chunk_records"]
 
@@ -94,8 +94,15 @@ class Scan:
             raise ValueError("no summary section")
         self.channels = {cid: ch.topic for cid, ch in summary.channels.items()}
         for ix in summary.chunk_indexes:
-            self.chunks.append(ChunkRef(ix.chunk_start_offset, ix.chunk_length, ix.message_start_time,
-                                        ix.message_end_time, set(ix.message_index_offsets)))
+            self.chunks.append(
+                ChunkRef(
+                    ix.chunk_start_offset,
+                    ix.chunk_length,
+                    ix.message_start_time,
+                    ix.message_end_time,
+                    set(ix.message_index_offsets),
+                )
+            )
         for md in reader.iter_metadata():
             self.metadata[md.name] = dict(md.metadata)
         self.complete = True
@@ -114,8 +121,11 @@ class Scan:
             pos = f.tell()
             hdr = f.read(9)
             if len(hdr) < 9 or pos + 9 + struct.unpack("<BQ", hdr)[1] > size:
-                self.error = (f"the file ends inside a record at byte {pos} of {size}" if hdr
-                              else f"the file ends after {size} bytes without a footer")
+                self.error = (
+                    f"the file ends inside a record at byte {pos} of {size}"
+                    if hdr
+                    else f"the file ends after {size} bytes without a footer"
+                )
                 if last is not None:  # the cut may have taken some of its message indexes
                     last.channels = None
                 return
@@ -164,8 +174,9 @@ class Scan:
                 self.complete = False
                 return
 
-    def messages(self, topics: set[str],
-                 windows: list[tuple[int, int]] | None = None) -> Iterator[tuple[str, int, bytes]]:
+    def messages(
+        self, topics: set[str], windows: list[tuple[int, int]] | None = None
+    ) -> Iterator[tuple[str, int, bytes]]:
         """``(topic, log_time, data)`` of the wanted topics, in file order, reading only chunks that may hold them.
 
         ``windows``: ``[(start, end), ...]`` log-time intervals (ns, inclusive); chunks that
@@ -185,8 +196,9 @@ class Scan:
                     cid, _, tlen = _CHANNEL.unpack_from(data, body)
                     self.channels[cid] = data[body + 8 : body + 8 + tlen].decode()
 
-    def find(self, topic: str, prefixes: dict[bytes, int],
-             windows: list[tuple[int, int]]) -> Iterator[tuple[int, bytes]]:
+    def find(
+        self, topic: str, prefixes: dict[bytes, int], windows: list[tuple[int, int]]
+    ) -> Iterator[tuple[int, bytes]]:
         """``(key, data)`` of the messages on ``topic`` whose data starts with one of ``prefixes``.
 
         Searches each chunk's bytes for the prefixes (C speed) instead of walking its

@@ -26,9 +26,9 @@ from __future__ import annotations
 import json
 import os
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Mapping
 
 import numpy as np
 
@@ -88,8 +88,10 @@ def log_parts(path: str | os.PathLike) -> list[Path]:
     numbers = sorted(found)
     if numbers != list(range(len(numbers))):
         gap = next(k for k in range(len(numbers) + 1) if k not in found)
-        raise ConfigError(f"{first}: the log's part {gap} ({first.stem}.part{gap}{first.suffix}) is missing, "
-                          f"but part {numbers[-1]} is there")
+        raise ConfigError(
+            f"{first}: the log's part {gap} ({first.stem}.part{gap}{first.suffix}) is missing, "
+            f"but part {numbers[-1]} is there"
+        )
     for k in numbers[1:]:
         _check_mcap(found[k], empty_ok=True)
     return [found[k] for k in numbers]
@@ -204,8 +206,9 @@ class LogData:
         raise ConfigError(f"the path of episode {eid} was not read from {self.path}")
 
 
-def read_log(path: str | os.PathLike, steps: bool | Iterable[int] = True,
-             scenes: bool | Iterable[int] | None = None) -> LogData:
+def read_log(
+    path: str | os.PathLike, steps: bool | Iterable[int] = True, scenes: bool | Iterable[int] | None = None
+) -> LogData:
     """Read a pathrl MCAP log (a run directory or an ``.mcap`` file), tolerating a cut file.
 
     Args:
@@ -243,19 +246,31 @@ def read_log(path: str | os.PathLike, steps: bool | Iterable[int] = True,
         ids = [e["episode"] for e in eps]
         seen = episodes[-1]["episode"] if episodes else -1
         if ids and ids[0] <= seen:
-            raise ConfigError(f"{p} repeats episode ids of the parts before it ({ids[0]} <= {seen}): "
-                              f"the parts {', '.join(f.name for f in files)} are not one log")
+            raise ConfigError(
+                f"{p} repeats episode ids of the parts before it ({ids[0]} <= {seen}): "
+                f"the parts {', '.join(f.name for f in files)} are not one log"
+            )
         known = set(ids)
         dropped += len(set(st) - known)
         episodes += eps
         step_msgs.update((i, v) for i, v in st.items() if i in known)
         scene_xy.update((i, v) for i, v in sc.items() if i in known)
         pm = meta.get("part") or {}
-        parts.append(LogPart(p, int(pm.get("part", k)), len(eps), complete, error,
-                             _json_or(pm.get("continues_from_frame"), None), pm or None))
+        parts.append(
+            LogPart(
+                p,
+                int(pm.get("part", k)),
+                len(eps),
+                complete,
+                error,
+                _json_or(pm.get("continues_from_frame"), None),
+                pm or None,
+            )
+        )
         if not complete:
-            notices.append(f"recovered {len(eps)} episode{'s' if len(eps) != 1 else ''} from a truncated file {p}"
-                           f" ({error})")
+            notices.append(
+                f"recovered {len(eps)} episode{'s' if len(eps) != 1 else ''} from a truncated file {p} ({error})"
+            )
     for v in step_msgs.values():
         v.sort(key=lambda s: s["step"])
     recovered = bool(notices)
@@ -324,7 +339,8 @@ def _read_file(p: Path, steps: bool | set[int], scenes: bool | set[int] | None):
         scan.close()
 
     if scan.complete and "pathrl" not in scan.metadata and not episodes:
-        raise ConfigError(f"{p} is an MCAP file but not a pathrl episode log"
-                          " (no pathrl metadata, no /episode messages)")
+        raise ConfigError(
+            f"{p} is an MCAP file but not a pathrl episode log (no pathrl metadata, no /episode messages)"
+        )
     episodes.sort(key=lambda e: e["episode"])
     return episodes, step_msgs, scene_xy, scan.metadata, scan.complete, scan.error

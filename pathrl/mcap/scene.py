@@ -19,7 +19,7 @@ Examples:
 from __future__ import annotations
 
 import math
-from typing import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -52,8 +52,12 @@ def _pose(x: float, y: float, z: float = 0.0) -> dict:
 
 def _entity(ns: int, ident: str, lifetime_ns: int, metadata: Mapping[str, str] | None = None, **prims) -> dict:
     out = {
-        "timestamp": _stamp(ns), "frame_id": "world", "id": ident, "lifetime": _stamp(lifetime_ns),
-        "frame_locked": False, "metadata": [{"key": k, "value": v} for k, v in (metadata or {}).items()],
+        "timestamp": _stamp(ns),
+        "frame_id": "world",
+        "id": ident,
+        "lifetime": _stamp(lifetime_ns),
+        "frame_locked": False,
+        "metadata": [{"key": k, "value": v} for k, v in (metadata or {}).items()],
     }
     for k in _PRIMITIVES:
         out[k] = prims.get(k, [])
@@ -62,9 +66,14 @@ def _entity(ns: int, ident: str, lifetime_ns: int, metadata: Mapping[str, str] |
 
 def _line(points_xy: Iterable[Sequence[float]], rgba_, kind: int = 0, thickness: float = 2.0) -> dict:
     return {
-        "type": kind, "pose": _IDENTITY, "thickness": thickness, "scale_invariant": True,
+        "type": kind,
+        "pose": _IDENTITY,
+        "thickness": thickness,
+        "scale_invariant": True,
         "points": [{"x": x, "y": y, "z": 0.0} for x, y in points_xy],
-        "color": color(rgba_), "colors": [], "indices": [],
+        "color": color(rgba_),
+        "colors": [],
+        "indices": [],
     }
 
 
@@ -76,8 +85,13 @@ def _circle(cx: float, cy: float, r: float, n: int = 72) -> list[tuple[float, fl
 def world_update(scenario, ns: int) -> dict:
     """The ``/world`` message at log time ``ns``: zones, goal, start square and world box of ``scenario``."""
     zones_disc = [
-        {"pose": _pose(float(cx), float(cy), -0.5), "size": {"x": 2 * r, "y": 2 * r, "z": 1.0},
-         "bottom_scale": 1.0, "top_scale": 1.0, "color": color((*_ZONE, 0.25))}
+        {
+            "pose": _pose(float(cx), float(cy), -0.5),
+            "size": {"x": 2 * r, "y": 2 * r, "z": 1.0},
+            "bottom_scale": 1.0,
+            "top_scale": 1.0,
+            "color": color((*_ZONE, 0.25)),
+        }
         for cx, cy, r in scenario.zones
     ]
     rings = [_line(_circle(cx, cy, r), (*_ZONE, 1.0), kind=1) for cx, cy, r in scenario.zones]
@@ -88,8 +102,11 @@ def world_update(scenario, ns: int) -> dict:
     rings.append(_line([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], (0.5, 0.5, 0.5, 0.6), kind=1, thickness=1.0))
     (w0, w1), (v0, v1) = scenario.world
     rings.append(_line([(w0, v0), (w1, v0), (w1, v1), (w0, v1)], (0.2, 0.2, 0.2, 0.8), kind=1, thickness=1.0))
-    goal = {"pose": _pose(float(gx), float(gy)), "size": {"x": 2 * gr, "y": 2 * gr, "z": 2 * gr},
-            "color": color((*_GOAL, 0.6))}
+    goal = {
+        "pose": _pose(float(gx), float(gy)),
+        "size": {"x": 2 * gr, "y": 2 * gr, "z": 2 * gr},
+        "color": color((*_GOAL, 0.6)),
+    }
     world = _entity(ns, "world", 0, {"scenario": str(scenario.name)}, cylinders=zones_disc, lines=rings, spheres=[goal])
     return {"deletions": [], "entities": [world]}
 
@@ -103,8 +120,19 @@ def path_update(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int) -
     rgba_ = OUTCOME_RGBA.get(int(outcome), OUTCOME_RGBA[0])
     sx, sy = summary["start"]
     start = {"pose": _pose(float(sx), float(sy)), "size": {"x": 12.0, "y": 12.0, "z": 12.0}, "color": color(rgba_)}
-    meta = {"episode": str(summary["episode"]), "stage": summary["stage"], "outcome": summary["outcome"],
-            "steps": str(summary["steps"]), "return": f"{summary['return']:.3f}"}
-    ent = _entity(ns, f"{summary['stage']}/{summary['episode']}", lifetime_ns, meta,
-                  lines=[_line(np.round(xy, 2).tolist(), rgba_)], spheres=[start])
+    meta = {
+        "episode": str(summary["episode"]),
+        "stage": summary["stage"],
+        "outcome": summary["outcome"],
+        "steps": str(summary["steps"]),
+        "return": f"{summary['return']:.3f}",
+    }
+    ent = _entity(
+        ns,
+        f"{summary['stage']}/{summary['episode']}",
+        lifetime_ns,
+        meta,
+        lines=[_line(np.round(xy, 2).tolist(), rgba_)],
+        spheres=[start],
+    )
     return {"deletions": [], "entities": [ent]}

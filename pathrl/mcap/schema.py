@@ -36,9 +36,9 @@ This module imports neither torch nor the ``mcap`` library: reading a log
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from glob import escape as glob_escape
 from pathlib import Path
-from typing import Sequence
 
 from pathrl.outcomes import NAMES as OUTCOME_NAMES
 
@@ -135,33 +135,80 @@ def scene_update_schema() -> dict:
     duration = {"type": "object", "title": "duration", "properties": {"sec": {"type": "integer"}, "nsec": nsec}}
     num, boolean, string = {"type": "number"}, {"type": "boolean"}, {"type": "string"}
     prims = {
-        "arrows": _object("foxglove.ArrowPrimitive", {
-            "pose": pose, "shaft_length": num, "shaft_diameter": num, "head_length": num,
-            "head_diameter": num, "color": color}),
+        "arrows": _object(
+            "foxglove.ArrowPrimitive",
+            {
+                "pose": pose,
+                "shaft_length": num,
+                "shaft_diameter": num,
+                "head_length": num,
+                "head_diameter": num,
+                "color": color,
+            },
+        ),
         "cubes": _object("foxglove.CubePrimitive", {"pose": pose, "size": vec3, "color": color}),
         "spheres": _object("foxglove.SpherePrimitive", {"pose": pose, "size": vec3, "color": color}),
-        "cylinders": _object("foxglove.CylinderPrimitive", {
-            "pose": pose, "size": vec3, "bottom_scale": num, "top_scale": num, "color": color}),
-        "lines": _object("foxglove.LinePrimitive", {
-            "type": _enum("foxglove.LineType", ("LINE_STRIP", "LINE_LOOP", "LINE_LIST")),
-            "pose": pose, "thickness": num, "scale_invariant": boolean, "points": _array(point3),
-            "color": color, "colors": colors, "indices": indices}),
-        "triangles": _object("foxglove.TriangleListPrimitive", {
-            "pose": pose, "points": _array(point3), "color": color, "colors": colors, "indices": indices}),
-        "texts": _object("foxglove.TextPrimitive", {
-            "pose": pose, "billboard": boolean, "font_size": num, "scale_invariant": boolean,
-            "color": color, "text": string}),
-        "models": _object("foxglove.ModelPrimitive", {
-            "pose": pose, "scale": vec3, "color": color, "override_color": boolean, "url": string,
-            "media_type": string, "data": {"type": "string", "contentEncoding": "base64"}}),
+        "cylinders": _object(
+            "foxglove.CylinderPrimitive",
+            {"pose": pose, "size": vec3, "bottom_scale": num, "top_scale": num, "color": color},
+        ),
+        "lines": _object(
+            "foxglove.LinePrimitive",
+            {
+                "type": _enum("foxglove.LineType", ("LINE_STRIP", "LINE_LOOP", "LINE_LIST")),
+                "pose": pose,
+                "thickness": num,
+                "scale_invariant": boolean,
+                "points": _array(point3),
+                "color": color,
+                "colors": colors,
+                "indices": indices,
+            },
+        ),
+        "triangles": _object(
+            "foxglove.TriangleListPrimitive",
+            {"pose": pose, "points": _array(point3), "color": color, "colors": colors, "indices": indices},
+        ),
+        "texts": _object(
+            "foxglove.TextPrimitive",
+            {
+                "pose": pose,
+                "billboard": boolean,
+                "font_size": num,
+                "scale_invariant": boolean,
+                "color": color,
+                "text": string,
+            },
+        ),
+        "models": _object(
+            "foxglove.ModelPrimitive",
+            {
+                "pose": pose,
+                "scale": vec3,
+                "color": color,
+                "override_color": boolean,
+                "url": string,
+                "media_type": string,
+                "data": {"type": "string", "contentEncoding": "base64"},
+            },
+        ),
     }
-    entity = _object("foxglove.SceneEntity", {
-        "timestamp": stamp, "frame_id": string, "id": string, "lifetime": duration, "frame_locked": boolean,
-        "metadata": _array(_object("foxglove.KeyValuePair", _props("key value", "string"))),
-        **{k: _array(v) for k, v in prims.items()},
-    })
-    deletion = _object("foxglove.SceneEntityDeletion", {
-        "timestamp": stamp, "type": _enum("foxglove.SceneEntityDeletionType", ("MATCHING_ID", "ALL")), "id": string})
+    entity = _object(
+        "foxglove.SceneEntity",
+        {
+            "timestamp": stamp,
+            "frame_id": string,
+            "id": string,
+            "lifetime": duration,
+            "frame_locked": boolean,
+            "metadata": _array(_object("foxglove.KeyValuePair", _props("key value", "string"))),
+            **{k: _array(v) for k, v in prims.items()},
+        },
+    )
+    deletion = _object(
+        "foxglove.SceneEntityDeletion",
+        {"timestamp": stamp, "type": _enum("foxglove.SceneEntityDeletionType", ("MATCHING_ID", "ALL")), "id": string},
+    )
     return _object("foxglove.SceneUpdate", {"deletions": _array(deletion), "entities": _array(entity)})
 
 
@@ -175,18 +222,42 @@ STEP_SCHEMA = {
         "stage": _STAGE,
         "step": {"type": "integer", "minimum": 1, "description": "step number, 1..steps"},
         "time": {"type": "number", "description": "simulated seconds since the episode began (step * dt)"},
-        "x": {"type": "number"}, "y": {"type": "number"},
+        "x": {"type": "number"},
+        "y": {"type": "number"},
         "phi": {"type": "number", "description": "heading after the step, rad, in (-pi, pi]"},
         "action": {"type": "number", "description": "applied heading change, rad"},
         "reward": {"type": "number"},
-        "terms": {"type": "object", "additionalProperties": {"type": "number"},
-                  "properties": {k: {"type": "number"} for k in TERM_NAMES}},
-        "outcome": {"type": "integer", "minimum": 0, "maximum": len(OUTCOME_NAMES) - 1,
-                    "description": "0 running, 1 success, 2 collision, 3 out_of_bounds, 4 timeout"},
-        "done": {"type": "boolean"}, "terminated": {"type": "boolean"}, "truncated": {"type": "boolean"},
+        "terms": {
+            "type": "object",
+            "additionalProperties": {"type": "number"},
+            "properties": {k: {"type": "number"} for k in TERM_NAMES},
+        },
+        "outcome": {
+            "type": "integer",
+            "minimum": 0,
+            "maximum": len(OUTCOME_NAMES) - 1,
+            "description": "0 running, 1 success, 2 collision, 3 out_of_bounds, 4 timeout",
+        },
+        "done": {"type": "boolean"},
+        "terminated": {"type": "boolean"},
+        "truncated": {"type": "boolean"},
     },
-    "required": ["episode", "stage", "step", "time", "x", "y", "phi", "action", "reward", "terms",
-                 "outcome", "done", "terminated", "truncated"],
+    "required": [
+        "episode",
+        "stage",
+        "step",
+        "time",
+        "x",
+        "y",
+        "phi",
+        "action",
+        "reward",
+        "terms",
+        "outcome",
+        "done",
+        "terminated",
+        "truncated",
+    ],
 }
 EPISODE_SCHEMA = {
     "title": "pathrl.Episode",
@@ -195,9 +266,12 @@ EPISODE_SCHEMA = {
     "properties": {
         "episode": {"type": "integer", "minimum": 0},
         "stage": _STAGE,
-        "index": {"type": "integer", "minimum": 0,
-                  "description": "train: ordinal among all training episodes started, logged or not; "
-                                 "eval, grid: ordinal among the stage's logged episodes"},
+        "index": {
+            "type": "integer",
+            "minimum": 0,
+            "description": "train: ordinal among all training episodes started, logged or not; "
+            "eval, grid: ordinal among the stage's logged episodes",
+        },
         "row": {"type": "integer", "minimum": 0, "description": "row of the batched env"},
         "start": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
         "phi0": {"type": "number"},
@@ -210,6 +284,20 @@ EPISODE_SCHEMA = {
         "t_end": {"type": "integer", "description": "log time of its last step, ns"},
         "info": {"type": "object"},
     },
-    "required": ["episode", "stage", "index", "row", "start", "phi0", "outcome", "steps", "return",
-                 "path_length", "has_steps", "t_start", "t_end", "info"],
+    "required": [
+        "episode",
+        "stage",
+        "index",
+        "row",
+        "start",
+        "phi0",
+        "outcome",
+        "steps",
+        "return",
+        "path_length",
+        "has_steps",
+        "t_start",
+        "t_end",
+        "info",
+    ],
 }

@@ -34,9 +34,10 @@ import json
 import math
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -193,15 +194,20 @@ class EpisodeLogger:
         part_meta = {"part": "0", "continues_from_frame": "null", "first_episode": "0", "previous": "null"}
         if resuming is not None:
             self._restore(resuming[1])
-            part_meta = {"part": str(self.part), "continues_from_frame": json.dumps(self._frames),
-                         "first_episode": str(self.episode_id), "previous": json.dumps(resuming[2])}
+            part_meta = {
+                "part": str(self.part),
+                "continues_from_frame": json.dumps(self._frames),
+                "first_episode": str(self.episode_id),
+                "previous": json.dumps(resuming[2]),
+            }
 
         self._file = open(self.path, "wb")
         self._writer = Writer(self._file, chunk_size=int(chunk_size), compression=kinds[compression])
         self._writer.start(profile="", library="pathrl (mcap-python)")
         js = SchemaEncoding.JSONSchema
         sid_scene = self._writer.register_schema(
-            "foxglove.SceneUpdate", js, json.dumps(scene_update_schema(), **JSON).encode())
+            "foxglove.SceneUpdate", js, json.dumps(scene_update_schema(), **JSON).encode()
+        )
         sid_step = self._writer.register_schema("pathrl.Step", js, json.dumps(STEP_SCHEMA).encode())
         sid_ep = self._writer.register_schema("pathrl.Episode", js, json.dumps(EPISODE_SCHEMA).encode())
         enc = MessageEncoding.JSON
@@ -211,17 +217,30 @@ class EpisodeLogger:
             "step": self._writer.register_channel(TOPICS["step"], enc, sid_step),
             "episode": self._writer.register_channel(TOPICS["episode"], enc, sid_ep),
         }
-        self._writer.add_metadata("pathrl", {
-            "format_version": str(FORMAT_VERSION), "speed": repr(self.speed), "dt": repr(self.dt),
-            "max_turn": json.dumps(self.max_turn), "train_every": str(self.train_every),
-            "grid_steps": json.dumps(self.grid_steps), "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "topics": json.dumps(TOPICS),
-        })
-        self._writer.add_metadata("scenario", {
-            "name": str(scenario.name), "zones": json.dumps([list(z) for z in scenario.zones]),
-            "goal": json.dumps(list(scenario.goal)), "goal_radius": repr(float(scenario.goal_radius)),
-            "start_region": json.dumps(scenario.start_region), "world": json.dumps(scenario.world),
-        })
+        self._writer.add_metadata(
+            "pathrl",
+            {
+                "format_version": str(FORMAT_VERSION),
+                "speed": repr(self.speed),
+                "dt": repr(self.dt),
+                "max_turn": json.dumps(self.max_turn),
+                "train_every": str(self.train_every),
+                "grid_steps": json.dumps(self.grid_steps),
+                "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                "topics": json.dumps(TOPICS),
+            },
+        )
+        self._writer.add_metadata(
+            "scenario",
+            {
+                "name": str(scenario.name),
+                "zones": json.dumps([list(z) for z in scenario.zones]),
+                "goal": json.dumps(list(scenario.goal)),
+                "goal_radius": repr(float(scenario.goal_radius)),
+                "start_region": json.dumps(scenario.start_region),
+                "world": json.dumps(scenario.world),
+            },
+        )
         cfg = _plain_config(config)
         if cfg is not None:
             self._writer.add_metadata("config", _flatten(cfg))
@@ -265,16 +284,20 @@ class EpisodeLogger:
             raise ConfigError(f"resume of {base}: the state is of the log {state['file']}, not of a part of this one")
         for name, mine in (("train_every", int(args.arguments["train_every"])), ("dt", float(args.arguments["dt"]))):
             if state[name] != mine:
-                raise ConfigError(f"resume of {base}: the log was written with {name}={state[name]!r}, "
-                                  f"this logger has {name}={mine!r}; a resumed log must keep them")
+                raise ConfigError(
+                    f"resume of {base}: the log was written with {name}={state[name]!r}, "
+                    f"this logger has {name}={mine!r}; a resumed log must keep them"
+                )
         parts = existing_parts(base)
         missing = [part_path(base, j).name for j in range(k + 1) if j not in parts]
         if missing:
             raise ConfigError(f"resume of {base}: the log's part {', '.join(missing)} is missing")
         have = current.stat().st_size
         if have < size:
-            raise ConfigError(f"resume of {base}: {current.name} has {have} bytes, fewer than the {size} it had at "
-                              "the checkpoint (the file was changed after it)")
+            raise ConfigError(
+                f"resume of {base}: {current.name} has {have} bytes, fewer than the {size} it had at "
+                "the checkpoint (the file was changed after it)"
+            )
         for j, p in parts.items():
             if j > k:  # written by a process killed before its first checkpoint
                 p.unlink()
@@ -310,13 +333,29 @@ class EpisodeLogger:
         self._writer.flush()
         self._file.flush()
         os.fsync(self._file.fileno())
-        partials = [{"row": int(row), "index": int(p.index), "start": tuple(float(v) for v in p.start),
-                     "parts": [_copy_part(q) for q in p.parts]} for row, p in self._partial.items()]
+        partials = [
+            {
+                "row": int(row),
+                "index": int(p.index),
+                "start": tuple(float(v) for v in p.start),
+                "parts": [_copy_part(q) for q in p.parts],
+            }
+            for row, p in self._partial.items()
+        ]
         return {
-            "format": STATE_FORMAT, "file": self.path.name, "part": self.part, "size": self._file.tell(),
-            "episode_id": self.episode_id, "counts": dict(self.counts), "logged": dict(self.logged),
-            "seconds": self.seconds, "clock_ns": self._clock, "frames": self._frames, "partials": partials,
-            "train_every": self.train_every, "dt": self.dt,
+            "format": STATE_FORMAT,
+            "file": self.path.name,
+            "part": self.part,
+            "size": self._file.tell(),
+            "episode_id": self.episode_id,
+            "counts": dict(self.counts),
+            "logged": dict(self.logged),
+            "seconds": self.seconds,
+            "clock_ns": self._clock,
+            "frames": self._frames,
+            "partials": partials,
+            "train_every": self.train_every,
+            "dt": self.dt,
         }
 
     def _restore(self, state: Mapping[str, Any]) -> None:
@@ -326,18 +365,22 @@ class EpisodeLogger:
         self.seconds = float(state["seconds"])
         self._clock = int(state["clock_ns"])
         self._frames = state["frames"]
-        self._partial = {int(p["row"]): _Partial(index=int(p["index"]), start=tuple(p["start"]),
-                                                 parts=[_copy_part(q) for q in p["parts"]])
-                         for p in state["partials"]}
+        self._partial = {
+            int(p["row"]): _Partial(
+                index=int(p["index"]), start=tuple(p["start"]), parts=[_copy_part(q) for q in p["parts"]]
+            )
+            for p in state["partials"]
+        }
 
     @classmethod
-    def from_env(cls, path, env, config: Any = None, **kwargs) -> "EpisodeLogger":
+    def from_env(cls, path, env, config: Any = None, **kwargs) -> EpisodeLogger:
         """A logger with ``scenario``, ``speed``, ``dt`` and ``max_turn`` taken from a :class:`PathPlanningEnv`."""
         return cls(path, env.scenario, config, speed=env.speed, dt=env.dt, max_turn=env.max_turn, **kwargs)
 
     # ---------------------------------------------------------------- public
-    def log_rollout(self, td, stage: str, info: Mapping[str, Any] | None = None,
-                    steps: bool | None = None) -> list[int]:
+    def log_rollout(
+        self, td, stage: str, info: Mapping[str, Any] | None = None, steps: bool | None = None
+    ) -> list[int]:
         """Log the finished episodes of a ``[N, T]`` (or ``[T]``) rollout; returns their ids.
 
         ``td`` is a TorchRL tensordict from the env (``env.rollout``) or a collector,
@@ -399,14 +442,14 @@ class EpisodeLogger:
         finally:
             self._file.close()
 
-    def __enter__(self) -> "EpisodeLogger":
+    def __enter__(self) -> EpisodeLogger:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
 
     # ---------------------------------------------------------------- train
-    def _log_train(self, b: "_Batch", info: dict) -> list[int]:
+    def _log_train(self, b: _Batch, info: dict) -> list[int]:
         n_rows, T = b.shape
         start = b.t == 0  # [N, T]
         done = b.done
@@ -451,7 +494,7 @@ class EpisodeLogger:
         return ids
 
     # ---------------------------------------------------------------- eval / grid
-    def _log_first_episodes(self, b: "_Batch", stage: str, info: dict, steps: bool | None = None) -> list[int]:
+    def _log_first_episodes(self, b: _Batch, stage: str, info: dict, steps: bool | None = None) -> list[int]:
         n_rows, T = b.shape
         start = b.t == 0
         has_start = start.any(1)
@@ -482,9 +525,21 @@ class EpisodeLogger:
         index0 = self.logged[stage]
         for i, (row, a, e) in enumerate(zip(rows.tolist(), first.tolist(), end.tolist())):
             ep = b.slice(row, a, e) if with_steps else b.slice(row, a, e, xy_only=True)
-            ids.append(self._write_episode(
-                ep, stage, index0 + i, row, b.start_state(row, a), window, with_steps, info,
-                ret=float(returns[i]), length=float(lengths[i]), lifetime=lifetime))
+            ids.append(
+                self._write_episode(
+                    ep,
+                    stage,
+                    index0 + i,
+                    row,
+                    b.start_state(row, a),
+                    window,
+                    with_steps,
+                    info,
+                    ret=float(returns[i]),
+                    length=float(lengths[i]),
+                    lifetime=lifetime,
+                )
+            )
         self._clock = window + lifetime
         return ids
 
@@ -493,9 +548,20 @@ class EpisodeLogger:
         data = json.dumps(world_update(self.scenario, ns), **JSON).encode()
         self._writer.add_message(self._ch["world"], ns, data, ns)
 
-    def _write_episode(self, ep: dict, stage: str, index: int, row: int, start, window: int,
-                       with_steps: bool, info: dict, ret: float | None = None, length: float | None = None,
-                       lifetime: int | None = None) -> int:
+    def _write_episode(
+        self,
+        ep: dict,
+        stage: str,
+        index: int,
+        row: int,
+        start,
+        window: int,
+        with_steps: bool,
+        info: dict,
+        ret: float | None = None,
+        length: float | None = None,
+        lifetime: int | None = None,
+    ) -> int:
         eid = self.episode_id
         self.episode_id += 1
         self.logged[stage] += 1
@@ -510,9 +576,20 @@ class EpisodeLogger:
         dt_ns = self._dt_ns
         t_end = window + n * dt_ns
         summary = {
-            "episode": eid, "stage": stage, "index": int(index), "row": int(row), "start": [x0, y0], "phi0": phi0,
-            "outcome": OUTCOME_NAMES[outcome], "steps": n, "return": ret, "path_length": length,
-            "has_steps": bool(with_steps), "t_start": window + dt_ns, "t_end": t_end, "info": info,
+            "episode": eid,
+            "stage": stage,
+            "index": int(index),
+            "row": int(row),
+            "start": [x0, y0],
+            "phi0": phi0,
+            "outcome": OUTCOME_NAMES[outcome],
+            "steps": n,
+            "return": ret,
+            "path_length": length,
+            "has_steps": bool(with_steps),
+            "t_start": window + dt_ns,
+            "t_end": t_end,
+            "info": info,
         }
         w = self._writer
         if lifetime is None:  # a window of its own: the world, then the path for the episode's duration
@@ -572,16 +649,35 @@ def _step_messages(eid: int, stage: str, dt: float, ep: dict) -> list[bytes]:
     outcome = ep["outcome"].tolist()
     if all(np.isfinite(c).all() for c in floats):
         terms = ",".join(f"{json.dumps(k)}:%r" for k in names)
-        tmpl = (f'{{"episode":{int(eid)},"stage":{json.dumps(stage)},"step":%d,"time":%r,"x":%r,"y":%r,"phi":%r,'
-                f'"action":%r,"reward":%r,"terms":{{{terms}}},"outcome":%d,"done":%s,"terminated":%s,"truncated":%s}}')
-        return [(tmpl % (k + 1, (k + 1) * dt, *(c[k] for c in cols), outcome[k], flags[0][k], flags[1][k],
-                         flags[2][k])).encode() for k in range(n)]
+        tmpl = (
+            f'{{"episode":{int(eid)},"stage":{json.dumps(stage)},"step":%d,"time":%r,"x":%r,"y":%r,"phi":%r,'
+            f'"action":%r,"reward":%r,"terms":{{{terms}}},"outcome":%d,"done":%s,"terminated":%s,"truncated":%s}}'
+        )
+        return [
+            (
+                tmpl % (k + 1, (k + 1) * dt, *(c[k] for c in cols), outcome[k], flags[0][k], flags[1][k], flags[2][k])
+            ).encode()
+            for k in range(n)
+        ]
     out = []
     for k in range(n):
         x, y, phi, a, r, *tv = (c[k] for c in cols)
-        msg = {"episode": int(eid), "stage": stage, "step": k + 1, "time": (k + 1) * dt, "x": x, "y": y, "phi": phi,
-               "action": a, "reward": r, "terms": dict(zip(names, tv)), "outcome": outcome[k],
-               "done": flags[0][k] == "true", "terminated": flags[1][k] == "true", "truncated": flags[2][k] == "true"}
+        msg = {
+            "episode": int(eid),
+            "stage": stage,
+            "step": k + 1,
+            "time": (k + 1) * dt,
+            "x": x,
+            "y": y,
+            "phi": phi,
+            "action": a,
+            "reward": r,
+            "terms": dict(zip(names, tv)),
+            "outcome": outcome[k],
+            "done": flags[0][k] == "true",
+            "terminated": flags[1][k] == "true",
+            "truncated": flags[2][k] == "true",
+        }
         out.append(json.dumps(msg, **JSON).encode())
     return out
 
@@ -668,10 +764,15 @@ class _Batch:
         out = {"xy": nxt[:, :2].copy(), "outcome": self._get("outcome")[row, s].copy()}
         if xy_only:
             return out
-        out.update(phi=nxt[:, 2].copy(), action=self._get("action")[row, s].copy(),
-                   reward=self._get("reward")[row, s].copy(), done=self.done[row, s].copy(),
-                   terminated=self._get("terminated")[row, s].copy(), truncated=self._get("truncated")[row, s].copy(),
-                   terms={k: v[row, s].copy() for k, v in self._get("terms").items()})
+        out.update(
+            phi=nxt[:, 2].copy(),
+            action=self._get("action")[row, s].copy(),
+            reward=self._get("reward")[row, s].copy(),
+            done=self.done[row, s].copy(),
+            terminated=self._get("terminated")[row, s].copy(),
+            truncated=self._get("truncated")[row, s].copy(),
+            terms={k: v[row, s].copy() for k, v in self._get("terms").items()},
+        )
         return out
 
 

@@ -32,7 +32,6 @@ at most ``jobs`` at a time, with ``threads`` torch threads. Outputs under
 
 from __future__ import annotations
 
-import copy
 import csv
 import json
 import math
@@ -51,8 +50,16 @@ import torch
 from pathrl.cli import Arg, boolean, parse, usage, wants_help
 from pathrl.errors import ConfigError, one_line_errors
 
-__all__ = ["METHODS", "bench_cfg", "checkpoint_minutes", "run_method", "time_to", "frames_to", "summarize",
-           "markdown_table"]
+__all__ = [
+    "METHODS",
+    "bench_cfg",
+    "checkpoint_minutes",
+    "run_method",
+    "time_to",
+    "frames_to",
+    "summarize",
+    "markdown_table",
+]
 
 METHODS = ("pathrl-ddpg", "pathrl-td3", "sb3-ddpg", "sb3-td3")
 LONG_STAGE = 10**9  # frames of the last noise stage: no budget (the last checkpoint or until_coverage ends it)
@@ -97,8 +104,9 @@ def _evaluate(cfg, policy, grid: int):
 
     scenario = make_scenario(cfg)
     with torch.no_grad():
-        return evaluate_feasible_set(policy, eval_env_factory(cfg, scenario, make_reward(cfg, scenario)), grid=grid,
-                                     keep_paths=False)
+        return evaluate_feasible_set(
+            policy, eval_env_factory(cfg, scenario, make_reward(cfg, scenario)), grid=grid, keep_paths=False
+        )
 
 
 def _run_pathrl(cfg, run_dir: Path, minutes: list[float]) -> dict:
@@ -120,18 +128,30 @@ def _run_pathrl(cfg, run_dir: Path, minutes: list[float]) -> dict:
     checkpoints = []
     for m in minutes:
         st = run.load_best_at(m)
-        checkpoints.append({"minutes": m, "actor": st["best"]["actor"], "coarse_best": st["best"]["coverage"],
-                            "policy_frames": st["best"]["frames"], "frames": st["counters"]["frames"],
-                            "updates": st["counters"]["updates"],
-                            "elapsed_s": st["saved_at_elapsed_s"]})
+        checkpoints.append(
+            {
+                "minutes": m,
+                "actor": st["best"]["actor"],
+                "coarse_best": st["best"]["coverage"],
+                "policy_frames": st["best"]["frames"],
+                "frames": st["counters"]["frames"],
+                "updates": st["counters"]["updates"],
+                "elapsed_s": st["saved_at_elapsed_s"],
+            }
+        )
 
     def policy_of(state):
         net.load_state_dict(state)
         return net
 
     c = last["counters"]
-    return {"checkpoints": checkpoints, "policy_of": policy_of, "frames": c["frames"], "updates": c["updates"],
-            "elapsed_s": c["elapsed_s"]}
+    return {
+        "checkpoints": checkpoints,
+        "policy_of": policy_of,
+        "frames": c["frames"],
+        "updates": c["updates"],
+        "elapsed_s": c["elapsed_s"],
+    }
 
 
 def _batch_gaussian_noise(n: int, sigma: float):
@@ -182,16 +202,29 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
     keeper = BestKeeper.from_config(cfg, scenario)
     noise = _batch_gaussian_noise(n, schedule.stages[0].sigma_deg / max_turn_deg)
     common = dict(
-        learning_rate=float(a.actor_lr), buffer_size=int(t.buffer_size), learning_starts=int(t.init_random_frames),
-        batch_size=int(a.batch_size), tau=float(a.tau), gamma=float(a.gamma),
-        train_freq=(int(t.frames_per_batch) // n, "step"), gradient_steps=int(t.updates_per_batch),
-        action_noise=noise, policy_kwargs=sb3_policy_kwargs(env, list(a.hidden)), seed=int(cfg.seed), device="cpu",
+        learning_rate=float(a.actor_lr),
+        buffer_size=int(t.buffer_size),
+        learning_starts=int(t.init_random_frames),
+        batch_size=int(a.batch_size),
+        tau=float(a.tau),
+        gamma=float(a.gamma),
+        train_freq=(int(t.frames_per_batch) // n, "step"),
+        gradient_steps=int(t.updates_per_batch),
+        action_noise=noise,
+        policy_kwargs=sb3_policy_kwargs(env, list(a.hidden)),
+        seed=int(cfg.seed),
+        device="cpu",
     )
     venv = PathPlanningVecEnv(env)
     if algo == "td3":
-        model = TD3("MlpPolicy", venv, policy_delay=int(a.policy_delay),
-                    target_policy_noise=float(a.policy_noise_deg) / max_turn_deg,
-                    target_noise_clip=float(a.noise_clip_deg) / max_turn_deg, **common)
+        model = TD3(
+            "MlpPolicy",
+            venv,
+            policy_delay=int(a.policy_delay),
+            target_policy_noise=float(a.policy_noise_deg) / max_turn_deg,
+            target_noise_clip=float(a.noise_clip_deg) / max_turn_deg,
+            **common,
+        )
     else:
         model = DDPG("MlpPolicy", venv, **common)
     max_turn = env.max_turn
@@ -215,9 +248,17 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
 
         def _save(self, m: float, elapsed: float) -> None:
             best = self.state.best
-            checkpoints.append({"minutes": m, "actor": best["actor"], "coarse_best": best["coverage"],
-                                "policy_frames": best["frames"], "frames": int(model.num_timesteps),
-                                "updates": int(model._n_updates), "elapsed_s": elapsed})
+            checkpoints.append(
+                {
+                    "minutes": m,
+                    "actor": best["actor"],
+                    "coarse_best": best["coverage"],
+                    "policy_frames": best["frames"],
+                    "frames": int(model.num_timesteps),
+                    "updates": int(model._n_updates),
+                    "elapsed_s": elapsed,
+                }
+            )
 
         def _on_rollout_start(self) -> None:  # after the previous batch's gradient steps
             st = self.state
@@ -229,8 +270,9 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
             fs = _evaluate(cfg, policy, int(cfg.evaluation.periodic_grid))
             self.minutes.save_due(st.elapsed_s)  # the best of the evaluations before this one
             st.best = keeper.offer(st.best, fs, st.frames, model.actor.state_dict)
-            history.append({"frames": st.frames, "elapsed_s": st.elapsed_s, "coverage": fs.coverage,
-                            "updates": st.updates})
+            history.append(
+                {"frames": st.frames, "elapsed_s": st.elapsed_s, "coverage": fs.coverage, "updates": st.updates}
+            )
             if schedule.after_evaluation(st, fs.coverage) and not st.done:
                 noise.sigma = schedule.stage(st).sigma_deg / max_turn_deg
             self.stop = st.done or self.minutes.all_saved
@@ -249,12 +291,18 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
         model.actor.load_state_dict(state)
         return policy
 
-    return {"checkpoints": checkpoints, "policy_of": policy_of, "frames": int(model.num_timesteps),
-            "updates": int(model._n_updates), "elapsed_s": cb.state.elapsed_s}
+    return {
+        "checkpoints": checkpoints,
+        "policy_of": policy_of,
+        "frames": int(model.num_timesteps),
+        "updates": int(model._n_updates),
+        "elapsed_s": cb.state.elapsed_s,
+    }
 
 
-def run_method(method: str, seed: int, out: Path, minutes: list[float], grid: int | None = None,
-               overrides=(), quick: bool = False) -> dict:
+def run_method(
+    method: str, seed: int, out: Path, minutes: list[float], grid: int | None = None, overrides=(), quick: bool = False
+) -> dict:
     """Train one method on one seed with checkpoints at ``minutes``; evaluate them; write ``result.json``."""
     cfg = bench_cfg(method, seed, overrides, quick)
     torch.set_num_threads(int(cfg.threads))
@@ -270,10 +318,19 @@ def run_method(method: str, seed: int, out: Path, minutes: list[float], grid: in
         rows.append({k: v for k, v in c.items() if k != "actor"} | {"coverage": cov})
     elapsed = max(res["elapsed_s"], 1e-9)
     result = {
-        "method": method, "seed": seed, "grid": grid, "checkpoints": rows,
-        "frames": res["frames"], "updates": res["updates"], "elapsed_s": res["elapsed_s"],
-        "updates_per_s": res["updates"] / elapsed, "frames_per_s": res["frames"] / elapsed,
-        "load_start": load0, "load_end": os.getloadavg(), "overrides": list(overrides), "quick": quick,
+        "method": method,
+        "seed": seed,
+        "grid": grid,
+        "checkpoints": rows,
+        "frames": res["frames"],
+        "updates": res["updates"],
+        "elapsed_s": res["elapsed_s"],
+        "updates_per_s": res["updates"] / elapsed,
+        "frames_per_s": res["frames"] / elapsed,
+        "load_start": load0,
+        "load_end": os.getloadavg(),
+        "overrides": list(overrides),
+        "quick": quick,
     }
     (run_dir / "result.json").write_text(json.dumps(result, indent=1))
     return result
@@ -308,11 +365,20 @@ def summarize(results: list[dict], minutes: list[float]) -> list[dict]:
             continue
         for r in mine:
             cov = {c["minutes"]: c["coverage"] for c in r["checkpoints"]}
-            rows.append({"method": method, "seed": str(r["seed"]), **{m: cov.get(m) for m in minutes},
-                         "t95": time_to(r, 95.0), "t99": time_to(r, 99.0), "f99": frames_to(r, 99.0),
-                         "updates_per_s": r["updates_per_s"], "frames_per_s": r["frames_per_s"]})
+            rows.append(
+                {
+                    "method": method,
+                    "seed": str(r["seed"]),
+                    **{m: cov.get(m) for m in minutes},
+                    "t95": time_to(r, 95.0),
+                    "t99": time_to(r, 99.0),
+                    "f99": frames_to(r, 99.0),
+                    "updates_per_s": r["updates_per_s"],
+                    "frames_per_s": r["frames_per_s"],
+                }
+            )
         if len(mine) > 1:
-            seeds = rows[-len(mine):]
+            seeds = rows[-len(mine) :]
             med = {"method": method, "seed": "median"}
             for k in [*minutes, "updates_per_s", "frames_per_s"]:
                 vals = [s[k] for s in seeds if s[k] is not None]
@@ -335,13 +401,28 @@ def markdown_table(rows: list[dict], minutes: list[float], last: float) -> str:
     def kf(v):
         return "—" if v is None else f"{v / 1000:.0f}"
 
-    head = ["method", "seed", *[f"{m:g} min" for m in minutes], "t95 (min)", "t99 (min)", "k-frames to 99 %",
-            "updates/s", "env steps/s"]
+    head = [
+        "method",
+        "seed",
+        *[f"{m:g} min" for m in minutes],
+        "t95 (min)",
+        "t99 (min)",
+        "k-frames to 99 %",
+        "updates/s",
+        "env steps/s",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [r["method"], r["seed"], *[cov(r[m]) for m in minutes], tt(r["t95"]), tt(r["t99"]), kf(r.get("f99")),
-                 "—" if r["updates_per_s"] is None else f"{r['updates_per_s']:.0f}",
-                 "—" if r["frames_per_s"] is None else f"{r['frames_per_s']:.0f}"]
+        cells = [
+            r["method"],
+            r["seed"],
+            *[cov(r[m]) for m in minutes],
+            tt(r["t95"]),
+            tt(r["t99"]),
+            kf(r.get("f99")),
+            "—" if r["updates_per_s"] is None else f"{r['updates_per_s']:.0f}",
+            "—" if r["frames_per_s"] is None else f"{r['frames_per_s']:.0f}",
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -384,9 +465,19 @@ def peers(args) -> list[dict]:
     while jobs or running:
         while jobs and len(running) < args.jobs:
             m, s = jobs.pop(0)
-            cmd = [sys.executable, "-m", "pathrl.bench", "run", f"method={m}", f"seed={s}", f"out={out}",
-                   "minutes=" + ",".join(f"{v:g}" for v in checkpoint_minutes(minutes, every)),
-                   f"grid={args.grid or ''}", f"quick={args.quick}", *args.overrides]
+            cmd = [
+                sys.executable,
+                "-m",
+                "pathrl.bench",
+                "run",
+                f"method={m}",
+                f"seed={s}",
+                f"out={out}",
+                "minutes=" + ",".join(f"{v:g}" for v in checkpoint_minutes(minutes, every)),
+                f"grid={args.grid or ''}",
+                f"quick={args.quick}",
+                *args.overrides,
+            ]
             log = open(out / f"{m}_s{s}.log", "w")
             running.append((subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env), m, s))
             print(f"started {m} seed {s}", flush=True)
@@ -411,13 +502,40 @@ def peers(args) -> list[dict]:
 def write_outputs(out: Path, results, minutes, every, loads, uptime0, uptime1, wall, command) -> None:
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["method", "seed", "minutes", "coverage", "coarse_best", "policy_frames", "frames", "updates",
-                    "elapsed_s", "updates_per_s", "frames_per_s", "grid"])
+        w.writerow(
+            [
+                "method",
+                "seed",
+                "minutes",
+                "coverage",
+                "coarse_best",
+                "policy_frames",
+                "frames",
+                "updates",
+                "elapsed_s",
+                "updates_per_s",
+                "frames_per_s",
+                "grid",
+            ]
+        )
         for r in sorted(results, key=lambda r: (r["method"], r["seed"])):
             for c in r["checkpoints"]:
-                w.writerow([r["method"], r["seed"], c["minutes"], f"{c['coverage']:.3f}", f"{c['coarse_best']:.3f}",
-                            c.get("policy_frames", ""), c["frames"], c["updates"], f"{c['elapsed_s']:.1f}",
-                            f"{r['updates_per_s']:.1f}", f"{r['frames_per_s']:.1f}", r["grid"]])
+                w.writerow(
+                    [
+                        r["method"],
+                        r["seed"],
+                        c["minutes"],
+                        f"{c['coverage']:.3f}",
+                        f"{c['coarse_best']:.3f}",
+                        c.get("policy_frames", ""),
+                        c["frames"],
+                        c["updates"],
+                        f"{c['elapsed_s']:.1f}",
+                        f"{r['updates_per_s']:.1f}",
+                        f"{r['frames_per_s']:.1f}",
+                        r["grid"],
+                    ]
+                )
     rows = summarize(results, minutes)
     grids = sorted({r["grid"] for r in results})
     text = [
@@ -428,7 +546,9 @@ def write_outputs(out: Path, results, minutes, every, loads, uptime0, uptime1, w
         markdown_table(rows, minutes, max(minutes)),
         "",
         f"Machine load (1-min load average, sampled every 10 s): mean {statistics.mean(loads):.2f}, "
-        f"max {max(loads):.2f} on {os.cpu_count()} cores." if loads else "Machine load: not sampled.",
+        f"max {max(loads):.2f} on {os.cpu_count()} cores."
+        if loads
+        else "Machine load: not sampled.",
         f"`uptime` before: {uptime0}",
         f"`uptime` after:  {uptime1}",
         f"Wall time {wall / 60:.1f} min. Command: `{command}`",
@@ -518,8 +638,9 @@ def main(argv=None) -> None:
     cmd, argv = argv[0], argv[1:]
     if cmd == "run":
         args, overrides = parse(argv, RUN_ARGS, tool="pathrl.bench run", overrides=True)
-        run_method(args["method"], args["seed"], Path(args["out"]), args["minutes"], args["grid"], overrides,
-                   args["quick"])
+        run_method(
+            args["method"], args["seed"], Path(args["out"]), args["minutes"], args["grid"], overrides, args["quick"]
+        )
         return
     if cmd != "peers":
         raise ConfigError(f"pathrl.bench: {cmd!r} is not a command (peers)")

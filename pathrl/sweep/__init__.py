@@ -92,4 +92,3 @@ def process_start(pid: int) -> str | None:
     except PermissionError:
         pass
     return "alive"
-

@@ -49,8 +49,9 @@ def create(overrides: list[str]) -> None:
     space, _, _ = impl.search_space(list(cfg.hydra.overrides.task))
     _, study, _ = impl.open_study(space)
     n = len(study.get_trials(deepcopy=False))
-    print(f"study {impl.study_name!r} in {safe_url(impl.storage)}: {n} trials stored, "
-          f"{impl.n_trials} asked for in total")
+    print(
+        f"study {impl.study_name!r} in {safe_url(impl.storage)}: {n} trials stored, {impl.n_trials} asked for in total"
+    )
 
 
 def report(overrides: list[str]) -> None:
@@ -61,8 +62,8 @@ def report(overrides: list[str]) -> None:
     from pathrl.sweep.outputs import write_outputs
 
     _, impl = _impl(overrides)
-    if impl.storage.startswith("sqlite:///") and not Path(impl.storage[len("sqlite:///"):]).is_file():
-        raise ConfigError(f"no study {impl.study_name!r}: {impl.storage[len('sqlite:///'):]} does not exist")
+    if impl.storage.startswith("sqlite:///") and not Path(impl.storage[len("sqlite:///") :]).is_file():
+        raise ConfigError(f"no study {impl.study_name!r}: {impl.storage[len('sqlite:///') :]} does not exist")
     storage = studies.make_storage(impl.storage, heartbeat_interval=None)
     try:
         study = optuna.load_study(study_name=impl.study_name, storage=storage)
@@ -88,8 +89,12 @@ def best(path: str) -> None:
 
 @one_line_errors
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m pathrl.sweep", description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m pathrl.sweep",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__,
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     for name, fn in (("create", create), ("report", report)):
         p = sub.add_parser(name, help=fn.__doc__.splitlines()[0])

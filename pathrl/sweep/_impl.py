@@ -50,20 +50,45 @@ def _positive_int(key: str, value: Any, null: bool = False) -> int | None:
 class SweeperImpl(OptunaSweeperImpl):
     """See :class:`hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper` for the arguments."""
 
-    def __init__(self, sampler: Any, direction: Any, storage: str | None, study_name: str | None, n_trials: int,
-                 n_jobs: int | None, params: DictConfig | None, custom_search_space: str | None, enqueue: Any,
-                 heartbeat_interval: int | None, grace_period: int | None, plots: bool) -> None:
+    def __init__(
+        self,
+        sampler: Any,
+        direction: Any,
+        storage: str | None,
+        study_name: str | None,
+        n_trials: int,
+        n_jobs: int | None,
+        params: DictConfig | None,
+        custom_search_space: str | None,
+        enqueue: Any,
+        heartbeat_interval: int | None,
+        grace_period: int | None,
+        plots: bool,
+    ) -> None:
         n_trials = _positive_int("hydra.sweeper.n_trials", n_trials)
         n_jobs = _positive_int("hydra.sweeper.n_jobs", n_jobs, null=True)
         heartbeat_interval = _positive_int("hydra.sweeper.heartbeat_interval", heartbeat_interval, null=True)
         grace_period = _positive_int("hydra.sweeper.grace_period", grace_period, null=True)
-        super().__init__(sampler=None, direction=direction, storage=storage, study_name=study_name,
-                         n_trials=n_trials, n_jobs=1, max_failure_rate=1.0,
-                         custom_search_space=custom_search_space, params=params)
+        super().__init__(
+            sampler=None,
+            direction=direction,
+            storage=storage,
+            study_name=study_name,
+            n_trials=n_trials,
+            n_jobs=1,
+            max_failure_rate=1.0,
+            custom_search_space=custom_search_space,
+            params=params,
+        )
         self.sampler_cfg = sampler
         self.n_jobs_cfg = n_jobs
-        self.enqueue = [] if enqueue is None else OmegaConf.to_container(enqueue, resolve=True) \
-            if OmegaConf.is_config(enqueue) else list(enqueue)
+        self.enqueue = (
+            []
+            if enqueue is None
+            else OmegaConf.to_container(enqueue, resolve=True)
+            if OmegaConf.is_config(enqueue)
+            else list(enqueue)
+        )
         self.heartbeat_interval = heartbeat_interval
         self.grace_period = grace_period
         self.plots = bool(plots)
@@ -101,8 +126,11 @@ class SweeperImpl(OptunaSweeperImpl):
     def _make_sampler(self, n_stored: int):
         seed = self.sampler_cfg.get("seed") if self.sampler_cfg is not None else None
         derived = studies.derive_seed(seed, n_stored, distributed=not self.storage.startswith("sqlite"))
-        sampler = instantiate(self.sampler_cfg, seed=derived, _execution_whitelist_=SAMPLER_WHITELIST) \
-            if self.sampler_cfg is not None else optuna.samplers.TPESampler(seed=derived)
+        sampler = (
+            instantiate(self.sampler_cfg, seed=derived, _execution_whitelist_=SAMPLER_WHITELIST)
+            if self.sampler_cfg is not None
+            else optuna.samplers.TPESampler(seed=derived)
+        )
         if isinstance(sampler, functools.partial):
             raise ConfigError("hydra/sweeper/sampler=grid is not supported by pathrl's sweeper (continuous weights)")
         return sampler, seed, derived
@@ -114,8 +142,10 @@ class SweeperImpl(OptunaSweeperImpl):
             params = {}
             for key, value in entry.items():
                 if key not in space:
-                    raise ConfigError(f"hydra.sweeper.enqueue[{i}].{key} is not in the search space "
-                                      f"(hydra.sweeper.params: {', '.join(space)})")
+                    raise ConfigError(
+                        f"hydra.sweeper.enqueue[{i}].{key} is not in the search space "
+                        f"(hydra.sweeper.params: {', '.join(space)})"
+                    )
                 params[key] = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
             if not self._enqueued_before(study, params):
                 study.enqueue_trial(params)
@@ -128,6 +158,7 @@ class SweeperImpl(OptunaSweeperImpl):
         result does not count: it is enqueued again (``studies.requeue`` does so when it
         closes one; this covers studies of earlier versions).
         """
+
         def same(a: Any, b: Any) -> bool:
             if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
                 return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=0.0) or a == b
@@ -135,8 +166,11 @@ class SweeperImpl(OptunaSweeperImpl):
 
         for t in study.get_trials(deepcopy=False):
             p = t.system_attrs.get("fixed_params", t.params)
-            if p.keys() == params.keys() and all(same(p[k], v) for k, v in params.items()) and \
-                    (t.state in (TrialState.WAITING, TrialState.RUNNING) or studies.is_counted(t)):
+            if (
+                p.keys() == params.keys()
+                and all(same(p[k], v) for k, v in params.items())
+                and (t.state in (TrialState.WAITING, TrialState.RUNNING) or studies.is_counted(t))
+            ):
                 return True
         return False
 
@@ -150,8 +184,9 @@ class SweeperImpl(OptunaSweeperImpl):
         """
         trial.set_user_attr("worker_pid", os.getpid())
         trial.set_user_attr("worker_start", process_start(os.getpid()))
-        trial.set_user_attr("run_dir", str(Path(str(self.config.hydra.sweep.dir)).absolute()
-                                           / self._trial_subdir(trial.number)))
+        trial.set_user_attr(
+            "run_dir", str(Path(str(self.config.hydra.sweep.dir)).absolute() / self._trial_subdir(trial.number))
+        )
         trial.set_user_attr("worker_host", HOST)
 
     # ------------------------------------------------------------------ the sweep
@@ -171,14 +206,16 @@ class SweeperImpl(OptunaSweeperImpl):
                 key = override.split("=", 1)[0]
                 key = f"hydra.sweeper.params.{key}" if i < len(from_params) else key
                 msg = (str(err).strip().splitlines() or [type(err).__name__])[0]
-                raise ConfigError(f"{key}: invalid search range {override.split('=', 1)[-1]!r} "
-                                  f"({type(err).__name__}: {msg})") from None
+                raise ConfigError(
+                    f"{key}: invalid search range {override.split('=', 1)[-1]!r} ({type(err).__name__}: {msg})"
+                ) from None
         space, fixed_params, fixed_overrides = create_params_from_overrides(params_conf)
         for name in fixed_params:
             space.pop(name, None)
         if not space and self.custom_search_space_extender is None:
-            raise ConfigError("hydra.sweeper.params has no search space "
-                              "(e.g. reward.w1: tag(log, interval(500.0, 50000.0)))")
+            raise ConfigError(
+                "hydra.sweeper.params has no search space (e.g. reward.w1: tag(log, interval(500.0, 50000.0)))"
+            )
         return space, fixed_params, fixed_overrides
 
     def open_study(self, space: dict):
@@ -217,10 +254,12 @@ class SweeperImpl(OptunaSweeperImpl):
         sampler, seed, derived = self._make_sampler(n_stored)
         study = optuna.load_study(study_name=self.study_name, storage=storage, sampler=sampler)
         batch = self._batch_size()
-        log.info(f"study {self.study_name!r} in {studies.safe_url(self.storage)}: {n_stored} trials stored, "
-                 f"{self.n_trials} asked for in total; {type(sampler).__name__} seed {derived}"
-                 + (f" (from seed {seed} and the {n_stored} stored trials)" if derived != seed else "")
-                 + f"; {batch} trial(s) per batch; outputs in {self.study_dir}")
+        log.info(
+            f"study {self.study_name!r} in {studies.safe_url(self.storage)}: {n_stored} trials stored, "
+            f"{self.n_trials} asked for in total; {type(sampler).__name__} seed {derived}"
+            + (f" (from seed {seed} and the {n_stored} stored trials)" if derived != seed else "")
+            + f"; {batch} trial(s) per batch; outputs in {self.study_dir}"
+        )
 
         while True:
             studies.fail_stale(study, log=log)
@@ -242,15 +281,17 @@ class SweeperImpl(OptunaSweeperImpl):
             if not trials:
                 continue
             overrides = self._configure_trials(trials, space, fixed_params, fixed_overrides)
-            overrides = [tuple(o) + (f"hydra.sweep.subdir={self._trial_subdir(t.number)}",)
-                         for o, t in zip(overrides, trials)]
+            overrides = [
+                tuple(o) + (f"hydra.sweep.subdir={self._trial_subdir(t.number)}",) for o, t in zip(overrides, trials)
+            ]
             try:
                 with studies.heartbeats(storage, [t._trial_id for t in trials], self.heartbeat_interval, log=log):
                     returns = self.launcher.launch(overrides, initial_job_idx=trials[0].number)
             except KeyboardInterrupt:  # Ctrl-C: the batch did not finish; a rerun resumes
                 for trial in trials:
-                    studies.close_interrupted(study, trial, "interrupted: the sweep was stopped (KeyboardInterrupt)",
-                                              log=log)
+                    studies.close_interrupted(
+                        study, trial, "interrupted: the sweep was stopped (KeyboardInterrupt)", log=log
+                    )
                 raise
             except Exception as err:  # the launcher itself failed, e.g. a joblib worker killed for memory
                 reason = f"the launcher failed: {type(err).__name__}: {str(err).strip().splitlines()[0][:300]}"
@@ -279,13 +320,18 @@ class SweeperImpl(OptunaSweeperImpl):
         if err is not None and run_dir.is_dir():
             (run_dir / "error.txt").write_text("".join(traceback.format_exception(err)))
         if isinstance(err, ConfigError) and not names_searched_key(str(err), {*space, *trial.params}):
-            log.error(f"trial {trial.number} failed: {reason}; the error names no searched parameter "
-                      f"({', '.join(space)}): every trial would fail the same way, the sweep stops")
-            studies.fail_stopped(study, trial, f"{reason} (a config error every trial would share: "
-                                               f"the sweep stopped)", log=log)
+            log.error(
+                f"trial {trial.number} failed: {reason}; the error names no searched parameter "
+                f"({', '.join(space)}): every trial would fail the same way, the sweep stops"
+            )
+            studies.fail_stopped(
+                study, trial, f"{reason} (a config error every trial would share: the sweep stopped)", log=log
+            )
             first = (str(err).strip().splitlines() or [""])[0]
-            return ConfigError(f"{first} (trial {trial.number} of study {self.study_name!r}; every trial would "
-                               f"fail the same way: the sweep stopped)")
+            return ConfigError(
+                f"{first} (trial {trial.number} of study {self.study_name!r}; every trial would "
+                f"fail the same way: the sweep stopped)"
+            )
         trial.set_user_attr("fail_reason", reason)
         study.tell(trial, state=TrialState.FAIL)
         log.warning(f"trial {trial.number} failed: {reason} ({trial.params}); the sweep goes on")

@@ -64,20 +64,43 @@ def write_trials_csv(trials: list[FrozenTrial], path: Path) -> None:
     names = sorted({k for t in trials for k in t.params})
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(["number", "state", "feasible_area", "coverage", *names, "duration_s", "datetime_start",
-                "datetime_complete", "fail_reason", "counted", "worker_host", "worker_pid", "run_dir"])
+    w.writerow(
+        [
+            "number",
+            "state",
+            "feasible_area",
+            "coverage",
+            *names,
+            "duration_s",
+            "datetime_start",
+            "datetime_complete",
+            "fail_reason",
+            "counted",
+            "worker_host",
+            "worker_pid",
+            "run_dir",
+        ]
+    )
     for t in trials:
         cov = _coverage(t)
         dur = t.duration.total_seconds() if t.duration is not None else None
-        w.writerow([
-            t.number, t.state.name, "" if t.value is None else repr(float(t.value)),
-            "" if cov is None else f"{cov:.2f}", *[repr(t.params[n]) if n in t.params else "" for n in names],
-            "" if dur is None else f"{dur:.1f}",
-            t.datetime_start.isoformat(timespec="seconds") if t.datetime_start else "",
-            t.datetime_complete.isoformat(timespec="seconds") if t.datetime_complete else "",
-            fail_reason(t), int(is_counted(t)), t.user_attrs.get("worker_host", ""),
-            t.user_attrs.get("worker_pid", ""), _display_dir(t.user_attrs.get("run_dir", ""), path.parent),
-        ])
+        w.writerow(
+            [
+                t.number,
+                t.state.name,
+                "" if t.value is None else repr(float(t.value)),
+                "" if cov is None else f"{cov:.2f}",
+                *[repr(t.params[n]) if n in t.params else "" for n in names],
+                "" if dur is None else f"{dur:.1f}",
+                t.datetime_start.isoformat(timespec="seconds") if t.datetime_start else "",
+                t.datetime_complete.isoformat(timespec="seconds") if t.datetime_complete else "",
+                fail_reason(t),
+                int(is_counted(t)),
+                t.user_attrs.get("worker_host", ""),
+                t.user_attrs.get("worker_pid", ""),
+                _display_dir(t.user_attrs.get("run_dir", ""), path.parent),
+            ]
+        )
     _atomic_write(path, buf.getvalue())
 
 
@@ -90,8 +113,10 @@ def write_best_yaml(study: optuna.Study, trials: list[FrozenTrial], path: Path) 
     complete = [t for t in trials if t.state == TrialState.COMPLETE]
     n_failed = sum(t.state == TrialState.FAIL for t in trials)
     if not complete:
-        _atomic_write(path, f"# study {study.study_name!r}: no trial has completed yet "
-                            f"({len(trials)} trials, {n_failed} failed)\n")
+        _atomic_write(
+            path,
+            f"# study {study.study_name!r}: no trial has completed yet ({len(trials)} trials, {n_failed} failed)\n",
+        )
         return None
     best = study.best_trial
     fixed = {k: v for k, v in best.user_attrs.items() if k not in SWEEPER_ATTRS}
@@ -109,8 +134,10 @@ def write_best_yaml(study: optuna.Study, trials: list[FrozenTrial], path: Path) 
         "n_complete": len(complete),
         "n_failed": n_failed,
     }
-    header = (f"# Best trial of Optuna study {study.study_name!r} (maximise feasible_area).\n"
-              f"# Retrain it:  python -m pathrl.train $(python -m pathrl.sweep best {path.parent})\n")
+    header = (
+        f"# Best trial of Optuna study {study.study_name!r} (maximise feasible_area).\n"
+        f"# Retrain it:  python -m pathrl.train $(python -m pathrl.sweep best {path.parent})\n"
+    )
     _atomic_write(path, header + yaml.safe_dump(doc, sort_keys=False))
     return doc
 

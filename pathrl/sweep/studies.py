@@ -40,9 +40,24 @@ from optuna.trial import FrozenTrial, TrialState
 from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start
 
-__all__ = ["make_storage", "check_sqlite", "load_or_create", "derive_seed", "fail_stale", "close_interrupted",
-           "fail_stopped", "requeue", "result_in_run_dir", "counted_trials", "is_counted", "fail_reason", "heartbeats",
-           "summary", "safe_url", "SWEEPER_ATTRS"]
+__all__ = [
+    "make_storage",
+    "check_sqlite",
+    "load_or_create",
+    "derive_seed",
+    "fail_stale",
+    "close_interrupted",
+    "fail_stopped",
+    "requeue",
+    "result_in_run_dir",
+    "counted_trials",
+    "is_counted",
+    "fail_reason",
+    "heartbeats",
+    "summary",
+    "safe_url",
+    "SWEEPER_ATTRS",
+]
 
 _log = logging.getLogger("pathrl.sweep")
 
@@ -50,8 +65,20 @@ _log = logging.getLogger("pathrl.sweep")
 UNCLAIMED_AFTER_S = 600.0
 
 # the user attributes the sweeper writes (the others are the fixed overrides of hydra.sweeper.params)
-SWEEPER_ATTRS = frozenset({"worker_host", "worker_pid", "worker_start", "run_dir", "fail_reason", "interrupted",
-                           "surplus", "config_error", "completed_from", "requeued_from"})
+SWEEPER_ATTRS = frozenset(
+    {
+        "worker_host",
+        "worker_pid",
+        "worker_start",
+        "run_dir",
+        "fail_reason",
+        "interrupted",
+        "surplus",
+        "config_error",
+        "completed_from",
+        "requeued_from",
+    }
+)
 
 
 def safe_url(url: str) -> str:
@@ -65,13 +92,15 @@ def safe_url(url: str) -> str:
 
 
 def _sqlite_path(url: str) -> Path | None:
-    return Path(url[len("sqlite:///"):]) if url.startswith("sqlite:///") else None
+    return Path(url[len("sqlite:///") :]) if url.startswith("sqlite:///") else None
 
 
 def _unreadable(path: Path, err: BaseException) -> ConfigError:
     msg = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
-    return ConfigError(f"{path}: not a readable Optuna study database ({msg}); restore it, or move it away "
-                       f"to start a new study (hydra.sweeper.storage)")
+    return ConfigError(
+        f"{path}: not a readable Optuna study database ({msg}); restore it, or move it away "
+        f"to start a new study (hydra.sweeper.storage)"
+    )
 
 
 def check_sqlite(url: str) -> None:
@@ -112,8 +141,11 @@ def _retry(what: str, fn, tries: int = 6, log: logging.Logger = _log, sqlite: Pa
             return fn()
         except (sqlalchemy.exc.SQLAlchemyError, optuna.exceptions.StorageInternalError) as err:
             cause = err if isinstance(err, sqlalchemy.exc.SQLAlchemyError) else err.__cause__
-            if sqlite is not None and isinstance(cause, sqlalchemy.exc.DatabaseError) \
-                    and not isinstance(cause, sqlalchemy.exc.OperationalError):
+            if (
+                sqlite is not None
+                and isinstance(cause, sqlalchemy.exc.DatabaseError)
+                and not isinstance(cause, sqlalchemy.exc.OperationalError)
+            ):
                 raise _unreadable(sqlite, cause.orig if getattr(cause, "orig", None) else cause) from None
             if i == tries - 1:
                 raise
@@ -122,44 +154,58 @@ def _retry(what: str, fn, tries: int = 6, log: logging.Logger = _log, sqlite: Pa
             time.sleep(wait)
 
 
-def make_storage(url: str, heartbeat_interval: int | None = 60, grace_period: int | None = None,
-                 log: logging.Logger = _log) -> optuna.storages.RDBStorage:
+def make_storage(
+    url: str, heartbeat_interval: int | None = 60, grace_period: int | None = None, log: logging.Logger = _log
+) -> optuna.storages.RDBStorage:
     """An :class:`optuna.storages.RDBStorage` for ``url`` (creating its tables), with heartbeats.
 
     A trial whose heartbeat stops for ``grace_period`` seconds (default twice the interval)
     is failed by :func:`fail_stale`: its worker died.
     """
     if not isinstance(url, str) or "://" not in url:
-        raise ConfigError(f"hydra.sweeper.storage must be a database URL (sqlite:///path or "
-                          f"postgresql+psycopg2://user@host/db), got {url!r}")
+        raise ConfigError(
+            f"hydra.sweeper.storage must be a database URL (sqlite:///path or "
+            f"postgresql+psycopg2://user@host/db), got {url!r}"
+        )
     sqlite = _sqlite_path(url)
     if sqlite is not None:
         check_sqlite(url)
         sqlite.parent.mkdir(parents=True, exist_ok=True)
 
     def stale(study, trial):
-        log.warning(f"trial {trial.number}: no heartbeat for more than {grace_period or 2 * heartbeat_interval} s "
-                    f"(its worker died); marked failed")
+        log.warning(
+            f"trial {trial.number}: no heartbeat for more than {grace_period or 2 * heartbeat_interval} s "
+            f"(its worker died); marked failed"
+        )
 
     kw = {}
     if heartbeat_interval:
-        kw = dict(heartbeat_interval=int(heartbeat_interval), grace_period=grace_period,
-                  heartbeat_stale_trial_callback=stale)
+        kw = dict(
+            heartbeat_interval=int(heartbeat_interval), grace_period=grace_period, heartbeat_stale_trial_callback=stale
+        )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         return _retry("creating the storage", lambda: optuna.storages.RDBStorage(url, **kw), log=log, sqlite=sqlite)
 
 
-def load_or_create(storage, study_name: str, direction: str = "maximize", sampler=None,
-                   log: logging.Logger = _log) -> optuna.Study:
+def load_or_create(
+    storage, study_name: str, direction: str = "maximize", sampler=None, log: logging.Logger = _log
+) -> optuna.Study:
     """The study ``study_name``, created when missing (safe when several workers start at once)."""
     url = getattr(storage, "url", None)
-    study = _retry(f"creating study {study_name!r}", lambda: optuna.create_study(
-        storage=storage, study_name=study_name, direction=direction, sampler=sampler, load_if_exists=True), log=log,
-        sqlite=_sqlite_path(str(url)) if url else None)
+    study = _retry(
+        f"creating study {study_name!r}",
+        lambda: optuna.create_study(
+            storage=storage, study_name=study_name, direction=direction, sampler=sampler, load_if_exists=True
+        ),
+        log=log,
+        sqlite=_sqlite_path(str(url)) if url else None,
+    )
     if study.direction.name.lower() != str(direction).lower():
-        raise ConfigError(f"study {study_name!r} exists with direction {study.direction.name.lower()}, "
-                          f"not hydra.sweeper.direction={direction}")
+        raise ConfigError(
+            f"study {study_name!r} exists with direction {study.direction.name.lower()}, "
+            f"not hydra.sweeper.direction={direction}"
+        )
     return study
 
 
@@ -187,8 +233,10 @@ def fail_reason(trial: FrozenTrial) -> str:
     """Why a trial failed (empty for a trial that did not fail)."""
     if trial.state != TrialState.FAIL:
         return ""
-    return str(trial.user_attrs.get("fail_reason") or
-               "interrupted: failed outside the sweep loop (no heartbeat: its worker died)")
+    return str(
+        trial.user_attrs.get("fail_reason")
+        or "interrupted: failed outside the sweep loop (no heartbeat: its worker died)"
+    )
 
 
 def is_counted(trial: FrozenTrial) -> bool:
@@ -267,8 +315,10 @@ def close_interrupted(study: optuna.Study, trial, reason: str, log: logging.Logg
         value, path = found
         if not _complete(study._storage, frozen, value, path):
             return ""
-        log.warning(f"trial {frozen.number}: {reason}, after its training had finished; completed from {path} "
-                    f"(feasible_area {value:,.0f})")
+        log.warning(
+            f"trial {frozen.number}: {reason}, after its training had finished; completed from {path} "
+            f"(feasible_area {value:,.0f})"
+        )
         return "complete"
     if not _fail(study._storage, frozen, reason, interrupted=True):
         return ""
@@ -331,8 +381,11 @@ def fail_stale(study: optuna.Study, log: logging.Logger = _log) -> int:
         if t.state != TrialState.RUNNING:
             continue
         where = f" on {t.user_attrs['worker_host']}" if t.user_attrs.get("worker_host") else ""
-        n += bool(close_interrupted(study, t, f"interrupted: no heartbeat for more than {grace} s "
-                                              f"(its worker{where} died)", log=log))
+        n += bool(
+            close_interrupted(
+                study, t, f"interrupted: no heartbeat for more than {grace} s (its worker{where} died)", log=log
+            )
+        )
     return n
 
 
