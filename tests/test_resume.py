@@ -64,8 +64,8 @@ KILLER = textwrap.dedent("""
                     os.kill(os.getpid(), signal.SIGKILL)
             return save(self, obj, path)
         rd.RunDir._torch_save = _save
-    from pathrl.train import main
-    main()
+    import runpy
+    runpy.run_module("pathrl.train", run_name="__main__", alter_sys=True)  # as python -m pathrl.train
 """)
 
 
@@ -141,10 +141,10 @@ def test_the_resumed_log_reads_as_one(reference, tmp_path):
     assert train_cli(*ARGS, f"hydra.run.dir={run}", kill=("collect", 100)).returncode == -9
     assert train_cli(f"resume={run}").returncode == 0
     mine, theirs = read_log(run, steps=False), read_log(reference, steps=False)
-    ids = [ep["id"] for ep in mine.episodes]
+    ids = [ep["episode"] for ep in mine.episodes]
     assert ids == list(range(len(ids)))  # episode ids continue, none twice
     assert len(mine.episodes) == len(theirs.episodes)
-    key = ("stage", "outcome", "steps")
+    key = ("stage", "index", "row", "outcome", "steps", "return")
     assert [tuple(ep[k] for k in key) for ep in mine.episodes] == [tuple(ep[k] for k in key) for ep in theirs.episodes]
 
 

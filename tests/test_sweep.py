@@ -468,12 +468,19 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _skip_or_fail(reason: str) -> None:
+    """Skip on a developer's machine; under CI (``CI=true``, .ci/run) the test must run, so fail."""
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(f"CI=true: {reason}")
+    pytest.skip(reason)
+
+
 @pytest.fixture(scope="module")
 def postgres_url():
     """A throwaway PostgreSQL server on 127.0.0.1 with an empty database; stopped afterwards."""
     bindir = _postgres_bindir()
     if bindir is None:
-        pytest.skip("PostgreSQL server binaries (initdb, pg_ctl) not found: apt-get install -y postgresql")
+        _skip_or_fail("PostgreSQL server binaries (initdb, pg_ctl) not found: apt-get install -y postgresql")
     pytest.importorskip("psycopg2", reason="psycopg2 (pip install psycopg2-binary) is needed for PostgreSQL")
     as_user: list[str] = []
     root = Path(tempfile.mkdtemp(prefix="pathrl-pg-"))
@@ -482,7 +489,7 @@ def postgres_url():
             pw = pwd.getpwnam("postgres")
         except KeyError:
             shutil.rmtree(root)
-            pytest.skip("running as root and there is no 'postgres' user to run the server")
+            _skip_or_fail("running as root and there is no 'postgres' user to run the server")
         os.chown(root, pw.pw_uid, pw.pw_gid)
         as_user = ["runuser", "-u", "postgres", "--"]
     data, port = root / "data", _free_port()
