@@ -89,7 +89,12 @@ def make_reward(cfg, scenario):
     """The :class:`~pathrl.rewards.APFReward` of ``cfg.reward`` for ``scenario``'s goal and zones."""
     from pathrl.rewards import APFReward
 
-    return APFReward.from_config(_plain(cfg.reward), goal=scenario.goal, centers=[z[:2] for z in scenario.zones])
+    return APFReward.from_config(
+        _plain(cfg.reward),
+        goal=scenario.goal,
+        centers=[z[:2] for z in scenario.zones],
+        radii=[z[2] for z in scenario.zones],
+    )
 
 
 def make_env(cfg, scenario, reward, num_envs: int | None = None, seed: int | None = None, **overrides):

@@ -66,7 +66,7 @@ class Arg:
             return self.type(text)
         except (ValueError, TypeError) as err:
             kind = _KINDS.get(self.type, getattr(self.type, "__doc__", None) or "a valid value")
-            detail = f" ({err})" if self.type not in _KINDS and str(err) else ""
+            detail = f" ({err})" if self.type not in _KINDS and str(err) and str(err) != text else ""
             raise ConfigError(f"{tool}: {self.name} must be {kind}, got {text!r}{detail}") from None
 
 

@@ -394,5 +394,7 @@ def make_env(
     if isinstance(reward, str):
         reward = load_group("reward", reward)
     if not isinstance(reward, APFReward):
-        reward = APFReward.from_config(reward, goal=scenario.goal, centers=[z[:2] for z in scenario.zones])
+        reward = APFReward.from_config(
+            reward, goal=scenario.goal, centers=[z[:2] for z in scenario.zones], radii=[z[2] for z in scenario.zones]
+        )
     return PathPlanningEnv(scenario, reward, **env_kwargs)

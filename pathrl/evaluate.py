@@ -24,7 +24,8 @@ from omegaconf import OmegaConf
 from pathrl.cli import Arg, parse, wants_help
 from pathrl.config import CONF_DIR, load_group
 from pathrl.errors import ConfigError, one_line_errors
-from pathrl.run_dir import RunDir, atomic_write
+from pathrl.run_dir import RunDir, atomic_write, check_writable
+from pathrl.validation import validate_cfg
 
 __all__ = ["load_run", "load_policy", "evaluate_run", "main"]
 
@@ -73,12 +74,14 @@ def evaluate_run(run: str | Path, overrides: list[str] = (), out: str | Path | N
 
     rd = RunDir(run)
     cfg = apply_overrides(load_run(rd.path), list(overrides))
+    validate_cfg(cfg)  # the run's config with the overrides, as a run would check it (docs/errors.md)
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
     make_env(cfg, scenario, reward, num_envs=1)  # validates env keys before any work
     policy = rd.load_policy()
-    torch.set_num_threads(int(cfg.threads))
     out = rd.eval_dir(overrides) if out is None else Path(out)
+    check_writable(out, "out")  # a RunFault (exit 1) before any work
+    torch.set_num_threads(int(cfg.threads))
     with torch.no_grad():
         fs = evaluate_feasible_set(policy, eval_env_factory(cfg, scenario, reward), grid=int(cfg.evaluation.grid))
     out.mkdir(parents=True, exist_ok=True)

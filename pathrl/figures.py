@@ -38,11 +38,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
 
 from pathrl import cli
 from pathrl.config import CONF_DIR, load_group, to_dict
-from pathrl.errors import ConfigError, one_line_errors
+from pathrl.errors import ConfigError, check_writable, one_line_errors
 
 __all__ = [
     "reward2_field",
@@ -77,7 +76,12 @@ def load_config(run: str | Path):
         raise ConfigError(f"run={run}: no such run directory")
     if not path.is_file():
         raise ConfigError(f"run={run}: no .hydra/config.yaml (not a pathrl run directory)")
-    return OmegaConf.load(path)
+    from pathrl.run_dir import RunDir
+    from pathrl.validation import TOOL_GROUPS, validate_cfg
+
+    cfg = RunDir(run).load_config()  # a damaged file is a one-line error
+    validate_cfg(cfg, groups=TOOL_GROUPS)  # the keys the figures read, checked as a run checks them
+    return cfg
 
 
 def load_feasible_set(run: str | Path) -> dict:
@@ -486,6 +490,23 @@ def _usage() -> str:
     return "\n\n".join([__doc__.strip()] + [cli.usage(f"pathrl.figures {k}", v) for k, v in FIGURE_ARGS.items()])
 
 
+def _check_runs(name: str, args: dict) -> None:
+    """Before any figure is drawn: every run's config (validated), and the files each figure reads
+    (``feasible_set.json``; ``policy.pt2`` for the re-flown paths)."""
+    from pathrl.run_dir import load_policy
+
+    for key in ("run", "static", "delta", "triple"):
+        for run in (args.get(key) or "").split(","):
+            if not run:
+                continue
+            load_config(run)
+            if name == "heatmap":
+                continue
+            load_feasible_set(run)
+            if name == "paths" or (name == "all" and key in ("static", "delta")):
+                load_policy(Path(run) / "policy.pt2")
+
+
 @one_line_errors
 def main(argv: list[str] | None = None) -> None:
     """``python -m pathrl.figures <figure> key=value ...`` (:data:`FIGURE_ARGS` lists each figure's arguments)."""
@@ -502,6 +523,8 @@ def main(argv: list[str] | None = None) -> None:
         return
     args, _ = cli.parse(_join_runs(words) if name == "paths" else words, FIGURE_ARGS[name], tool)
     out = Path(args["out"])
+    _check_runs(name, args)
+    check_writable(out, "out")  # a RunFault (exit 1) before any work
     made: list[Path] = []
     if name == "heatmap":
         made.append(plot_heatmap(out / "p1_heatmap.png", args["run"], args["n"]))

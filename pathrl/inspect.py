@@ -31,7 +31,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from pathrl.cli import Arg, boolean, parse, usage, wants_help
-from pathrl.errors import ConfigError, one_line_errors
+from pathrl.errors import ConfigError, check_writable, one_line_errors
 from pathrl.mcap import OUTCOME_NAMES, STAGES, TERM_NAMES, LogData, read_log
 from pathrl.outcomes import OUTCOMES, PALETTE
 
@@ -285,6 +285,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Path(args.plot)
         if not out.parent.is_dir():
             raise ConfigError(f"plot={args.plot}: the directory {out.parent} does not exist")
+        if out.is_dir():
+            raise ConfigError(f"plot={args.plot} is a directory, not a file")
+        check_writable(out.parent, "plot")  # a RunFault (exit 1) before the log is read
     try:
         return _run(args)
     except BrokenPipeError:  # `... | head`: stop quietly

@@ -571,11 +571,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     if (args["start"] is None) == (args["starts"] is None):
         raise ConfigError("pathrl.plan: give start=[x,y] or starts=[[x,y],...] (one of them)")
     key = "start" if args["start"] is not None else "starts"
-    from pathrl.run_dir import RunDir, atomic_write
+    from pathrl.run_dir import RunDir, atomic_write, check_writable
+    from pathrl.validation import TOOL_GROUPS, validate_cfg
 
     rd = RunDir(args["run"])
     rd.require_finished()
-    torch.set_num_threads(int(rd.load_config().get("threads", 1)))
+    cfg = rd.load_config()
+    validate_cfg(cfg, groups=TOOL_GROUPS)  # the run's config, as a run would check it (docs/errors.md)
+    for key in ("json", "plot"):  # where the outputs go: writable, before any work
+        if args[key]:
+            if Path(args[key]).is_dir():
+                raise ConfigError(f"pathrl.plan: {key}={args[key]} is a directory, not a file")
+            check_writable(Path(args[key]).parent, key)
+    torch.set_num_threads(int(cfg.get("threads", 1)))
     planner = Planner.from_run(rd, max_steps=args["max_steps"], backend=args["backend"])
     result = planner(args[key], key=key)
     print(result.table())

@@ -131,6 +131,8 @@ class APFReward:
     timeout_penalty: float = 0.0
     scale: float = 1.0
     shaping_gamma: float | None = None
+    w4: float = 0.0
+    radii: Sequence[float] = ()
 
     def __post_init__(self) -> None:
         if self.name not in REWARD_NAMES:
@@ -145,8 +147,15 @@ class APFReward:
             "out_of_bounds_penalty",
             "timeout_penalty",
             "scale",
+            "w4",
         ):
             setattr(self, key, _finite(getattr(self, key), f"reward.{key}"))
+        if self.w4 < 0:
+            raise ConfigError(f"reward.w4 must be >= 0, got {self.w4!r}")
+        if self.w4 and self.name == "apf_static":
+            raise ConfigError("reward.w4 (the navigation potential) applies to apf_delta and apf_multi, not apf_static")
+        if self.w4 and len(self.radii) != len(self.centers):
+            raise ConfigError(f"reward.w4 needs the zones' radii ({len(self.centers)} zones, {len(self.radii)} radii)")
         if self.shaping_gamma is not None:
             g = _finite(self.shaping_gamma, "reward.shaping_gamma")
             if not 0.0 < g <= 1.0:
@@ -163,6 +172,7 @@ class APFReward:
         self._s2_inv = torch.linalg.inv(s2).float()
         self._goal = torch.as_tensor(self.goal, dtype=torch.float32).reshape(1, 2)
         self._centers = torch.as_tensor(self.centers, dtype=torch.float32).reshape(-1, 2)
+        self._zones = [(float(cx), float(cy), float(r)) for (cx, cy), r in zip(self._centers.tolist(), self.radii)]
         self._terminal = torch.tensor(
             [0.0, self.goal_bonus, -self.collision_penalty, -self.out_of_bounds_penalty, -self.timeout_penalty]
         )
@@ -189,14 +199,16 @@ class APFReward:
             "apf_static": ((0.0, 0.0), (-w1, w2)),
         }[self.name]
         (self._ug, self._uc), (self._vg, self._vc) = ((a * s, b * s) for a, b in weights)
+        # the navigation potential -w4 D(P) (D: navigation_distance), in u with the shaping factor
+        self._ud, self._vd = (-k * self.w4 * s, -self.w4 * s)
         # -w3 |A[deg]|^2 = k_energy A[rad]^2
         self._k_energy = -self.w3 * (180.0 / math.pi) ** 2 * s
         # step penalty and terminal term by outcome code (no step penalty on success)
         self._offsets = (self._terminal - self.step_penalty * torch.tensor([1.0, 0.0, 1.0, 1.0, 1.0])) * s
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any], goal, centers) -> APFReward:
-        """Build from the ``reward`` config group and the scenario's goal and zone centres."""
+    def from_config(cls, cfg: Mapping[str, Any], goal, centers, radii=()) -> APFReward:
+        """Build from the ``reward`` config group and the scenario's goal, zone centres and radii."""
         known = {
             "name",
             "w1",
@@ -211,6 +223,7 @@ class APFReward:
             "timeout_penalty",
             "scale",
             "shaping_gamma",
+            "w4",
         }
         unknown = sorted(set(cfg) - known)
         if unknown:
@@ -220,7 +233,7 @@ class APFReward:
         for key in ("w1", "w2", "w3", "S1", "S2"):
             if key not in cfg:
                 raise ConfigError(f"reward.{key} is missing")
-        return cls(goal=goal, centers=centers, **{k: cfg[k] for k in cfg})
+        return cls(goal=goal, centers=centers, radii=list(radii), **{k: cfg[k] for k in cfg})
 
     # ------------------------------------------------------------ fast path (the env's step)
     def potentials(self, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -243,9 +256,38 @@ class APFReward:
         if c is None:  # no zones
             c = torch.zeros_like(g)
         u = torch.mul(g, self._ug).add_(c, alpha=self._uc)
-        if (self._ug, self._uc) == (self._vg, self._vc):
+        if self.w4:
+            d = self.navigation_distance(x, y)
+            u.add_(d, alpha=self._ud)
+        if (self._ug, self._uc, self._ud) == (self._vg, self._vc, self._vd):
             return u, u
-        return u, torch.mul(g, self._vg).add_(c, alpha=self._vc)
+        v = torch.mul(g, self._vg).add_(c, alpha=self._vc)
+        return u, (v.add_(d, alpha=self._vd) if self.w4 else v)
+
+    def navigation_distance(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """``D(P)``, ``[N]``: the length of the shortest path from ``P`` to the goal around each zone alone
+        (straight when the segment to the goal misses the zone, else tangent, arc, tangent), the largest
+        over the zones: exact with one zone (the tangent graph's length, SPEC section 8), a lower bound of
+        it with several. The potential ``-w4 D`` of the navigation term (:class:`APFReward`, ``w4``)."""
+        gx, gy = self.goal[0], self.goal[1]
+        dxg, dyg = gx - x, gy - y
+        straight = torch.sqrt(dxg * dxg + dyg * dyg)
+        out = straight
+        seg2 = (dxg * dxg + dyg * dyg).clamp_min(1e-12)
+        for cx, cy, r in self._zones:
+            ax, ay = x - cx, y - cy  # P - C
+            bx, by = gx - cx, gy - cy  # G - C
+            # distance from C to the segment P -> G
+            t = ((-ax) * dxg + (-ay) * dyg).div(seg2).clamp(0.0, 1.0)
+            qx, qy = ax + t * dxg, ay + t * dyg
+            blocked = (qx * qx + qy * qy) < r * r
+            da = torch.sqrt(ax * ax + ay * ay).clamp_min(r * (1 + 1e-6))
+            db = math.sqrt(bx * bx + by * by)
+            cos = ((ax * bx + ay * by) / (da * db)).clamp(-1.0, 1.0)
+            arc = torch.acos(cos) - torch.acos(r / da) - math.acos(min(1.0, r / db))
+            around = torch.sqrt(da * da - r * r) + math.sqrt(max(db * db - r * r, 0.0)) + r * arc.clamp_min(0.0)
+            out = torch.maximum(out, torch.where(blocked, around, straight))
+        return out
 
     def from_potentials(
         self, u1: torch.Tensor, v0: torch.Tensor, action_rad: torch.Tensor, outcome: torch.Tensor
@@ -277,6 +319,10 @@ class APFReward:
             attractive = self.w1 * (
                 k * normalized_gaussian(p1, goal, s1)[:, 0] - normalized_gaussian(p0, goal, s1)[:, 0]
             )
+            if self.w4:  # the navigation potential -w4 D(P), shaped like the Gaussians
+                d0 = self.navigation_distance(p0[:, 0], p0[:, 1])
+                d1 = self.navigation_distance(p1[:, 0], p1[:, 1])
+                attractive = attractive - self.w4 * (k * d1 - d0)
             if self.name == "apf_delta":
                 repulsive = -self.w2 * (
                     k * normalized_gaussian(p1, centers, s2).sum(-1) - normalized_gaussian(p0, centers, s2).sum(-1)

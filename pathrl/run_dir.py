@@ -27,6 +27,7 @@ Examples:
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import os
@@ -37,9 +38,9 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from pathrl.errors import ConfigError
+from pathrl.errors import ConfigError, RunFault, check_writable, one_line
 
-__all__ = ["RunDir", "atomic_write", "load_policy", "register_resolvers", "CHECKPOINT_FORMAT"]
+__all__ = ["RunDir", "atomic_write", "check_writable", "load_policy", "register_resolvers", "CHECKPOINT_FORMAT"]
 
 CHECKPOINT_FORMAT = "pathrl-checkpoint-1"
 
@@ -172,6 +173,32 @@ class RunDir:
         return torch.load(self.best_at_path(minutes), map_location="cpu", weights_only=False)
 
     # --- writing
+    # what a run writes, by kind: a directory (or a file) of this name that is the other kind is in the way
+    WRITTEN_DIRS = (".hydra", "checkpoints", "checkpoints/buffer", "metrics", "metrics/scalars", "eval")
+    WRITTEN_FILES = ("feasible_set.json", "feasible_set.png", "policy.pt2", "policy.onnx", "episodes.mcap")
+
+    def check_writable(self, key: str = "run") -> None:
+        """Before any work: the run directory takes files (a probe file is written and removed; when it does
+        not exist yet, the directory it will be made in must be writable), and nothing is in the way of
+        what the run writes (``checkpoints`` a file, ``policy.pt2`` a directory, ...).
+
+        Raises:
+            RunFault: naming the path (exit status 1: a fault of the machine, not of the input; docs/errors.md).
+        """
+        check_writable(self.path, key)
+        if not self.path.is_dir():
+            return
+        for name in self.WRITTEN_DIRS:
+            p = self.path / name
+            if p.exists() and not p.is_dir():
+                raise RunFault(f"{p}: a file where the run writes a directory ({key}={self.path})")
+            if p.is_dir() and name in ("checkpoints", "metrics"):
+                check_writable(p, key)
+        for name in (*self.WRITTEN_FILES, "checkpoints/last.pt"):
+            p = self.path / name
+            if p.is_dir():
+                raise RunFault(f"{p}: a directory where the run writes a file ({key}={self.path})")
+
     def truncate_metrics(self, frames: int, drop=()) -> None:
         """Drop the metric rows logged after ``frames`` (a resumed run logs them again) and every row of
         the metrics named in ``drop``; each CSV is rewritten atomically, untouched when nothing changes."""
@@ -187,7 +214,8 @@ class RunDir:
     def _torch_save(self, obj: Any, path: Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.tmp")
-        torch.save(obj, tmp)
+        with _write_faults(path, tmp):
+            torch.save(obj, tmp)
         tmp.replace(path)  # atomic: a kill during the save keeps the previous file
         return path
 
@@ -217,9 +245,25 @@ class RunDir:
         batch = torch.export.Dim("batch", min=1)
         program = torch.export.export(net, (example,), dynamic_shapes={"obs": {0: batch}})
         tmp = self.policy_path.with_name(".policy.tmp.pt2")
-        torch.export.save(program, str(tmp))
+        with _write_faults(self.policy_path, tmp):
+            torch.export.save(program, str(tmp))
         tmp.replace(self.policy_path)
         return self.policy_path
+
+
+@contextlib.contextmanager
+def _write_faults(path: Path, tmp: Path):
+    """torch's writers report a full or read-only disk as a ``RuntimeError``: a :class:`RunFault` naming
+    ``path`` (exit status 1, docs/errors.md), and the half-written temporary ``tmp`` removed."""
+    try:
+        yield
+    except (OSError, RuntimeError) as err:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        detail = err.strerror if isinstance(err, OSError) and err.strerror else one_line(err)[:200]
+        raise RunFault(f"{path}: cannot write it ({detail})") from err
 
 
 def register_resolvers() -> None:
@@ -235,8 +279,20 @@ def register_resolvers() -> None:
 
 
 def load_policy(path: str | os.PathLike) -> torch.nn.Module:
-    """An exported ``policy.pt2`` as a module (any path)."""
+    """An exported ``policy.pt2`` as a module (any path); a missing, truncated or foreign file is a one-line
+    :class:`ConfigError` (torch's own warning and traceback of the failed read are silenced)."""
+    import logging
+    import warnings
+
+    logger = logging.getLogger("torch.export")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL + 1)
     try:
-        return torch.export.load(str(path)).module()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return torch.export.load(str(path)).module()
     except Exception as err:
-        raise ConfigError(f"{path}: cannot load the exported policy ({type(err).__name__})") from None
+        kind = "a truncated or damaged file" if Path(path).is_file() else "no such file"
+        raise ConfigError(f"{path}: cannot load the exported policy ({kind}: {type(err).__name__})") from None
+    finally:
+        logger.setLevel(level)

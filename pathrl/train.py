@@ -38,13 +38,21 @@ from pathrl.build import (
     make_scenario,
 )
 from pathrl.checkpoint import Checkpointer, check_resume, resumed_config
-from pathrl.errors import ConfigError
+from pathrl.errors import (
+    ConfigError,
+    RunFault,
+    TrainingDiverged,
+    from_hydra,
+    from_os_error,
+    one_line,
+    show_tracebacks,
+)
 from pathrl.outcomes import Outcome
-from pathrl.run_dir import RunDir, register_resolvers
+from pathrl.run_dir import RunDir, check_writable, register_resolvers
 from pathrl.schedule import BestKeeper, CheckpointMinutes, EpisodeStats, Schedule, TrainState
-from pathrl.validation import validate_cfg
+from pathrl.validation import SCHEMA, validate_cfg
 
-__all__ = ["main", "train"]
+__all__ = ["main", "precheck", "task", "train"]
 
 register_resolvers()  # hydra.run.dir is ${pathrl_run_dir:${resume},<new dir>}
 
@@ -60,12 +68,13 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     run = RunDir(run_dir)
 
     # --- validate everything before any work (a resume is checked against its run, nothing written)
-    validate_cfg(cfg)
+    validate_cfg(cfg)  # every key's type and range, the core objects' rules (docs/errors.md)
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
     schedule = Schedule.from_config(cfg)
     keeper = BestKeeper.from_config(cfg, scenario)
     resume = check_resume(cfg) if cfg.resume else None
+    run.check_writable("resume" if resume is not None else "hydra.run.dir")  # a RunFault (exit 1) before any work
     saved = None if resume is None else resume.checkpoint
     torch.set_num_threads(int(cfg.threads))
     torch.manual_seed(int(cfg.seed))
@@ -143,13 +152,13 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
             data["next", "outcome"].reshape(n, -1),
             Outcome.SUCCESS,
         )
+        check_finite(state, {"the episode return": stats.return_sum})
         if state.frames > state.init_random and len(buffer) >= int(cfg.agent.batch_size):
             for _ in range(int(cfg.training.updates_per_batch)):
                 losses = agent.update(buffer)
                 state.updates += 1
             state.loss = {"loss/actor": losses["loss_actor"].item(), "loss/value": losses["loss_value"].item()}
-            if not all(math.isfinite(v) for v in state.loss.values()):
-                raise FloatingPointError(f"training diverged at frame {state.frames}: {state.loss}")
+            check_finite(state, state.loss)
         bar.update(data.numel())
         bar.set_postfix(
             stage=schedule.stage(state).name,
@@ -229,6 +238,16 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
 
 
 # ----------------------------------------------------------------------------- the loop's pieces
+def check_finite(state: TrainState, values: dict[str, float]) -> None:
+    """Raise :class:`~pathrl.errors.TrainingDiverged` naming the frame and each NaN or infinite value."""
+    bad = {k: v for k, v in values.items() if not math.isfinite(v)}
+    if bad:
+        what = ", ".join(f"{k} is {v}" for k, v in bad.items())
+        raise TrainingDiverged(
+            f"training diverged at frame {state.frames}: {what} (too large reward weights or learning rates?)"
+        )
+
+
 def set_sigma(noise, sigma_deg: float) -> None:
     """The exploration noise of the current stage (TorchRL's AdditiveGaussianModule, constant sigma)."""
     sigma = math.radians(float(sigma_deg))
@@ -250,6 +269,10 @@ def periodic_metrics(state: TrainState, fs, elapsed: float, sigma_deg: float) ->
 
 
 # ----------------------------------------------------------------------------- the Hydra task
+PATHRL_SWEEPER = "hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper"
+_FAILED_JOBS: list[str] = []  # jobs of a basic multirun that ended with a fault (main() exits 1 after the rest)
+
+
 def _run_dir() -> Path:
     from hydra.core.hydra_config import HydraConfig
 
@@ -272,31 +295,223 @@ def _sweeper_target() -> str | None:
     return HydraConfig.get().sweeper.get("_target_")
 
 
+def _launcher_target() -> str | None:
+    from hydra.core.hydra_config import HydraConfig
+
+    return HydraConfig.get().launcher.get("_target_")
+
+
+def _tracebacks() -> bool:
+    """``PATHRL_TRACEBACK=1`` or ``HYDRA_FULL_ERROR=1``: show the traceback instead of the one line."""
+    import os
+
+    return show_tracebacks() or os.environ.get("HYDRA_FULL_ERROR", "") not in ("", "0")
+
+
 def _discard_stub(run_dir: Path) -> None:
-    """A run that failed its checks wrote nothing: remove the stub Hydra made for it (``.hydra``, the log)."""
+    """A run that failed before any work wrote nothing: remove the stub Hydra made for it (``.hydra``, the
+    empty log) and the parent directories Hydra made for it (empty ones, up to the working directory)."""
     import shutil
 
-    if run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {".hydra", "train.log"}:
-        shutil.rmtree(run_dir, ignore_errors=True)
+    if not (run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {".hydra", "train.log"}):
+        return
+    if run_dir.resolve() in _EXISTING:  # the directory was there before: only what Hydra wrote into it
+        shutil.rmtree(run_dir / ".hydra", ignore_errors=True)
+        (run_dir / "train.log").unlink(missing_ok=True)
+        return
+    shutil.rmtree(run_dir, ignore_errors=True)
+    stop = {Path.cwd().resolve(), *_EXISTING}
+    parent = run_dir.resolve().parent
+    while parent not in stop and parent != parent.parent:
+        try:
+            parent.rmdir()  # only an empty one
+        except OSError:
+            break
+        parent = parent.parent
+
+
+def _discard_partial(run_dir: Path) -> None:
+    """The temporary files of a write that a fault cut short (``.<name>.tmp``, ``.policy.tmp.pt2``, ...)."""
+    import shutil
+
+    if not run_dir.is_dir():
+        return
+    for p in sorted(run_dir.rglob(".*.tmp*"), reverse=True):
+        try:
+            shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
+        except OSError:
+            pass
 
 
 @hydra.main(config_path="../conf", config_name="config")
-def main(cfg: DictConfig) -> Any:
-    """The Hydra task: returns ``feasible_area`` (the Optuna sweep's objective)."""
+def task(cfg: DictConfig) -> Any:
+    """The Hydra task: returns ``feasible_area`` (the Optuna sweep's objective).
+
+    Bad input is ``error: ...`` on stderr and exit status 2, a fault met while running (a file system
+    that refuses a write, a diverging run) exit status 1, each in one line (docs/errors.md); under
+    pathrl's sweeper both are raised, so that the trial fails with its reason (docs/sweeps.md).
+    """
     from hydra.core.hydra_config import HydraConfig
 
     run_dir = _run_dir()
+    own = bool(cfg.resume) and Path(str(cfg.resume)).resolve() == run_dir.resolve()  # the resumed run's own dir
     try:
         if cfg.resume:  # the run's own config, with what may change on resume (pathrl/checkpoint.py)
             cfg = resumed_config(cfg, list(HydraConfig.get().overrides.task))
         return train(cfg, run_dir)
-    except ConfigError as err:
-        if not cfg.resume:
+    except (ConfigError, RunFault, OSError) as err:
+        if isinstance(err, OSError):
+            err = from_os_error(err, where=run_dir)
+        if not own:
             _discard_stub(run_dir)
-        if _is_multirun() and _sweeper_target() == "hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper":
-            raise  # pathrl's sweeper records it as a failed trial, or stops the sweep (docs/sweeps.md)
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
+        if not isinstance(err, ConfigError):
+            _discard_partial(run_dir)
+        sweeper = _is_multirun() and _sweeper_target() == PATHRL_SWEEPER
+        if sweeper or _tracebacks():
+            raise err  # pathrl's sweeper records it as a failed trial, or stops the sweep (docs/sweeps.md)
+        if isinstance(err, ConfigError):
+            print(f"error: {one_line(err)}", file=sys.stderr)
+            sys.exit(2)
+        if _is_multirun() and _launcher_target() == "hydra._internal.core_plugins.basic_launcher.BasicLauncher":
+            job = HydraConfig.get().job
+            message = f"job {job.num} ({job.override_dirname or 'no overrides'}): {one_line(err)}"
+            print(f"error: {message}", file=sys.stderr)
+            _FAILED_JOBS.append(message)  # the other jobs go on; main() exits 1 at the end
+            return None
+        if _is_multirun():
+            raise err  # another launcher: it reports the failed job
+        print(f"error: {one_line(err)}", file=sys.stderr)
+        sys.exit(1)
+
+
+# ----------------------------------------------------------------------------- the command line
+_EXISTING: set[Path] = set()  # directories that existed before this command (never removed by _discard_stub)
+_CHECKED_FLAGS = ("-m", "--multirun", "-r", "--run")  # with other flags (--help, --cfg, -cn, ...) Hydra checks
+
+
+def _existing_ancestors(path: Path) -> set[Path]:
+    p = path.resolve()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return {p}
+
+
+def _compose(overrides: list[str]):
+    """The config ``python -m pathrl.train OVERRIDES`` composes, with its ``hydra`` node; one-line errors."""
+    from hydra import compose, initialize_config_dir
+
+    from pathrl.config import CONF_DIR
+
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), job_name="train"):
+            return compose(config_name="config", overrides=overrides, return_hydra_config=True)
+    except Exception as err:
+        converted = from_hydra(err)
+        if converted is None:
+            raise
+        raise converted from None
+
+
+def _check_job(overrides: list[str], what: str = "") -> DictConfig:
+    """Compose one job's config, validate it as :func:`train` will, and check where its run directory goes."""
+    from omegaconf import OmegaConf, open_dict
+
+    cfg = _compose(overrides)
+    hydra_node = cfg.hydra
+    with open_dict(cfg):
+        del cfg["hydra"]
+    try:
+        SCHEMA["resume"].check("resume", cfg.resume)  # before resumed_config reads it
+        if cfg.resume:
+            task_overrides = [o for o in overrides if not o.lstrip("+~").startswith(("hydra.", "hydra/"))]
+            cfg = resumed_config(cfg, task_overrides)
+        validate_cfg(cfg)
+        if cfg.resume:
+            check_resume(cfg)
+    except ConfigError as err:
+        raise ConfigError(f"{one_line(err)}{what}") from None
+    try:
+        run_dir = Path(str(OmegaConf.select(hydra_node, "run.dir")))
+    except Exception as err:
+        raise (from_hydra(err) or err) from None
+    if not cfg.resume:
+        RunDir(run_dir).check_writable("hydra.run.dir")
+        _EXISTING.update(_existing_ancestors(run_dir))
+    return hydra_node
+
+
+def precheck(argv: list[str]) -> None:
+    """Before Hydra writes anything: parse the overrides, compose and validate every job's config (a
+    multirun of Hydra's basic sweeper: each job; pathrl's Optuna sweeper: the composition, its trials are
+    validated by the sweep, docs/sweeps.md) and check that its run or sweep directory can be written.
+
+    Raises:
+        ConfigError: bad input (exit status 2). RunFault: a directory that cannot be written (exit status 1).
+    """
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+
+    flags = [a for a in argv if a.startswith("-")]
+    if any(f not in _CHECKED_FLAGS for f in flags):
+        return  # --help, --cfg, -cn, -cd, ...: Hydra's own business
+    words = [a for a in argv if not a.startswith("-")]
+    multirun = any(f in ("-m", "--multirun") for f in flags)
+    try:
+        parsed = OverridesParser.create().parse_overrides(words)
+    except Exception as err:
+        raise (from_hydra(err) or err) from None
+    sweeps = [o for o in parsed if o.is_sweep_override()]
+    if sweeps and not multirun:
+        o = sweeps[0]
+        raise ConfigError(
+            f"{o.input_line}: a sweep needs -m (--multirun); a list is {o.get_key_element()}=[a,b], "
+            f"a string {o.get_key_element()}='a,b'"
+        )
+    if not multirun:
+        _check_job(words)
+        return
+    sweeper = next((o.value() for o in parsed if o.get_key_element() == "hydra/sweeper"), "basic")
+    if sweeper != "basic":  # pathrl's sweeper (optuna): the composition; trials are validated one by one
+        hydra_node = _compose([o.input_line for o in parsed if not o.is_sweep_override()]).hydra
+        check_writable(Path(str(OmegaConf.select(hydra_node, "sweep.dir"))), "hydra.sweep.dir")
+        return
+    try:
+        jobs = BasicSweeper.split_arguments(parsed, None)[0]
+    except Exception as err:
+        raise (from_hydra(err) or err) from None
+    hydra_node = None
+    for i, job in enumerate(jobs):
+        hydra_node = _check_job(list(job), what=f" (job {i} of the multirun: {' '.join(job)})" if len(jobs) > 1 else "")
+    if hydra_node is not None:
+        sweep_dir = Path(str(OmegaConf.select(hydra_node, "sweep.dir")))
+        check_writable(sweep_dir, "hydra.sweep.dir")
+        _EXISTING.update(_existing_ancestors(sweep_dir))
+
+
+def main() -> None:
+    """``python -m pathrl.train [-m] [OVERRIDES]``: :func:`precheck`, then the Hydra :func:`task`.
+
+    ``error: ...`` in one line on stderr: exit status 2 for bad input, 1 for a fault met while running;
+    ``PATHRL_TRACEBACK=1`` or ``HYDRA_FULL_ERROR=1`` shows the traceback instead (docs/errors.md).
+    """
+    try:
+        precheck(sys.argv[1:])
+    except (ConfigError, RunFault, OSError) as err:
+        if _tracebacks():
+            raise
+        if isinstance(err, OSError):
+            err = from_os_error(err)
+        print(f"error: {one_line(err)}", file=sys.stderr)
+        sys.exit(2 if isinstance(err, ConfigError) else 1)
+    task()
+    if _FAILED_JOBS:
+        n = len(_FAILED_JOBS)
+        print(
+            f"error: {n} job{'s' if n > 1 else ''} of the multirun failed; the first: {_FAILED_JOBS[0]}",
+            file=sys.stderr,
+        )
+        sys.exit(1)
 
 
 if __name__ == "__main__":

@@ -246,3 +246,44 @@ def test_cached_potentials_give_the_same_reward(name, centers):
 
 def test_rewards_doctests():
     assert doctest.testmod(pathrl.rewards).failed == 0
+
+
+def test_the_navigation_distance_is_the_exact_shortest_path_around_one_zone():
+    """``APFReward.navigation_distance`` (the w4 potential) against the tangent graph (SPEC section 8), an
+    independent construction: equal around one zone, a lower bound around three."""
+    from pathrl.baselines import TangentGraph
+    from pathrl.build import make_reward, make_scenario
+    from pathrl.config import compose
+
+    g = torch.Generator().manual_seed(5)
+    pts = torch.rand(400, 2, generator=g) * 1000 - 500
+    for overrides, exact in ((["reward.w4=1"], True), (["scenario=triple", "reward=apf_multi", "reward.w4=1"], False)):
+        cfg = compose(overrides)
+        scenario = make_scenario(cfg)
+        reward = make_reward(cfg, scenario)
+        p = pts[~scenario.inside_zone(pts)][:150]
+        d = reward.navigation_distance(p[:, 0].contiguous(), p[:, 1].contiguous())
+        graph = TangentGraph(scenario)
+        ref = torch.tensor([graph.query(q.tolist()).length for q in p])
+        if exact:
+            assert torch.allclose(d, ref, rtol=1e-5, atol=1e-2)
+        else:
+            assert bool((d <= ref * (1 + 1e-5) + 1e-2).all())
+            assert bool(((d - ref).abs() < 1e-2).float().mean() > 0.5)  # exact where one zone is in the way
+
+
+def test_the_navigation_term_is_potential_based():
+    """With shaping_gamma = 1 the navigation term of a path telescopes to w4 (D(start) - D(end))."""
+    r = APFReward("apf_delta", 0.0, 0.0, 0.0, [[57600, 100], [100, 57600]], [[57100, 100], [100, 57100]],
+                  goal=[-200.0, -400.0], centers=[[0.0, 0.0]], radii=[240.0], w4=2.0, shaping_gamma=1.0,
+                  step_penalty=0.0)
+    path = torch.tensor([[400.0, 300.0], [380.0, 250.0], [300.0, -260.0], [0.0, -300.0], [-150.0, -390.0]])
+    code = torch.zeros(len(path) - 1, dtype=torch.long)
+    total = r(path[:-1], path[1:], torch.zeros(len(path) - 1), code).sum()
+    d = r.navigation_distance(path[:, 0].contiguous(), path[:, 1].contiguous())
+    assert float(total) == pytest.approx(2.0 * float(d[0] - d[-1]), rel=1e-5)
+    # and the env's fast path gives the same reward as the reference terms
+    u1, _ = r.potentials(path[1:, 0].contiguous(), path[1:, 1].contiguous())
+    _, v0 = r.potentials(path[:-1, 0].contiguous(), path[:-1, 1].contiguous())
+    fast = r.from_potentials(u1, v0, torch.zeros(len(path) - 1), code)
+    assert torch.allclose(fast, r(path[:-1], path[1:], torch.zeros(len(path) - 1), code), atol=1e-3)

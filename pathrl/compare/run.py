@@ -15,6 +15,8 @@ from pathrl.compare.report import markdown_table, write_outputs, write_seed_tabl
 from pathrl.compare.results import Comparison
 from pathrl.compare.starts import random_starts
 from pathrl.errors import ConfigError, one_line_errors
+from pathrl.run_dir import check_writable
+from pathrl.validation import validate_cfg
 
 __all__ = ["compare_run", "compare_runs", "default_out", "ARGS", "main"]
 
@@ -46,12 +48,14 @@ def compare_run(
 
     run = Path(run)
     cfg = apply_overrides(load_run(run), list(overrides))
+    validate_cfg(cfg)  # the run's config with the overrides, as a run would check it (docs/errors.md)
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
     make_eval_env(cfg, scenario, reward, num_envs=1)  # validates the env keys before any work
     policy = load_policy(run / "policy.pt2")
-    torch.set_num_threads(int(cfg.get("threads", 1) or 1))
     out = Path(out) if out is not None else run / "compare"
+    check_writable(out, "out")  # a RunFault (exit 1) before any work
+    torch.set_num_threads(int(cfg.get("threads", 1) or 1))
     out.mkdir(parents=True, exist_ok=True)
 
     pts = random_starts(scenario, starts, seed)
@@ -70,6 +74,7 @@ def compare_runs(runs: Sequence[str | Path], out: str | Path | None = None, **kw
     """:func:`compare_run` for each run (one subfolder each), then the mean +/- std over the runs."""
     runs = [Path(r) for r in runs]
     out = Path(out) if out is not None else default_out(runs)
+    check_writable(out, "out")
     out.mkdir(parents=True, exist_ok=True)
     names = _unique_names(runs)
     comps = [compare_run(r, out=out / name, **kw) for r, name in zip(runs, names)]
@@ -141,11 +146,13 @@ def main(argv: list[str] | None = None) -> None:
     runs = [r for r in opts["runs"].split(",") if r]
     if not runs:
         raise ConfigError(f"{TOOL}: runs= must list at least one run directory")
-    from pathrl.evaluate import apply_overrides, load_run
+    from pathrl.evaluate import apply_overrides, load_policy, load_run
 
-    for r in runs:  # every run dir (and the overrides) checked before any work
-        apply_overrides(load_run(r), list(overrides))
+    for r in runs:  # every run dir, its policy and the overrides checked before any work
+        validate_cfg(apply_overrides(load_run(r), list(overrides)))
+        load_policy(Path(r) / "policy.pt2")
     out = Path(opts["out"]) if opts["out"] else default_out(runs)
+    check_writable(out, "out")
     compare_runs(runs, out=out, **kw)
     print((out / "compare.md").read_text())
     print(f"-> {out}/compare.md, compare.csv (and one folder per run)")

@@ -574,8 +574,27 @@ def _methods(text: str) -> list[str]:
 
 
 def _seeds(text: str) -> list[int]:
-    """a comma-separated list of integers"""
-    return [int(v) for v in text.split(",") if v.strip()]
+    """a comma-separated list of integers >= 0"""
+    out = [int(v) for v in text.split(",") if v.strip()]
+    if not out or min(out) < 0:
+        raise ValueError(text)
+    return out
+
+
+def _seed(text: str) -> int:
+    """an integer >= 0"""
+    v = int(text)
+    if v < 0:
+        raise ValueError(text)
+    return v
+
+
+def _positive_float(text: str) -> float:
+    """a number > 0"""
+    v = float(text)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(text)
+    return v
 
 
 def _positive_floats(text: str) -> list[float]:
@@ -608,7 +627,7 @@ PEERS_ARGS = (
     Arg("methods", _methods, list(METHODS), "methods, comma-separated"),
     Arg("seeds", _seeds, [0, 1, 2], "seeds, comma-separated"),
     Arg("minutes", _positive_floats, None, "reported checkpoints (default 1,3,6,10; quick: 0.05,0.1)"),
-    Arg("every", float, None, "checkpoint spacing for t95/t99 (default 0.5 min)"),
+    Arg("every", _positive_float, None, "checkpoint spacing for t95/t99 (default 0.5 min)"),
     Arg("grid", _optional_int, None, "feasible-set grid (default evaluation.grid)"),
     Arg("jobs", _positive_int, 2, "runs at once"),
     Arg("out", str, None, "output directory (default logs/bench/peers_<time>)"),
@@ -616,12 +635,35 @@ PEERS_ARGS = (
 )
 RUN_ARGS = (
     Arg("method", lambda v: _methods(v)[0], help="one method"),
-    Arg("seed", int, help="the seed"),
+    Arg("seed", _seed, help="the seed"),
     Arg("minutes", _positive_floats, help="checkpoints"),
     Arg("grid", _optional_int, None, "feasible-set grid"),
     Arg("out", str, help="output directory"),
     Arg("quick", boolean, False, "debug=smoke"),
 )
+
+
+def _check_configs(methods, seed: int, overrides, quick: bool, out) -> None:
+    """Before any run starts: every method's composed config with the overrides, validated as a run would
+    validate it (docs/errors.md), and a writable ``out``."""
+    from pathrl.errors import check_writable, from_hydra
+    from pathrl.validation import validate_cfg
+
+    for m in methods:
+        if m.startswith("sb3"):
+            try:
+                import stable_baselines3  # noqa: F401
+            except ImportError:
+                raise ConfigError("methods: sb3 methods need the bench extra: pip install -e .[bench]") from None
+        try:
+            cfg = bench_cfg(m, seed, overrides, quick)
+        except Exception as err:  # Hydra's composition errors: one line naming the key
+            converted = from_hydra(err)
+            if converted is None:
+                raise
+            raise converted from None
+        validate_cfg(cfg)
+    check_writable(Path(out), "out")
 
 
 @one_line_errors
@@ -638,6 +680,7 @@ def main(argv=None) -> None:
     cmd, argv = argv[0], argv[1:]
     if cmd == "run":
         args, overrides = parse(argv, RUN_ARGS, tool="pathrl.bench run", overrides=True)
+        _check_configs([args["method"]], args["seed"], overrides, args["quick"], args["out"])
         run_method(
             args["method"], args["seed"], Path(args["out"]), args["minutes"], args["grid"], overrides, args["quick"]
         )
@@ -654,6 +697,7 @@ def main(argv=None) -> None:
         args.grid = 11
     if args.out is None:
         args.out = time.strftime("logs/bench/peers_%Y-%m-%d_%H-%M-%S")
+    _check_configs(args.methods, args.seeds[0], overrides, args.quick, args.out)
     args.command = "python -m pathrl.bench " + " ".join(shlex.quote(a) for a in raw)
     peers(args)
 

@@ -29,9 +29,17 @@ def compose_sweep_config(overrides: list[str]):
     """
     from hydra import compose, initialize_config_dir
 
+    from pathrl.errors import from_hydra
+
     overrides = [o for o in overrides if o not in ("-m", "--multirun", "hydra/sweeper=optuna")]
-    with initialize_config_dir(config_dir=str(CONF_DIR), job_name="train"):
-        return compose("config", overrides=["hydra/sweeper=optuna", *overrides], return_hydra_config=True)
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), job_name="train"):
+            return compose("config", overrides=["hydra/sweeper=optuna", *overrides], return_hydra_config=True)
+    except Exception as err:  # Hydra's several-line composition errors: one line naming the key
+        converted = from_hydra(err)
+        if converted is None:
+            raise
+        raise converted from None
 
 
 def _impl(overrides: list[str]):
@@ -87,9 +95,16 @@ def best(path: str) -> None:
     print(" ".join(doc["overrides"]))
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one-line :class:`ConfigError` (``error: pathrl.sweep: ...``, exit status 2)."""
+
+    def error(self, message: str):
+        raise ConfigError(f"pathrl.sweep: {message} (python -m pathrl.sweep --help)")
+
+
 @one_line_errors
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="python -m pathrl.sweep",
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
