@@ -20,6 +20,7 @@ defaults:
 seed: 0
 threads: 1                  # torch threads; 1 is fastest for these small MLPs on a busy 2-core box
 resume: null                # a run directory: continue it from checkpoints/last.pt
+device: auto                # auto (CUDA when available) | cpu | cuda | cuda:<i>: env, networks, buffer, evaluation
 
 hydra:
   output_subdir: ${pathrl_output_subdir:${resume}}   # .hydra, or nothing on resume (the run keeps its own)

@@ -1,4 +1,4 @@
-"""Actor and critic networks, and the TorchRL loss modules that train them.
+"""Actor and critic networks (TorchRL modules); ``pathrl.build.make_agent`` puts them in TorchRL's losses.
 
 The networks take the *raw* observation ``(x, y, phi_prev [rad], t [steps])``
 and scale it inside (SPEC section 10)::
@@ -11,7 +11,7 @@ so that an exported policy needs no pre-processing. The actor's last layer is
 
 from __future__ import annotations
 
-import math
+import math  # noqa: F401  (the doctests use it)
 from collections.abc import Sequence
 
 import torch
@@ -25,7 +25,6 @@ __all__ = [
     "QNet",
     "make_actor",
     "make_critic",
-    "make_loss",
     "FastSoftUpdate",
     "network_scales",
 ]
@@ -155,31 +154,3 @@ def make_critic(env, hidden: Sequence[int] = (128, 128)) -> TensorDictModule:
     return DirectTensorDictModule(
         QNet(length, steps, turn, hidden), in_keys=["observation", "action"], out_keys=["state_action_value"]
     )
-
-
-def make_loss(agent_cfg, actor, critic, action_spec):
-    """TorchRL's ``DDPGLoss`` (or ``TD3Loss`` for ``agent.name=td3``) with its value estimator."""
-    from torchrl.objectives import DDPGLoss, TD3Loss, ValueEstimators
-
-    name = agent_cfg.get("name", "ddpg")
-    if name == "ddpg":
-        loss = DDPGLoss(
-            actor, critic, loss_function=agent_cfg.get("loss_function", "l2"), delay_actor=True, delay_value=True
-        )
-    elif name == "td3":
-        loss = TD3Loss(
-            actor,
-            critic,
-            # one agent's bound: the env's spec is batched ([N, 1]), the loss clamps [B, 1] target actions
-            action_spec=action_spec[(0,) * (len(action_spec.shape) - 1)],
-            num_qvalue_nets=2,
-            loss_function=agent_cfg.get("loss_function", "l2"),
-            policy_noise=math.radians(float(agent_cfg.get("policy_noise_deg", 3.0))),
-            noise_clip=math.radians(float(agent_cfg.get("noise_clip_deg", 7.5))),
-        )
-    else:
-        from pathrl.errors import ConfigError
-
-        raise ConfigError(f"agent.name must be ddpg or td3, got {name!r}")
-    loss.make_value_estimator(ValueEstimators.TD0, gamma=float(agent_cfg.get("gamma", 0.99)))
-    return loss

@@ -6,6 +6,11 @@ the ddpg/td3 choice is made here once), exploration noise, collector, replay buf
 the metric and MCAP loggers. A key's default lives in ``conf/`` only: the builders read
 ``cfg.<group>.<key>`` and never supply a fallback of their own.
 
+The ``device`` key is read once, by :func:`resolve_device`; ``pathrl.train`` hands the device to
+the env builders and the replay buffer, and the agent, the noise and the collector follow the env's
+device. Without a device argument every builder stays on the CPU: the tools fly the CPU
+``policy.pt2`` of a run (docs/architecture.md, "What flows between them").
+
 Examples:
     >>> from pathrl.config import compose
     >>> cfg = compose(["debug=smoke"])
@@ -19,6 +24,7 @@ Examples:
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +39,7 @@ __all__ = [
     "TRANSITION_KEYS",
     "ENV_KEYS",
     "Agent",
+    "resolve_device",
     "eval_seed",
     "make_scenario",
     "make_reward",
@@ -72,6 +79,48 @@ def _plain(node) -> Any:
     return OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
 
 
+# ----------------------------------------------------------------------------- the device
+DEVICE_VALUES = "auto, cpu, cuda or cuda:<index>"
+
+
+def resolve_device(cfg) -> torch.device:
+    """The torch device of the top-level ``device`` key: ``auto`` (CUDA when available, else the CPU),
+    ``cpu``, ``cuda`` or ``cuda:<index>``.
+
+    Raises:
+        ConfigError: naming ``device``: another value, or a CUDA device this machine does not have.
+
+    Examples:
+        >>> from pathrl.config import compose
+        >>> resolve_device(compose(["device=cpu"]))
+        device(type='cpu')
+    """
+    value = cfg.device
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(f"device must be {DEVICE_VALUES}, got {value!r}")
+    text = value.strip().lower()
+    if text == "auto":
+        text = "cuda" if torch.cuda.is_available() else "cpu"
+    try:
+        device = torch.device(text)
+    except (RuntimeError, ValueError):
+        raise ConfigError(f"device must be {DEVICE_VALUES}, got {value!r}") from None
+    if device.type == "cpu":
+        return torch.device("cpu")
+    if device.type != "cuda":
+        raise ConfigError(f"device must be {DEVICE_VALUES}, got {value!r}")
+    if not torch.cuda.is_available():
+        build = "a CPU-only build" if torch.version.cuda is None else f"CUDA {torch.version.cuda}, no device found"
+        raise ConfigError(
+            f"device={value}: CUDA is not available here (torch {torch.__version__}, {build}); use device=cpu"
+        )
+    count = torch.cuda.device_count()
+    index = torch.cuda.current_device() if device.index is None else device.index
+    if index >= count:
+        raise ConfigError(f"device={value}: this machine has {count} CUDA device(s), cuda:0 to cuda:{count - 1}")
+    return torch.device("cuda", index)
+
+
 # ----------------------------------------------------------------------------- the world
 def eval_seed(cfg) -> int:
     """The evaluation env's seed: ``seed + 1`` (the training env has ``seed``), for every tool."""
@@ -97,9 +146,9 @@ def make_reward(cfg, scenario):
     )
 
 
-def make_env(cfg, scenario, reward, num_envs: int | None = None, seed: int | None = None, **overrides):
+def make_env(cfg, scenario, reward, num_envs: int | None = None, seed: int | None = None, device=None, **overrides):
     """The batched env of the ``env`` group (``num_envs`` overrides ``env.num_envs``; ``seed``
-    defaults to ``cfg.seed``)."""
+    defaults to ``cfg.seed``) on ``device`` (``pathrl.train`` passes :func:`resolve_device`; None: the CPU)."""
     from pathrl.env import PathPlanningEnv
 
     kw = _plain(cfg.env)
@@ -109,18 +158,20 @@ def make_env(cfg, scenario, reward, num_envs: int | None = None, seed: int | Non
     if num_envs is not None:
         kw["num_envs"] = num_envs
     kw.update(overrides)
+    if device is not None:
+        kw["device"] = device
     return PathPlanningEnv(scenario, reward, seed=int(cfg.seed) if seed is None else seed, **kw)
 
 
-def make_eval_env(cfg, scenario, reward, num_envs: int, **overrides):
-    """An evaluation env of ``num_envs`` agents, seeded with :func:`eval_seed`."""
-    return make_env(cfg, scenario, reward, num_envs=num_envs, seed=eval_seed(cfg), **overrides)
+def make_eval_env(cfg, scenario, reward, num_envs: int, device=None, **overrides):
+    """An evaluation env of ``num_envs`` agents, seeded with :func:`eval_seed`, on ``device`` (None: the CPU)."""
+    return make_env(cfg, scenario, reward, num_envs=num_envs, seed=eval_seed(cfg), device=device, **overrides)
 
 
-def eval_env_factory(cfg, scenario, reward, **overrides) -> Callable[[int], Any]:
-    """``n -> make_eval_env(cfg, scenario, reward, n)``: the factory
+def eval_env_factory(cfg, scenario, reward, device=None, **overrides) -> Callable[[int], Any]:
+    """``n -> make_eval_env(cfg, scenario, reward, n, device)``: the factory
     :func:`~pathrl.feasible_set.evaluate_feasible_set` takes."""
-    return lambda n: make_eval_env(cfg, scenario, reward, n, **overrides)
+    return lambda n: make_eval_env(cfg, scenario, reward, n, device=device, **overrides)
 
 
 # ----------------------------------------------------------------------------- the agent
@@ -164,7 +215,9 @@ class Agent:
 
 
 def _ddpg_update(loss_module, optim_actor, optim_critic, target_updater):
-    """One DDPG gradient step: sample, TorchRL's loss, one backward, both Adam steps, soft update."""
+    """One DDPG gradient step: sample, TorchRL's loss, one backward, both Adam steps, soft update.
+
+    ``loss_module`` is ``DDPGLoss`` or its compiled forward (:func:`compile_loss`)."""
 
     def update(buffer):
         losses = loss_module(buffer.sample())
@@ -180,20 +233,23 @@ def _ddpg_update(loss_module, optim_actor, optim_critic, target_updater):
     return update
 
 
-def _td3_update(loss_module, optim_actor, optim_critic, target_updater, policy_delay: int):
+def _td3_update(loss_module, optim_actor, optim_critic, target_updater, policy_delay: int, value_loss=None):
     """One TD3 gradient step: the twin critics every call; the actor's Adam step and the soft
     update of both targets only every ``policy_delay``-th call (TD3's delayed policy update).
 
     Between actor steps only ``TD3Loss.value_loss`` runs (as in the TD3 paper's code and SB3).
     The first call is an actor step; ``loss_actor`` is that of the latest actor step.
+    ``loss_module`` and ``value_loss`` are ``TD3Loss`` and its ``value_loss``, or their compiled
+    forms (:func:`compile_loss`).
     """
     state = {"calls": 0, "loss_actor": None}
+    value_loss = loss_module.value_loss if value_loss is None else value_loss
 
     def update(buffer):
         sample = buffer.sample()
         state["calls"] += 1
         if (state["calls"] - 1) % policy_delay:  # a critic-only step
-            loss_value = loss_module.value_loss(sample)[0]
+            loss_value = value_loss(sample)[0]
             loss_value.backward()
             optim_critic.step()
             optim_critic.zero_grad(set_to_none=True)
@@ -213,16 +269,60 @@ def _td3_update(loss_module, optim_actor, optim_critic, target_updater, policy_d
     return update
 
 
+def compile_options(agent_cfg) -> bool:
+    """Whether ``agent.compile`` is on (a ConfigError naming the key unless true or false); when on, the
+    directory ``agent.compile_cache`` becomes the inductor cache, ``TORCHINDUCTOR_CACHE_DIR``, so that a
+    rerun reuses the compiled kernels (not over a directory of the user's own: torch sets the variable
+    itself, to its default ``/tmp/torchinductor_$USER``, when ``torch._dynamo`` is imported; that one is
+    replaced)."""
+    on = agent_cfg.compile
+    if not isinstance(on, bool):
+        raise ConfigError(f"agent.compile must be true or false, got {on!r}")
+    cache = agent_cfg.compile_cache
+    if cache is not None and (not isinstance(cache, str) or not cache.strip()):
+        raise ConfigError(f"agent.compile_cache must be a directory or null, got {cache!r}")
+    if on and cache is not None:
+        from torch._inductor.runtime.cache_dir_utils import default_cache_dir
+
+        current = os.environ.get("TORCHINDUCTOR_CACHE_DIR")
+        if current is None or os.path.abspath(current) == os.path.abspath(default_cache_dir()):
+            os.environ["TORCHINDUCTOR_CACHE_DIR"] = os.path.abspath(os.path.expanduser(cache))
+    return on
+
+
+def compile_loss(loss) -> tuple[Callable, Callable | None]:
+    """TorchRL's loss under ``torch.compile(fullgraph=True)``: its forward and, for ``TD3Loss``, its
+    ``value_loss`` (TD3's critic-only steps), as ``(forward, value_loss or None)``.
+
+    The loss forward is one graph for ``DDPGLoss`` and ``TD3Loss`` (as TorchRL's own benchmarks compile
+    them); the backward runs the graph AOTAutograd compiled with it. The rest of the update stays eager:
+    ``Tensor.backward()`` inside a graph needs Dynamo's ``trace_autograd_ops``, and then
+    ``Optimizer.step`` breaks the graph on purpose (and ``fused=True`` Adam is ``torch.compiler.disable``'d).
+    ``fallback_random``: TD3's target-policy noise draws from torch's generator as in eager mode, so a
+    compiled run follows the eager run's random streams and differs from it by rounding only
+    (tests/test_compile.py; docs/results.md, "Compiled updates").
+    """
+    from torchrl.objectives import TD3Loss
+
+    loss.in_keys  # noqa: B018 (set lazily on the first call: reading it here spares a recompilation)
+    options = {"fallback_random": True}
+    forward = torch.compile(loss, fullgraph=True, options=options)
+    value_loss = torch.compile(loss.value_loss, fullgraph=True, options=options) if isinstance(loss, TD3Loss) else None
+    return forward, value_loss
+
+
 def make_agent(agent_cfg, env) -> Agent:
-    """Actor and critic (``agent.hidden``), TorchRL's ``DDPGLoss`` or ``TD3Loss`` (``agent.name``)
-    with a TD(0) value estimator, soft-updated targets, Adam for each, and the update rule."""
+    """Actor and critic (``agent.hidden``) on the env's device, TorchRL's ``DDPGLoss`` or ``TD3Loss``
+    (``agent.name``) with a TD(0) value estimator, soft-updated targets, Adam for each, and the update
+    rule (with ``agent.compile``: on the loss compiled by :func:`compile_loss`)."""
     from torchrl.objectives import DDPGLoss, TD3Loss, ValueEstimators
 
     from pathrl.agents import FastSoftUpdate, make_actor, make_critic
 
+    compiled = compile_options(agent_cfg)
     hidden = list(agent_cfg.hidden)
-    actor = make_actor(env, hidden)
-    critic = make_critic(env, hidden)
+    actor = make_actor(env, hidden).to(env.device)
+    critic = make_critic(env, hidden).to(env.device)
     name = agent_cfg.name
     if name == "ddpg":
         loss = DDPGLoss(actor, critic, loss_function=agent_cfg.loss_function, delay_actor=True, delay_value=True)
@@ -252,10 +352,11 @@ def make_agent(agent_cfg, env) -> Agent:
     optim_critic = torch.optim.Adam(
         list(critic_params.flatten_keys().values()), lr=float(agent_cfg.critic_lr), fused=True
     )
+    forward, value_loss = compile_loss(loss) if compiled else (loss, None)
     if name == "td3":
-        update = _td3_update(loss, optim_actor, optim_critic, target_updater, policy_delay)
+        update = _td3_update(forward, optim_actor, optim_critic, target_updater, policy_delay, value_loss)
     else:
-        update = _ddpg_update(loss, optim_actor, optim_critic, target_updater)
+        update = _ddpg_update(forward, optim_actor, optim_critic, target_updater)
     return Agent(actor, critic, loss, target_updater, optim_actor, optim_critic, update)
 
 
@@ -265,11 +366,12 @@ def make_noise(env, sigma_deg: float):
     from torchrl.modules import AdditiveGaussianModule
 
     sigma = math.radians(float(sigma_deg))
-    return AdditiveGaussianModule(spec=env.action_spec, sigma_init=sigma, sigma_end=sigma)
+    return AdditiveGaussianModule(spec=env.action_spec, sigma_init=sigma, sigma_end=sigma, device=env.device)
 
 
 def make_collector(env, policy, cfg, total_frames: int, init_random_frames: int):
-    """TorchRL's ``Collector`` over the one batched env (``training.frames_per_batch``)."""
+    """TorchRL's ``Collector`` over the one batched env (``training.frames_per_batch``), on the env's device
+    (env, policy and the collected batches)."""
     from torchrl.collectors import Collector
 
     return Collector(
@@ -279,15 +381,17 @@ def make_collector(env, policy, cfg, total_frames: int, init_random_frames: int)
         total_frames=total_frames,
         init_random_frames=init_random_frames,
         auto_register_policy_transforms=False,
+        device=env.device,
     )
 
 
-def make_replay_buffer(cfg):
-    """TorchRL's ``TensorDictReplayBuffer`` on a ``LazyTensorStorage`` of ``training.buffer_size``."""
+def make_replay_buffer(cfg, device=None):
+    """TorchRL's ``TensorDictReplayBuffer`` on a ``LazyTensorStorage`` of ``training.buffer_size`` on ``device``
+    (``pathrl.train`` passes :func:`resolve_device`; None: the CPU)."""
     from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
     return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(int(cfg.training.buffer_size)),
+        storage=LazyTensorStorage(int(cfg.training.buffer_size), device="cpu" if device is None else device),
         batch_size=int(cfg.agent.batch_size),
     )
 

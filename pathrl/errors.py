@@ -75,7 +75,7 @@ def check_writable(path: str | os.PathLike, key: str) -> None:
         if not os.access(where, os.W_OK | os.X_OK):
             raise RunFault(f"{key}={path}: cannot create it, {where} is not writable")
         st = os.statvfs(where)
-        if st.f_bavail == 0 and st.f_bfree == 0:
+        if st.f_blocks and st.f_bavail == 0 and st.f_bfree == 0:
             raise RunFault(f"{key}={path}: cannot create it, no space left on the device of {where}")
         return
     probe = path / PROBE_NAME

@@ -25,7 +25,7 @@ from pathrl.cli import Arg, parse, wants_help
 from pathrl.config import CONF_DIR, load_group
 from pathrl.errors import ConfigError, one_line_errors
 from pathrl.run_dir import RunDir, atomic_write, check_writable
-from pathrl.validation import validate_cfg
+from pathrl.validation import groups_of, validate_cfg
 
 __all__ = ["load_run", "load_policy", "evaluate_run", "main"]
 
@@ -74,7 +74,7 @@ def evaluate_run(run: str | Path, overrides: list[str] = (), out: str | Path | N
 
     rd = RunDir(run)
     cfg = apply_overrides(load_run(rd.path), list(overrides))
-    validate_cfg(cfg)  # the run's config with the overrides, as a run would check it (docs/errors.md)
+    validate_cfg(cfg, groups_of(overrides), saved=True)  # the keys it reads and those overridden (docs/errors.md)
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
     make_env(cfg, scenario, reward, num_envs=1)  # validates env keys before any work

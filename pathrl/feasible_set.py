@@ -70,14 +70,15 @@ def fly(
 
     Returns:
         ``(outcomes [N] long, steps [N] long, headings0 [N], paths [T+1, N, 2], rollout or None)``;
-        ``paths`` stays at the end point after an episode ends.
+        ``paths`` stays at the end point after an episode ends. The tensors are on the CPU (the rollout
+        on the env's device).
     """
     n = starts.shape[0]
     td = env.reset(TensorDict({"start": starts}, batch_size=[n]))
     obs = td["observation"]
     headings0 = obs[:, 2].clone()
-    outcome = torch.zeros(n, dtype=torch.long)
-    steps = torch.zeros(n, dtype=torch.long)
+    outcome = torch.zeros(n, dtype=torch.long, device=env.device)
+    steps = torch.zeros(n, dtype=torch.long, device=env.device)
     paths = [obs[:, :2].clone()]
     tds = []
     for _ in range(env.max_steps):
@@ -97,7 +98,7 @@ def fly(
         obs = nxt["observation"]
         td = nxt.select("observation")
     rollout = torch.stack(tds, 1) if keep_rollout else None
-    return outcome, steps, headings0, torch.stack(paths), rollout
+    return outcome.cpu(), steps.cpu(), headings0.cpu(), torch.stack(paths).cpu(), rollout
 
 
 @dataclass

@@ -80,7 +80,7 @@ def load_config(run: str | Path):
     from pathrl.validation import TOOL_GROUPS, validate_cfg
 
     cfg = RunDir(run).load_config()  # a damaged file is a one-line error
-    validate_cfg(cfg, groups=TOOL_GROUPS)  # the keys the figures read, checked as a run checks them
+    validate_cfg(cfg, groups=TOOL_GROUPS, saved=True)  # the keys the figures read, checked as a run checks them
     return cfg
 
 

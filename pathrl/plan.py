@@ -577,13 +577,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     rd = RunDir(args["run"])
     rd.require_finished()
     cfg = rd.load_config()
-    validate_cfg(cfg, groups=TOOL_GROUPS)  # the run's config, as a run would check it (docs/errors.md)
-    for key in ("json", "plot"):  # where the outputs go: writable, before any work
-        if args[key]:
-            if Path(args[key]).is_dir():
-                raise ConfigError(f"pathrl.plan: {key}={args[key]} is a directory, not a file")
-            check_writable(Path(args[key]).parent, key)
-    torch.set_num_threads(int(cfg.get("threads", 1)))
+    validate_cfg(cfg, groups=TOOL_GROUPS, saved=True)  # the run's config, as a run would check it (docs/errors.md)
+    for name in ("json", "plot"):  # where the outputs go: writable, before any work
+        if args[name]:
+            if Path(args[name]).is_dir():
+                raise ConfigError(f"pathrl.plan: {name}={args[name]} is a directory, not a file")
+            check_writable(Path(args[name]).parent, name)
+    torch.set_num_threads(int(cfg.threads))
     planner = Planner.from_run(rd, max_steps=args["max_steps"], backend=args["backend"])
     result = planner(args[key], key=key)
     print(result.table())

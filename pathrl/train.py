@@ -36,6 +36,7 @@ from pathrl.build import (
     make_replay_buffer,
     make_reward,
     make_scenario,
+    resolve_device,
 )
 from pathrl.checkpoint import Checkpointer, check_resume, resumed_config
 from pathrl.errors import (
@@ -81,14 +82,15 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
 
     # --- build
     mcap_on = bool(cfg.logging.mcap)
-    env = make_env(cfg, scenario, reward, reward_terms=mcap_on)
-    eval_envs = eval_env_factory(cfg, scenario, reward, reward_terms=mcap_on)
+    device = resolve_device(cfg)  # the agent, noise and collector follow the env's device
+    env = make_env(cfg, scenario, reward, reward_terms=mcap_on, device=device)
+    eval_envs = eval_env_factory(cfg, scenario, reward, reward_terms=mcap_on, device=device)
     agent = make_agent(cfg.agent, env)
     noise = make_noise(env, schedule.stages[0].sigma_deg)
     explore_policy = TensorDictSequential(agent.actor, noise)
     state = TrainState(best=BestKeeper.initial(agent.policy.state_dict()))
-    buffer = make_replay_buffer(cfg)
-    stats = EpisodeStats(torch.zeros(env.batch_size[0]))
+    buffer = make_replay_buffer(cfg, device=device)
+    stats = EpisodeStats(torch.zeros(env.batch_size[0], device=device))
     checkpoints = Checkpointer(cfg, run)
     fpb = int(cfg.training.frames_per_batch)
     if saved is not None:
@@ -224,11 +226,14 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         {"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
         state.frames,
     )
+    from copy import deepcopy
+
+    cpu_policy = deepcopy(agent.policy).cpu()  # the exported programs run on the CPU, whatever cfg.device
     if cfg.logging.onnx:  # policy.onnx beside policy.pt2 (the onnx extra; skipped without it)
         from pathrl.export import export_onnx
 
-        export_onnx(agent.policy, run.path / "policy.onnx", missing_ok=True)
-    run.export_policy(agent.policy)  # last: a run with policy.pt2 is finished
+        export_onnx(cpu_policy, run.path / "policy.onnx", missing_ok=True)
+    run.export_policy(cpu_policy)  # last: a run with policy.pt2 is finished
     print(
         f"feasible set: coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f}; "
         f"best policy from frame {state.best['frames']}; {state.updates} updates; {total_s:.0f} s; "

@@ -27,7 +27,7 @@ from typing import Any
 
 from pathrl.errors import ConfigError
 
-__all__ = ["SCHEMA", "Key", "TOOL_GROUPS", "validate_cfg", "schema_table"]
+__all__ = ["SCHEMA", "Key", "TOOL_GROUPS", "groups_of", "validate_cfg", "schema_table"]
 
 FLOAT32_MAX = 3.4028234663852886e38
 KEEP_BEST = ("coverage", "coverage_then_steps", "start")  # pathrl.schedule.KEEP_BEST (no torch import here)
@@ -74,6 +74,8 @@ class Key:
             text = "one of " + ", ".join(self.choices)
         elif self.kind == "str":
             text = "a non-empty string"
+        elif self.kind == "finite":
+            text = "finite"
         elif self.kind == "path":
             text = "a run directory (a path)"
         else:
@@ -111,6 +113,10 @@ class Key:
             ok = _is_int(v) and self._in_range(v)
         elif self.kind == "number":
             ok = _is_number(v) and self._in_range(float(v))
+        elif self.kind == "finite":  # the words of APFReward, which checks these again
+            if not _is_number(v):
+                raise ConfigError(f"{key} must be a number, got {_show(v)}")
+            ok = math.isfinite(float(v))
         elif self.kind == "bool":
             ok = isinstance(v, bool)
         elif self.kind == "choice":
@@ -144,7 +150,7 @@ def Num(low=None, high=None, low_open=False, high_open=False, null=False, says="
 BOOL = Key("bool")
 POSITIVE = Num(0, low_open=True)
 OWNED_SCENARIO = "checked by pathrl.scenario.Scenario"
-OWNED_REWARD = "a finite number (pathrl.rewards.APFReward)"
+FINITE = Key("finite")
 
 # Every key of the composed config (conf/), in the order it is checked. The env keys' words are
 # those of pathrl.env (the env checks them again when it is built).
@@ -152,6 +158,7 @@ SCHEMA: dict[str, Key] = {
     "seed": Int(0, 2**63 - 1, says="an integer >= 0 (below 2**63)"),
     "threads": Int(1),
     "resume": Key("path", null=True),
+    "device": Key("owned", says="auto, cpu, cuda or cuda:<index> (pathrl.build.resolve_device)"),
     # scenario (SPEC section 2): the deeper rules (a goal or fixed start inside a zone, boxes) are Scenario's
     "scenario.name": Key("str"),
     "scenario.zones": Key("owned", says="a list of {center: [x, y], radius: r > 0}"),
@@ -163,18 +170,18 @@ SCHEMA: dict[str, Key] = {
     "scenario.start_spread": Num(0, says="a number >= 0"),
     # reward (SPEC section 4): APFReward checks every term (finite numbers, covariances)
     "reward.name": Key("choice", choices=("apf_delta", "apf_static", "apf_multi")),
-    "reward.w1": Key("owned", says=OWNED_REWARD),
-    "reward.w2": Key("owned", says=OWNED_REWARD),
-    "reward.w3": Key("owned", says=OWNED_REWARD),
+    "reward.w1": FINITE,
+    "reward.w2": FINITE,
+    "reward.w3": FINITE,
     "reward.S1": Key("owned", says="a symmetric positive definite 2x2 matrix whose inverse is finite in float32"),
     "reward.S2": Key("owned", says="a symmetric positive definite 2x2 matrix whose inverse is finite in float32"),
-    "reward.step_penalty": Key("owned", says=OWNED_REWARD),
-    "reward.goal_bonus": Key("owned", says=OWNED_REWARD),
-    "reward.collision_penalty": Key("owned", says=OWNED_REWARD),
-    "reward.out_of_bounds_penalty": Key("owned", says=OWNED_REWARD),
-    "reward.timeout_penalty": Key("owned", says=OWNED_REWARD),
-    "reward.scale": Key("owned", says=OWNED_REWARD),
-    "reward.shaping_gamma": Key("owned", says="null or a number in (0, 1] (not with apf_static)"),
+    "reward.step_penalty": FINITE,
+    "reward.goal_bonus": FINITE,
+    "reward.collision_penalty": FINITE,
+    "reward.out_of_bounds_penalty": FINITE,
+    "reward.timeout_penalty": FINITE,
+    "reward.scale": FINITE,
+    "reward.shaping_gamma": Num(0, 1, low_open=True, null=True, says="in (0, 1] or null (not with apf_static)"),
     # env (SPEC section 1)
     "env.num_envs": Int(1, says="a positive int"),
     "env.speed": Num(0, low_open=True, says="a positive float"),
@@ -194,6 +201,8 @@ SCHEMA: dict[str, Key] = {
     "agent.tau": Num(0, 1, low_open=True),
     "agent.batch_size": Int(1),
     "agent.loss_function": Key("choice", choices=("l2", "l1", "smooth_l1")),
+    "agent.compile": BOOL,
+    "agent.compile_cache": Key("path", null=True, says="a directory or null"),
     "agent.policy_noise_deg": Key("number", 0, only="td3"),
     "agent.noise_clip_deg": Key("number", 0, only="td3"),
     "agent.policy_delay": Key("int", 1, only="td3", says="a positive integer"),
@@ -260,13 +269,15 @@ def _plain(cfg: Any) -> dict:
         raise ConfigError(f"{key}: cannot resolve its value ({msg})") from None
 
 
-def validate_cfg(cfg, groups: Iterable[str] | None = None) -> None:
+def validate_cfg(cfg, groups: Iterable[str] | None = None, saved: bool = False) -> None:
     """Check every key a run needs before any work; raise :class:`ConfigError` naming the first bad key.
 
     Args:
         cfg: the composed config (``DictConfig`` or a plain mapping).
         groups: the top-level entries to check (``seed``, ``env``, ...; :data:`TOOL_GROUPS` for a tool
             that flies a saved policy); default every one, and no other top-level key is allowed.
+        saved: ``cfg`` is a saved run's config (a tool re-reads it): a key it lacks (a run of an older
+            pathrl, before the key existed) is not an error; every key it has is checked.
     """
     c = _plain(cfg)
     wanted = None if groups is None else set(groups)
@@ -284,18 +295,26 @@ def validate_cfg(cfg, groups: Iterable[str] | None = None) -> None:
             raise ConfigError(f"{group} is missing (a config group)")
         if not isinstance(c[group], Mapping):
             raise ConfigError(f"{group} must be a config group (a mapping), got {_show(c[group])}")
-        _check_group(group, c[group])
+        _check_group(group, c[group], saved)
     for key, rule in SCHEMA.items():
         if "." in key or (wanted is not None and key not in wanted):
             continue
         if key not in c:
+            if saved:
+                continue
             raise ConfigError(f"{key} is missing")
         rule.check(key, c[key])
     _check_objects(c, wanted)
     _check_between(c, wanted)
 
 
-def _check_group(group: str, values: Mapping) -> None:
+def groups_of(overrides: Iterable[str], base: Iterable[str] = TOOL_GROUPS) -> tuple[str, ...]:
+    """``base`` and the top-level entries that ``key=value`` / ``group=name`` overrides name."""
+    named = [o.split("=", 1)[0].lstrip("+~").split(".")[0] for o in overrides]
+    return tuple(dict.fromkeys([*base, *(g for g in named if g in GROUPS or g in SCHEMA)]))
+
+
+def _check_group(group: str, values: Mapping, saved: bool = False) -> None:
     agent = values.get("name") if group == "agent" else None
     known = {k.split(".", 1)[1]: r for k, r in SCHEMA.items() if k.startswith(group + ".")}
     names = set(known) | set(_owner_keys(group))
@@ -312,14 +331,14 @@ def _check_group(group: str, values: Mapping) -> None:
     for name, rule in known.items():
         key = f"{group}.{name}"
         if name not in values:
-            if (rule.only is not None and agent != rule.only) or group in OWNER_KEYS_CHECKED:
+            if (rule.only is not None and agent != rule.only) or group in OWNER_KEYS_CHECKED or saved:
                 continue
             hint = f" (agent.name={agent} needs it: choose the agent with agent={agent})" if rule.only else ""
             raise ConfigError(f"{key} is missing{hint}")
         rule.check(key, values[name])
     if group == "env" and "initial_heading" in values:
         _check_initial_heading(values["initial_heading"])
-    if group == "training":
+    if group == "training" and "stages" in values:
         _check_stages(values["stages"])
 
 
@@ -365,6 +384,10 @@ def _check_objects(c: dict, wanted: set | None) -> None:
 
     from pathrl.build import make_reward, make_scenario
 
+    if "device" in c and (wanted is None or "device" in wanted):
+        from pathrl.build import resolve_device
+
+        resolve_device(OmegaConf.create({"device": c["device"]}))
     if wanted is not None and "scenario" not in wanted:
         return
     zones = c["scenario"]["zones"]
@@ -377,7 +400,8 @@ def _check_objects(c: dict, wanted: set | None) -> None:
             if key in c["reward"]:
                 _check_covariance_inverse(c["reward"][key], f"reward.{key}")
         make_reward(cfg, scenario)
-    if (wanted is None or "evaluation" in wanted) and c["evaluation"]["keep_best"] == "start" and not scenario.start:
+    keep_best = c.get("evaluation", {}).get("keep_best") if wanted is None or "evaluation" in wanted else None
+    if keep_best == "start" and not scenario.start:
         raise ConfigError(
             "evaluation.keep_best=start needs a fixed start (scenario.start=[x, y], e.g. experiment=triple_specialised)"
         )
@@ -407,17 +431,21 @@ def _check_between(c: dict, wanted: set | None) -> None:
     def has(*groups: str) -> bool:
         return wanted is None or all(g in wanted for g in groups)
 
-    if has("training", "env"):
-        fpb, n = c["training"]["frames_per_batch"], c["env"]["num_envs"]
+    def get(key: str) -> Any:
+        group, name = key.split(".")
+        return c.get(group, {}).get(name)
+
+    if has("training", "env") and None not in (get("training.frames_per_batch"), get("env.num_envs")):
+        fpb, n = get("training.frames_per_batch"), get("env.num_envs")
         if fpb % n:
             raise ConfigError(f"training.frames_per_batch ({fpb}) must be a multiple of env.num_envs ({n})")
-    if has("training", "agent"):
-        size, batch = c["training"]["buffer_size"], c["agent"]["batch_size"]
+    if has("training", "agent") and None not in (get("training.buffer_size"), get("agent.batch_size")):
+        size, batch = get("training.buffer_size"), get("agent.batch_size")
         if size < batch:
             raise ConfigError(
                 f"training.buffer_size ({size}) must be >= agent.batch_size ({batch}): the buffer must hold a batch"
             )
-    if has("logging") and c["logging"]["tensorboard"]:
+    if has("logging") and get("logging.tensorboard"):
         import importlib.util
 
         if importlib.util.find_spec("tensorboard") is None:

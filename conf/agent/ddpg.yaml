@@ -7,3 +7,8 @@ gamma: 0.99
 tau: 0.005                  # soft update of the targets after every gradient step
 batch_size: 256
 loss_function: l2
+compile: false              # torch.compile TorchRL's loss (fullgraph) in every update: the same results to rounding;
+                            # the first update compiles it (about a minute cold on a 2-core CPU, seconds with a warm
+                            # cache): docs/results.md, "Compiled updates"
+compile_cache: ~/.cache/pathrl/inductor  # with compile: TORCHINDUCTOR_CACHE_DIR unless already set, kept
+                            # across runs so that a rerun reuses the kernels; null: torch's /tmp/torchinductor_$USER

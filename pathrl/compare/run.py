@@ -16,7 +16,7 @@ from pathrl.compare.results import Comparison
 from pathrl.compare.starts import random_starts
 from pathrl.errors import ConfigError, one_line_errors
 from pathrl.run_dir import check_writable
-from pathrl.validation import validate_cfg
+from pathrl.validation import groups_of, validate_cfg
 
 __all__ = ["compare_run", "compare_runs", "default_out", "ARGS", "main"]
 
@@ -48,14 +48,14 @@ def compare_run(
 
     run = Path(run)
     cfg = apply_overrides(load_run(run), list(overrides))
-    validate_cfg(cfg)  # the run's config with the overrides, as a run would check it (docs/errors.md)
+    validate_cfg(cfg, groups_of(overrides), saved=True)  # the keys it reads and those overridden (docs/errors.md)
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
     make_eval_env(cfg, scenario, reward, num_envs=1)  # validates the env keys before any work
     policy = load_policy(run / "policy.pt2")
     out = Path(out) if out is not None else run / "compare"
     check_writable(out, "out")  # a RunFault (exit 1) before any work
-    torch.set_num_threads(int(cfg.get("threads", 1) or 1))
+    torch.set_num_threads(int(cfg.threads))
     out.mkdir(parents=True, exist_ok=True)
 
     pts = random_starts(scenario, starts, seed)
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> None:
     from pathrl.evaluate import apply_overrides, load_policy, load_run
 
     for r in runs:  # every run dir, its policy and the overrides checked before any work
-        validate_cfg(apply_overrides(load_run(r), list(overrides)))
+        validate_cfg(apply_overrides(load_run(r), list(overrides)), groups_of(overrides), saved=True)
         load_policy(Path(r) / "policy.pt2")
     out = Path(opts["out"]) if opts["out"] else default_out(runs)
     check_writable(out, "out")

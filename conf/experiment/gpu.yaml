@@ -1,0 +1,21 @@
+# @package _global_
+# Large batches for an accelerator: 4096 agents in the one batched env, 16384 frames per collector batch
+# (4 steps of every agent), 4096 transitions per gradient step. The replay ratio is the default's: 64
+# updates x 4096 samples per 16384 frames = 16 samples per collected frame (default: 64 x 256 / 1024).
+#   python -m pathrl.train experiment=gpu                      # device=auto: the GPU when CUDA is available
+#   python -m pathrl.train experiment=gpu device=cuda:1 agent.compile=true
+# UNTESTED ON A GPU: no accelerator was available when it was written, so neither its speed nor its time
+# to 99.5 % coverage is measured (docs/results.md, "Compiled updates"). Tested on the CPU only: it composes,
+# and `python -m pathrl.train experiment=gpu debug=smoke device=cpu` runs (tests/test_device.py).
+device: auto
+env:
+  num_envs: 4096
+training:
+  frames_per_batch: 16384
+  updates_per_batch: 64
+  init_random_frames: 16384
+  buffer_size: 2000000
+agent:
+  batch_size: 4096
+evaluation:
+  every_frames: 65536

@@ -1,0 +1,227 @@
+"""What a trial reports: one objective (``feasible_area``) or two, and the rule that picks ``best.yaml``
+from a two-objective study's Pareto front (docs/sweeps.md, *Two objectives*).
+
+The task (``pathrl.train``) returns ``feasible_area``; a second objective is read from the
+trial's run directory after the task has returned (or, for an interrupted trial, when its
+sweep closes it), so ``pathrl.train`` knows nothing of it:
+
+- ``training_s`` (minimise): the last row of ``metrics/scalars/time/elapsed_s.csv``
+  (``frame,value``): the training time at the last periodic evaluation (docs/metrics.md);
+- ``median_path_ratio`` (minimise): the median, over the starts the run's policy flies to the
+  goal, of the flown length over the exact shortest length (:func:`pathrl.plan.plan` from the
+  201 starts of :func:`pathrl.compare.random_starts` with ``n=200, seed=0``, the defaults of
+  ``python -m pathrl.compare``). It needs the finished run (``policy.pt2``) and a few seconds.
+
+An objective that cannot be read (a missing file, no successful start) raises
+:class:`ObjectiveUnavailable` with a one-line reason: the trial is failed with it.
+
+This module imports neither Optuna nor torch at import time.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from pathrl.errors import ConfigError
+
+__all__ = [
+    "OBJECTIVES",
+    "FIRST",
+    "DEFAULT_TOLERANCE",
+    "ObjectiveUnavailable",
+    "resolve",
+    "read",
+    "read_all",
+    "pick_from_front",
+    "rule_text",
+]
+
+FIRST = "feasible_area"  # what the task returns, the first objective of every study
+# each objective's direction: the only one a study may give it (the rule below relies on it)
+OBJECTIVES = {"feasible_area": "maximize", "training_s": "minimize", "median_path_ratio": "minimize"}
+DIRECTIONS = ("maximize", "minimize")
+DEFAULT_TOLERANCE = 0.1
+# the starts of median_path_ratio: pathrl.compare's defaults
+RATIO_STARTS, RATIO_SEED = 200, 0
+
+
+class ObjectiveUnavailable(Exception):
+    """An objective could not be read from a run directory; the message is the one-line reason."""
+
+
+# ----------------------------------------------------------------------------- the keys
+def _names(key: str, value: Any) -> list:
+    if value is None:
+        return []
+    if isinstance(value, str) or not isinstance(value, Iterable):
+        raise ConfigError(f"{key} must be a list, e.g. [maximize, minimize], got {value!r}")
+    return list(value)
+
+
+def resolve(
+    direction: Any, directions: Any, objectives: Any, tolerance: Any, given: Iterable[str] = ()
+) -> tuple[list[str], list[str], float]:
+    """``(directions, objective names, tolerance)`` from the sweeper's keys, or a one-line :class:`ConfigError`.
+
+    One objective: ``direction`` (``maximize`` or ``minimize``) and ``objectives`` null or
+    ``[feasible_area]``. Two: ``directions: [maximize, minimize]`` and ``objectives:
+    [feasible_area, training_s | median_path_ratio]``, each with its objective's direction;
+    ``direction`` must then not be given too (``given``: the keys set on the command line) nor
+    differ from its default ``maximize``. ``tolerance`` (``pareto_tolerance``) is a number >= 0.
+    """
+    given = set(given)
+    names = _names("hydra.sweeper.objectives", objectives)
+    for i, name in enumerate(names):
+        if name not in OBJECTIVES:
+            raise ConfigError(
+                f"hydra.sweeper.objectives[{i}] must be one of {', '.join(OBJECTIVES)}, got {name!r}"
+            )
+    if names and names[0] != FIRST:
+        raise ConfigError(f"hydra.sweeper.objectives[0] must be {FIRST} (what the task returns), got {names[0]!r}")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"hydra.sweeper.objectives names an objective twice: {names}")
+    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) or not tolerance >= 0:
+        raise ConfigError(f"hydra.sweeper.pareto_tolerance must be a number >= 0, got {tolerance!r}")
+
+    if directions is None:
+        if isinstance(direction, str) and direction in DIRECTIONS:
+            if len(names) > 1:
+                raise ConfigError(
+                    f"hydra.sweeper.objectives has {len(names)} names for one hydra.sweeper.direction: "
+                    f"two objectives take hydra.sweeper.directions=[maximize,minimize]"
+                )
+            return [direction], [FIRST], float(tolerance)
+        if isinstance(direction, str) or direction is None:
+            raise ConfigError(f"hydra.sweeper.direction must be maximize or minimize, got {direction!r}")
+        raise ConfigError(
+            f"hydra.sweeper.direction must be one direction, got {list(direction)!r}: two objectives take "
+            f"hydra.sweeper.directions with hydra.sweeper.objectives"
+        )
+
+    if direction is not None and ("hydra.sweeper.direction" in given or direction != OBJECTIVES[FIRST]):
+        raise ConfigError(
+            f"hydra.sweeper.direction ({direction!r}) and hydra.sweeper.directions are both set: "
+            f"give one (directions for two objectives)"
+        )
+    dirs = _names("hydra.sweeper.directions", directions)
+    for i, d in enumerate(dirs):
+        if d not in DIRECTIONS:
+            raise ConfigError(f"hydra.sweeper.directions[{i}] must be maximize or minimize, got {d!r}")
+    if len(dirs) != 2:
+        raise ConfigError(
+            f"hydra.sweeper.directions must list two directions ({FIRST}'s and the second objective's), "
+            f"got {len(dirs)}: {dirs}"
+        )
+    if len(names) != 2:
+        raise ConfigError(
+            f"hydra.sweeper.objectives must name the two objectives of hydra.sweeper.directions, "
+            f"e.g. [{FIRST}, training_s], got {names or None}"
+        )
+    for i, (d, name) in enumerate(zip(dirs, names)):
+        if d != OBJECTIVES[name]:
+            raise ConfigError(f"hydra.sweeper.directions[{i}] must be {OBJECTIVES[name]} for {name}, got {d!r}")
+    return dirs, names, float(tolerance)
+
+
+# ----------------------------------------------------------------------------- reading a run directory
+def _feasible_area(run_dir: Path) -> float:
+    path = run_dir / "feasible_set.json"
+    try:
+        return float(json.loads(path.read_text())["feasible_area"])
+    except FileNotFoundError:
+        raise ObjectiveUnavailable(f"{path}: no such file") from None
+    except (OSError, ValueError, KeyError, TypeError) as err:  # half written, not a result
+        raise ObjectiveUnavailable(f"{path}: no feasible_area ({type(err).__name__})") from None
+
+
+def _training_s(run_dir: Path) -> float:
+    path = run_dir / "metrics" / "scalars" / "time" / "elapsed_s.csv"
+    try:
+        lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
+    except FileNotFoundError:
+        raise ObjectiveUnavailable(f"{path}: no such file") from None
+    except OSError as err:
+        raise ObjectiveUnavailable(f"{path}: {type(err).__name__}: {err}") from None
+    try:
+        return float(lines[-1].split(",")[1])
+    except (IndexError, ValueError):
+        raise ObjectiveUnavailable(f"{path}: no row frame,value") from None
+
+
+def _median_path_ratio(run_dir: Path) -> float:
+    import numpy as np
+
+    from pathrl.compare.starts import random_starts
+    from pathrl.plan import Planner
+
+    try:
+        planner = Planner.from_run(run_dir)
+    except ConfigError as err:  # not a finished run
+        raise ObjectiveUnavailable(str(err).splitlines()[0]) from None
+    starts = random_starts(planner.scenario, RATIO_STARTS, seed=RATIO_SEED)
+    result = planner(starts)
+    ratios = [float(r) for r, o in zip(result.ratio, result.outcomes) if o == "success" and math.isfinite(r)]
+    if not ratios:
+        raise ObjectiveUnavailable(
+            f"no successful path from the {len(starts)} starts (pathrl.compare.random_starts, "
+            f"n={RATIO_STARTS}, seed={RATIO_SEED}): the median is undefined"
+        )
+    return float(np.median(ratios))
+
+
+READERS = {"feasible_area": _feasible_area, "training_s": _training_s, "median_path_ratio": _median_path_ratio}
+
+
+def read(name: str, run_dir: str | Path) -> float:
+    """Objective ``name`` of the run ``run_dir``, a finite number, else :class:`ObjectiveUnavailable`."""
+    value = READERS[name](Path(run_dir))
+    if not math.isfinite(value):
+        raise ObjectiveUnavailable(f"it is {value}")
+    return value
+
+
+def read_all(names: Sequence[str], run_dir: str | Path | None, known: dict | None = None) -> list[float]:
+    """The values of ``names`` for the run ``run_dir`` (``known``: values already at hand, e.g. what the task
+    returned); :class:`ObjectiveUnavailable` ``"<name>: <reason>"`` at the first that cannot be read."""
+    known = known or {}
+    values = []
+    for name in names:
+        if name in known:
+            values.append(float(known[name]))
+            continue
+        if not run_dir:
+            raise ObjectiveUnavailable(f"{name}: the trial has no run_dir")
+        try:
+            values.append(read(name, run_dir))
+        except ObjectiveUnavailable as err:
+            raise ObjectiveUnavailable(f"{name}: {err}") from None
+    return values
+
+
+# ----------------------------------------------------------------------------- the rule of best.yaml
+def pick_from_front(front: dict[Any, Sequence[float]], tolerance: float = DEFAULT_TOLERANCE):
+    """The key of ``best.yaml``'s trial among the Pareto-optimal trials ``front`` (``key: (feasible_area, second)``).
+
+    The second objective is minimised: with ``b`` its smallest value on the front, the trials
+    whose second objective is at most ``b + tolerance * |b|`` are kept, and the one with the
+    largest ``feasible_area`` is picked (ties: the smaller second objective, then the smaller
+    key). ``tolerance=0``: the front's best second objective; a large one: the largest area.
+    """
+    if not front:
+        raise ValueError("an empty Pareto front")
+    b = min(v[1] for v in front.values())
+    limit = b + tolerance * abs(b)
+    kept = [k for k, v in front.items() if v[1] <= limit]
+    return min(kept, key=lambda k: (-front[k][0], front[k][1], k))
+
+
+def rule_text(names: Sequence[str], tolerance: float) -> str:
+    """The rule of :func:`pick_from_front` in words, for best.yaml's header."""
+    return (
+        f"among the Pareto-optimal trials, the largest {names[0]} whose {names[1]} is at most "
+        f"{100 * tolerance:g}% above the front's smallest {names[1]} (hydra.sweeper.pareto_tolerance: {tolerance:g})"
+    )
