@@ -274,9 +274,20 @@ def test_the_navigation_distance_is_the_exact_shortest_path_around_one_zone():
 
 def test_the_navigation_term_is_potential_based():
     """With shaping_gamma = 1 the navigation term of a path telescopes to w4 (D(start) - D(end))."""
-    r = APFReward("apf_delta", 0.0, 0.0, 0.0, [[57600, 100], [100, 57600]], [[57100, 100], [100, 57100]],
-                  goal=[-200.0, -400.0], centers=[[0.0, 0.0]], radii=[240.0], w4=2.0, shaping_gamma=1.0,
-                  step_penalty=0.0)
+    r = APFReward(
+        "apf_delta",
+        0.0,
+        0.0,
+        0.0,
+        [[57600, 100], [100, 57600]],
+        [[57100, 100], [100, 57100]],
+        goal=[-200.0, -400.0],
+        centers=[[0.0, 0.0]],
+        radii=[240.0],
+        w4=2.0,
+        shaping_gamma=1.0,
+        step_penalty=0.0,
+    )
     path = torch.tensor([[400.0, 300.0], [380.0, 250.0], [300.0, -260.0], [0.0, -300.0], [-150.0, -390.0]])
     code = torch.zeros(len(path) - 1, dtype=torch.long)
     total = r(path[:-1], path[1:], torch.zeros(len(path) - 1), code).sum()
