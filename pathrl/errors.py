@@ -128,6 +128,8 @@ def from_hydra(err: Exception) -> ConfigError | None:
         return None
     text = str(err)
     cause = "" if err.__cause__ is None else str(err.__cause__)
+    if isinstance(err, OmegaConfBaseException) and getattr(err, "full_key", None):
+        return ConfigError(f"{err.full_key}: {one_line(text.split('full_key:')[0])}")
     if isinstance(err, MissingConfigException):
         m = re.search(r"Could not find '([^']+)/([^'/]+)'", text)
         options = list(getattr(err, "options", None) or []) or re.findall(

@@ -419,7 +419,7 @@ def _compose(overrides: list[str]):
 
 def _check_job(overrides: list[str], what: str = "") -> DictConfig:
     """Compose one job's config, validate it as :func:`train` will, and check where its run directory goes."""
-    from omegaconf import OmegaConf, open_dict
+    from omegaconf import open_dict
 
     cfg = _compose(overrides)
     hydra_node = cfg.hydra
@@ -435,14 +435,24 @@ def _check_job(overrides: list[str], what: str = "") -> DictConfig:
             check_resume(cfg)
     except ConfigError as err:
         raise ConfigError(f"{one_line(err)}{what}") from None
-    try:
-        run_dir = Path(str(OmegaConf.select(hydra_node, "run.dir")))
-    except Exception as err:
-        raise (from_hydra(err) or err) from None
+    run_dir = _hydra_dir(hydra_node, "run.dir")
     if not cfg.resume:
         RunDir(run_dir).check_writable("hydra.run.dir")
         _EXISTING.update(_existing_ancestors(run_dir))
     return hydra_node
+
+
+def _hydra_dir(hydra_node, key: str) -> Path:
+    """``hydra.<key>`` (``run.dir``, ``sweep.dir``) as a path: a ConfigError when it does not resolve or is empty."""
+    from omegaconf import OmegaConf
+
+    try:
+        value = OmegaConf.select(hydra_node, key)
+    except Exception as err:
+        raise (from_hydra(err) or err) from None
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(f"hydra.{key} must be a directory path, got {value!r}")
+    return Path(value)
 
 
 def precheck(argv: list[str]) -> None:
@@ -455,7 +465,6 @@ def precheck(argv: list[str]) -> None:
     """
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from omegaconf import OmegaConf
 
     flags = [a for a in argv if a.startswith("-")]
     if any(f not in _CHECKED_FLAGS for f in flags):
@@ -479,7 +488,7 @@ def precheck(argv: list[str]) -> None:
     sweeper = next((o.value() for o in parsed if o.get_key_element() == "hydra/sweeper"), "basic")
     if sweeper != "basic":  # pathrl's sweeper (optuna): the composition; trials are validated one by one
         hydra_node = _compose([o.input_line for o in parsed if not o.is_sweep_override()]).hydra
-        check_writable(Path(str(OmegaConf.select(hydra_node, "sweep.dir"))), "hydra.sweep.dir")
+        check_writable(_hydra_dir(hydra_node, "sweep.dir"), "hydra.sweep.dir")
         return
     try:
         jobs = BasicSweeper.split_arguments(parsed, None)[0]
@@ -489,7 +498,7 @@ def precheck(argv: list[str]) -> None:
     for i, job in enumerate(jobs):
         hydra_node = _check_job(list(job), what=f" (job {i} of the multirun: {' '.join(job)})" if len(jobs) > 1 else "")
     if hydra_node is not None:
-        sweep_dir = Path(str(OmegaConf.select(hydra_node, "sweep.dir")))
+        sweep_dir = _hydra_dir(hydra_node, "sweep.dir")
         check_writable(sweep_dir, "hydra.sweep.dir")
         _EXISTING.update(_existing_ancestors(sweep_dir))
 

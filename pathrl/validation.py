@@ -180,8 +180,9 @@ SCHEMA: dict[str, Key] = {
     "reward.collision_penalty": FINITE,
     "reward.out_of_bounds_penalty": FINITE,
     "reward.timeout_penalty": FINITE,
-    "reward.scale": FINITE,
-    "reward.shaping_gamma": Num(0, 1, low_open=True, null=True, says="in (0, 1] or null (not with apf_static)"),
+    "reward.w4": Key("owned", says="a number >= 0, 0 with apf_static (the navigation potential; APFReward)"),
+    "reward.scale": Num(0, low_open=True, says="a number > 0 (it multiplies every term)"),
+    "reward.shaping_gamma": Num(0, 1, low_open=True, null=True, says="in (0, 1] (not with apf_static)"),
     # env (SPEC section 1)
     "env.num_envs": Int(1, says="a positive int"),
     "env.speed": Num(0, low_open=True, says="a positive float"),
@@ -393,6 +394,10 @@ def _check_objects(c: dict, wanted: set | None) -> None:
     zones = c["scenario"]["zones"]
     if not isinstance(zones, list):
         raise ConfigError(f"scenario.zones must be a list of {{center: [x, y], radius: r}}, got {_show(zones)}")
+    for i, zone in enumerate(zones):
+        extra = sorted(set(zone) - {"center", "radius"}) if isinstance(zone, Mapping) else []
+        if extra:
+            raise ConfigError(f"scenario.zones[{i}].{extra[0]} is not a zone key (center, radius)")
     cfg = OmegaConf.create({k: c[k] for k in ("scenario", "reward") if k in c})
     scenario = make_scenario(cfg)
     if wanted is None or "reward" in wanted:

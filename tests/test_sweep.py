@@ -585,3 +585,295 @@ def test_two_workers_on_postgresql_store_every_trial_once(tmp_path, postgres_url
         timeout=120,
     )
     assert len([r for r in rows(tmp_path / "machine0") if r["state"] == "COMPLETE"]) == n_trials
+
+
+# ----------------------------------------------------------------------------- two objectives
+MO = ["hydra.sweeper.directions=[maximize,minimize]", "hydra.sweeper.objectives=[feasible_area,training_s]"]
+STUDY_MO = "single_apf_delta_smoke_vs_training_s"  # the default name of a two-objective smoke study
+
+
+def training_s(run_dir: str | Path) -> float:
+    """The last row's value of the run's ``time/elapsed_s`` metric (rows ``frame,value``)."""
+    with open(Path(run_dir) / "metrics" / "scalars" / "time" / "elapsed_s.csv", newline="") as f:
+        table = [r for r in csv.reader(f) if r]
+    return float(table[-1][1])
+
+
+def front_and_pick(points: dict[int, tuple[float, float]], tolerance: float) -> tuple[list[int], int]:
+    """The Pareto front (maximise the first value, minimise the second) by brute force, and the trial the
+    documented rule picks: the largest first value among the front's trials whose second value is at most
+    ``tolerance`` (a fraction) above the front's smallest; the lower number for equal values."""
+    front = [
+        k
+        for k, (a, s) in points.items()
+        if not any(a2 >= a and s2 <= s and (a2 > a or s2 < s) for j, (a2, s2) in points.items() if j != k)
+    ]
+    limit = min(points[k][1] for k in front) * (1 + tolerance)
+    kept = [k for k in front if points[k][1] <= limit]
+    best = max(points[k][0] for k in kept)
+    return sorted(front), min(k for k in kept if points[k][0] == best)
+
+
+# (feasible_area, training_s) by hand; trial 3 is dominated by 1, trial 5 failed, trials 2 and 6 tie.
+# Pareto front: 0, 1, 2, 4, 6; the front's smallest training_s: 10.0.
+HAND = [(100.0, 10.0), (150.0, 10.5), (200.0, 12.0), (120.0, 11.0), (210.0, 20.0), None, (200.0, 12.0)]
+
+
+def rows_of(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _hand_made_study(storage: str | None = None) -> optuna.Study:
+    """The trials of :data:`HAND`, parameters ``reward.w1 = 1000 + number``."""
+    from optuna.distributions import FloatDistribution
+    from optuna.trial import create_trial
+
+    study = optuna.create_study(storage=storage, study_name="by_hand", directions=["maximize", "minimize"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        study.set_metric_names(["feasible_area", "training_s"])
+    dist = {"reward.w1": FloatDistribution(500.0, 50000.0, log=True)}
+    for i, v in enumerate(HAND):
+        params = {"reward.w1": 1000.0 + i}
+        if v is None:
+            study.add_trial(create_trial(state=TrialState.FAIL, params=params, distributions=dist))
+        else:
+            study.add_trial(create_trial(values=list(v), params=params, distributions=dist))
+    return study
+
+
+@pytest.mark.parametrize(
+    ("tolerance", "expected"),
+    [
+        (0.1, 1),  # limit 11.0: trials 0 (100), 1 (150); 3 (11.0) is dominated
+        (0.2, 2),  # limit 12.0: 0, 1, 2, 6; 2 and 6 tie at 200: the lower number
+        (0.0, 0),  # limit 10.0: the front's fastest
+        (1.0, 4),  # limit 20.0: every Pareto-optimal trial, the largest area
+    ],
+)
+def test_pareto_rule_on_hand_made_trials(tmp_path, tolerance, expected):
+    """best.yaml, trials.csv and the summary of a hand-made two-objective study: the rule's pick, by hand."""
+    from pathrl.sweep import objectives, studies
+    from pathrl.sweep.outputs import write_outputs
+
+    study = _hand_made_study()
+    front = {t.number: t.values for t in study.best_trials}
+    assert sorted(front) == [0, 1, 2, 4, 6]
+    assert objectives.pick_from_front(front, tolerance) == expected
+    doc = write_outputs(study, tmp_path, plots=False, tolerance=tolerance)
+    text = (tmp_path / "best.yaml").read_text()
+    best = yaml.safe_load(text)
+    assert best == doc and best["trial"] == expected and best["pareto_front"] == [0, 1, 2, 4, 6]
+    assert best["params"] == {"reward.w1": 1000.0 + expected}
+    assert best["overrides"] == [f"reward.w1={1000.0 + expected}"]
+    assert best["directions"] == ["maximize", "minimize"] and best["objectives"] == ["feasible_area", "training_s"]
+    hand = HAND
+    assert best["values"] == {"feasible_area": hand[expected][0], "training_s": hand[expected][1]}
+    assert best["value"] == hand[expected][0] and best["n_failed"] == 1 and best["n_complete"] == 6
+    header = [ln for ln in text.splitlines() if ln.startswith("#")]
+    assert f"at most {100 * tolerance:g}% above the front's smallest training_s" in header[1], header
+    table = rows_of(tmp_path / "trials.csv")
+    assert [r["state"] for r in table] == ["COMPLETE"] * 5 + ["FAIL", "COMPLETE"]
+    assert [(r["feasible_area"], r["training_s"]) for r in table] == [
+        ("", "") if v is None else (repr(v[0]), repr(v[1])) for v in hand
+    ]
+    assert [r["pareto_optimal"] for r in table] == ["1", "1", "1", "0", "1", "0", "1"]
+    assert f"Pareto front: trials [0, 1, 2, 4, 6]; picked trial {expected} " in studies.summary(study, tolerance)
+    assert front_and_pick({k: tuple(v) for k, v in enumerate(hand) if v}, tolerance) == ([0, 1, 2, 4, 6], expected)
+
+
+def test_two_objectives_keys_are_checked():
+    """One-line ConfigErrors naming the key, for each way the objective keys can be wrong."""
+    from pathrl.errors import ConfigError
+    from pathrl.sweep.objectives import resolve
+
+    two = (["maximize", "minimize"], ["feasible_area", "training_s"])
+    assert resolve("maximize", *two, 0.1) == (*two, 0.1)
+    assert resolve(None, ["maximize", "minimize"], ["feasible_area", "median_path_ratio"], 0) == (
+        ["maximize", "minimize"],
+        ["feasible_area", "median_path_ratio"],
+        0.0,
+    )
+    assert resolve("maximize", None, None, 0.1) == (["maximize"], ["feasible_area"], 0.1)
+    assert resolve("minimize", None, ["feasible_area"], 0.1) == (["minimize"], ["feasible_area"], 0.1)
+    bad = [
+        (("maximize", *two, 0.1, {"hydra.sweeper.direction"}), "hydra.sweeper.direction ('maximize') and hydra."),
+        (("minimize", *two, 0.1), "hydra.sweeper.direction ('minimize') and hydra.sweeper.directions are both"),
+        (("up", None, None, 0.1), "hydra.sweeper.direction must be maximize or minimize, got 'up'"),
+        ((["maximize", "minimize"], None, None, 0.1), "hydra.sweeper.direction must be one direction, got"),
+        (("maximize", ["maximize", "up"], two[1], 0.1), "hydra.sweeper.directions[1] must be maximize or minimize"),
+        (("maximize", ["maximize"], ["feasible_area"], 0.1), "hydra.sweeper.directions must list two directions"),
+        (("maximize", "maximize", two[1], 0.1), "hydra.sweeper.directions must be a list"),
+        (("maximize", two[0], None, 0.1), "hydra.sweeper.objectives must name the two objectives"),
+        (("maximize", two[0], ["feasible_area", "speed"], 0.1), "hydra.sweeper.objectives[1] must be one of"),
+        (("maximize", two[0], ["training_s", "feasible_area"], 0.1), "hydra.sweeper.objectives[0] must be feasible"),
+        (("maximize", ["maximize", "maximize"], two[1], 0.1), "hydra.sweeper.directions[1] must be minimize for"),
+        (("maximize", None, two[1], 0.1), "hydra.sweeper.objectives has 2 names for one hydra.sweeper.direction"),
+        (("maximize", *two, -0.5), "hydra.sweeper.pareto_tolerance must be a number >= 0, got -0.5"),
+        (("maximize", *two, float("nan")), "hydra.sweeper.pareto_tolerance must be a number >= 0, got nan"),
+    ]
+    for args, start in bad:
+        with pytest.raises(ConfigError) as err:
+            resolve(*args)
+        msg = str(err.value)
+        assert msg.startswith(start) and "\n" not in msg, (args, msg)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "line"),
+    [
+        (
+            ["hydra.sweeper.direction=maximize", *MO],
+            "error: hydra.sweeper.direction ('maximize') and hydra.sweeper.directions are both set: "
+            "give one (directions for two objectives)",
+        ),
+        (
+            ["hydra.sweeper.directions=[maximize,upward]", MO[1]],
+            "error: hydra.sweeper.directions[1] must be maximize or minimize, got 'upward'",
+        ),
+        (
+            [*MO, "logging.csv=false"],
+            "error: hydra.sweeper.objectives: training_s is read from metrics/scalars/time/elapsed_s.csv, "
+            "which logging.csv=false does not write",
+        ),
+    ],
+)
+def test_bad_objective_keys_are_one_line_before_any_work(tmp_path, overrides, line):
+    lines, _ = run_failing(tmp_path, *overrides)
+    assert lines == [line]
+    assert not any(tmp_path.iterdir())  # no study directory, no trial
+
+
+def test_two_objective_smoke_sweep(tmp_path):
+    """3 trials on (feasible_area, training_s): the study's directions, each trial's two values as its run
+    directory holds them, trials.csv's columns, pareto_front.png, and best.yaml the trial the rule picks."""
+    out = run_sweep(tmp_path, "hydra.sweeper.n_trials=3", *MO)
+    study_dir = tmp_path / STUDY_MO
+    study = optuna.load_study(study_name=STUDY_MO, storage=f"sqlite:///{study_dir / 'study.db'}")
+    assert study.directions == [optuna.study.StudyDirection.MAXIMIZE, optuna.study.StudyDirection.MINIMIZE]
+    assert study.metric_names == ["feasible_area", "training_s"]
+    trials = study.get_trials()
+    assert [t.state for t in trials] == [TrialState.COMPLETE] * 3, [t.user_attrs.get("fail_reason") for t in trials]
+    assert trials[0].params == PAPER
+    points = {}
+    for t in trials:
+        run_dir = Path(t.user_attrs["run_dir"])
+        assert run_dir == (study_dir / "trials" / str(t.number)).absolute()
+        assert t.values == [feasible_area(run_dir), training_s(run_dir)]
+        assert 0 < t.values[1] < t.duration.total_seconds()  # training time, within the trial's wall time
+        points[t.number] = tuple(t.values)
+    front, pick = front_and_pick(points, 0.1)
+    assert sorted(t.number for t in study.best_trials) == front
+    text = (study_dir / "best.yaml").read_text()
+    best = yaml.safe_load(text)
+    assert best["trial"] == pick and best["pareto_front"] == front, (points, best)
+    assert best["params"] == study.trials[pick].params and best["values"]["training_s"] == points[pick][1]
+    assert "# among the Pareto-optimal trials, the largest feasible_area whose training_s is at most 10% above" in text
+    table = rows_of(study_dir / "trials.csv")
+    assert [int(r["number"]) for r in table] == [0, 1, 2]
+    for r in table:
+        n = int(r["number"])
+        assert (float(r["feasible_area"]), float(r["training_s"])) == points[n]
+        assert r["pareto_optimal"] == str(int(n in front))
+    for name in ("pareto_front", "optimization_history", "param_importances", "slice"):
+        assert (study_dir / f"{name}.png").stat().st_size > 1000, name
+    assert f"Pareto front: trials {front}; picked trial {pick} " in out
+    out = subprocess.run(
+        [sys.executable, "-m", "pathrl.sweep", "best", str(study_dir)], capture_output=True, text=True, check=True
+    ).stdout
+    assert out.split() == best["overrides"]
+
+
+def test_median_path_ratio_objective(tmp_path):
+    """2 trials on (feasible_area, median_path_ratio): each trial's second value is the median ratio of its
+    successful paths from pathrl.compare's 201 random starts, computed here with pathrl.plan; a trial
+    without a successful path is failed with that reason."""
+    import numpy as np
+
+    from pathrl.build import make_scenario
+    from pathrl.compare import random_starts
+    from pathrl.plan import plan
+    from pathrl.run_dir import RunDir
+
+    run_sweep(
+        tmp_path,
+        "hydra.sweeper.n_trials=2",
+        "hydra.sweeper.plots=false",
+        MO[0],
+        "hydra.sweeper.objectives=[feasible_area,median_path_ratio]",
+    )
+    name = "single_apf_delta_smoke_vs_median_path_ratio"
+    study = optuna.load_study(study_name=name, storage=f"sqlite:///{tmp_path / name / 'study.db'}")
+    assert study.metric_names == ["feasible_area", "median_path_ratio"]
+    trials = study.get_trials()
+    assert len(trials) == 2 and trials[0].params == PAPER
+    for t in trials:
+        run_dir = Path(t.user_attrs["run_dir"])
+        starts = random_starts(make_scenario(RunDir(run_dir).load_config()), 200, seed=0)
+        assert len(starts) == 201
+        result = plan(run_dir, starts)
+        ratios = result.ratio[np.array(result.outcomes) == "success"]
+        if len(ratios):
+            assert t.state == TrialState.COMPLETE, t.user_attrs
+            assert t.values[0] == feasible_area(run_dir)
+            assert t.values[1] == pytest.approx(float(np.median(ratios)), rel=1e-6)
+            assert t.values[1] >= 1.0 - 1e-6  # no path is shorter than the exact optimum
+        else:
+            assert t.state == TrialState.FAIL
+            assert t.user_attrs["fail_reason"].startswith(
+                "its objectives could not be read: median_path_ratio: no successful path from the 201 starts"
+            )
+    assert trials[0].state == TrialState.COMPLETE  # the paper's weights reach the goal from some starts
+
+
+def test_objectives_of_an_interrupted_or_unreadable_trial(tmp_path):
+    """A killed two-objective trial is completed from its run directory only when both values are there;
+    a trial whose task returned but whose second objective cannot be read is failed with the reason."""
+    from hydra.core.utils import JobReturn, JobStatus
+
+    from pathrl.errors import ConfigError
+    from pathrl.sweep import HOST, studies
+    from pathrl.sweep._impl import SweeperImpl
+
+    storage = studies.make_storage(f"sqlite:///{tmp_path / 'study.db'}", heartbeat_interval=None)
+    study = studies.load_or_create(storage, "two", ["maximize", "minimize"], objectives=["feasible_area", "training_s"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        done, half, told = study.ask(), study.ask(), study.ask()
+    for name, area in (("done", 123456.5), ("half", 654321.0), ("told", 777.25)):
+        (tmp_path / name / "metrics" / "scalars" / "time").mkdir(parents=True)
+        (tmp_path / name / "feasible_set.json").write_text(json.dumps({"feasible_area": area, "coverage": 1.0}))
+    (tmp_path / "done" / "metrics" / "scalars" / "time" / "elapsed_s.csv").write_text("1024,0.5\n2048,1.25\n")
+    for t, name in ((done, "done"), (half, "half"), (told, "told")):
+        attrs = {"worker_pid": os.getpid(), "worker_start": "another process", "run_dir": str(tmp_path / name)}
+        for k, v in {**attrs, "worker_host": HOST}.items():  # this pid, another start: its sweep is gone
+            t.set_user_attr(k, v)
+    told.set_user_attr("worker_start", studies.process_start(os.getpid()))  # this process: alive
+    assert studies.fail_stale(study) == 2
+    trials = study.get_trials()
+    assert trials[0].state == TrialState.COMPLETE and trials[0].values == [123456.5, 1.25]
+    assert trials[0].user_attrs["completed_from"] == str(tmp_path / "done" / "feasible_set.json")
+    assert trials[1].state == TrialState.FAIL and trials[1].user_attrs["interrupted"]
+    assert trials[1].user_attrs["fail_reason"].startswith("interrupted: its sweep process")
+
+    impl = SweeperImpl(None, "maximize", None, None, 3, None, None, None, None, None, None, False)
+    impl.directions, impl.objectives, impl.study_name = ["maximize", "minimize"], ["feasible_area", "training_s"], "two"
+    ret = JobReturn()
+    ret.status, ret._return_value = JobStatus.COMPLETED, 777.25
+    assert impl._tell(study, told, ret, {}) is None
+    t = study.get_trials()[2]
+    path = tmp_path / "told" / "metrics" / "scalars" / "time" / "elapsed_s.csv"
+    assert t.state == TrialState.FAIL and t.values is None
+    assert t.user_attrs["fail_reason"] == f"its objectives could not be read: training_s: {path}: no such file"
+    path.write_text("1024,0.75\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        again = study.ask()
+    again.set_user_attr("run_dir", str(tmp_path / "told"))
+    assert impl._tell(study, again, ret, {}) is None
+    assert study.get_trials()[3].values == [777.25, 0.75]
+    with pytest.raises(ConfigError, match=r"exists with directions \['maximize', 'minimize'\], not hydra.sweeper.dir"):
+        studies.load_or_create(storage, "two", "maximize")
+    with pytest.raises(ConfigError, match=r"exists with objectives \['feasible_area', 'training_s'\]"):
+        studies.load_or_create(storage, "two", ["maximize", "minimize"], objectives=["feasible_area", "x"])

@@ -8,7 +8,7 @@ tau: 0.005                  # soft update of the targets after every gradient st
 batch_size: 256
 loss_function: l2
 compile: false              # torch.compile TorchRL's loss (fullgraph) in every update: the same results to rounding;
-                            # the first update compiles it (about a minute cold on a 2-core CPU, seconds with a warm
-                            # cache): docs/results.md, "Compiled updates"
+                            # the first updates compile it (~50 s cold on the 2-core CPU, 15-25 s with a warm cache),
+                            # and on that CPU it does not pay: docs/results.md, "Compiled updates"
 compile_cache: ~/.cache/pathrl/inductor  # with compile: TORCHINDUCTOR_CACHE_DIR unless already set, kept
                             # across runs so that a rerun reuses the kernels; null: torch's /tmp/torchinductor_$USER

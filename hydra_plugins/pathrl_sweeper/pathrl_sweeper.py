@@ -23,7 +23,7 @@ class PathrlSweeper(Sweeper):
     Args:
         sampler: the sampler config (``hydra/sweeper/sampler``: tpe, gp, cmaes, random, ...),
             instantiated when the sweep starts, with the seed derived for a resumed study.
-        direction: ``maximize`` (``feasible_area``).
+        direction: ``maximize`` (``feasible_area``), one objective.
         storage: an SQLAlchemy URL, or null for ``sqlite:///<study dir>/study.db``.
         study_name: or null for ``<scenario>_<reward>[_<experiment>][_<debug>]``.
         n_trials: trials in the study in total, a positive integer (trials interrupted by a
@@ -37,6 +37,12 @@ class PathrlSweeper(Sweeper):
         grace_period: a running trial without a heartbeat for this long is stale
             (null: twice the interval).
         plots: draw Optuna's plots after each batch.
+        directions: two objectives instead of ``direction``: ``[maximize, minimize]``, with
+        objectives: what each reports, ``[feasible_area, training_s]`` or
+            ``[feasible_area, median_path_ratio]`` (the second read from the trial's run directory).
+        pareto_tolerance: best.yaml's rule for two objectives: the largest ``feasible_area`` among
+            the Pareto-optimal trials whose second objective is at most this fraction above the
+            front's best (docs/sweeps.md, *Two objectives*).
 
     A :class:`pathrl.errors.ConfigError` (a bad sweeper key, search range or storage, or a
     trial's config error that every trial would share) ends the sweep as one line on stderr,
@@ -57,6 +63,9 @@ class PathrlSweeper(Sweeper):
         heartbeat_interval: Any = 60,
         grace_period: Any = None,
         plots: bool = True,
+        directions: Any = None,
+        objectives: Any = None,
+        pareto_tolerance: Any = 0.1,
     ) -> None:
         # only stored: Hydra wraps what __init__ raises; setup() validates (a ConfigError stays one)
         self.kwargs = dict(
@@ -72,6 +81,9 @@ class PathrlSweeper(Sweeper):
             heartbeat_interval=heartbeat_interval,
             grace_period=grace_period,
             plots=plots,
+            directions=directions,
+            objectives=objectives,
+            pareto_tolerance=pareto_tolerance,
         )
         self.impl: Any = None
 

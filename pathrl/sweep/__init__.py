@@ -23,7 +23,10 @@ resumable, distributed sweep needs; this package is its implementation:
   (``fail_reason``); the sweep goes on, unless it is a config error that names no searched
   parameter (every trial would share it): then the sweep stops at it;
 - ``best.yaml``, ``trials.csv`` and Optuna's plots are rewritten as trials finish
-  (:mod:`pathrl.sweep.outputs`).
+  (:mod:`pathrl.sweep.outputs`);
+- two objectives (``hydra.sweeper.directions``, ``hydra.sweeper.objectives``): the second is
+  read from each trial's run directory, and ``best.yaml`` is picked from the Pareto front
+  (:mod:`pathrl.sweep.objectives`).
 
 The search space is ``conf/search/optuna.yaml``; the sweeper's own keys are
 ``conf/hydra/sweeper/optuna.yaml``. This module stays light (no Optuna, no :mod:`pathrl.train`):
@@ -45,17 +48,22 @@ HOST = socket.gethostname()
 
 
 def study_name_for(cfg: DictConfig) -> str:
-    """``hydra.sweeper.study_name``, or ``<scenario>_<reward>[_<experiment>][_<debug>]`` when null.
+    """``hydra.sweeper.study_name``, or ``<scenario>_<reward>[_<experiment>][_<debug>][_vs_<objective>]`` when null.
 
     The debug and experiment choices are part of the default name, so that a smoke sweep
-    never adds its trials to the real study.
+    never adds its trials to the real study; so is the second objective of a two-objective
+    sweep (``hydra.sweeper.directions``), whose study cannot hold the single-objective trials.
     """
-    name = cfg.hydra.sweeper.get("study_name")
+    sweeper = cfg.hydra.sweeper
+    name = sweeper.get("study_name")
     if name:
         return str(name)
     choices = cfg.hydra.runtime.get("choices") or {}
     parts = [str(cfg.scenario.name), str(cfg.reward.name)]
     parts += [str(choices[g]) for g in ("experiment", "debug") if choices.get(g)]
+    objectives = sweeper.get("objectives")
+    if sweeper.get("directions") is not None and not isinstance(objectives, str) and objectives:
+        parts += ["vs", *map(str, list(objectives)[1:])]
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", "_".join(parts))
 
 

@@ -77,8 +77,8 @@ def report(overrides: list[str]) -> None:
         study = optuna.load_study(study_name=impl.study_name, storage=storage)
     except KeyError:
         raise ConfigError(f"no study {impl.study_name!r} in {studies.safe_url(impl.storage)}") from None
-    write_outputs(study, impl.study_dir, plots=impl.plots)
-    print(f"{impl.study_dir}: {studies.summary(study)}")
+    write_outputs(study, impl.study_dir, plots=impl.plots, tolerance=impl.tolerance)
+    print(f"{impl.study_dir}: {studies.summary(study, impl.tolerance)}")
 
 
 def best(path: str) -> None:

@@ -6,6 +6,9 @@ replaces its loop: ask a batch, launch it, tell the results, write the study's o
 until the study holds ``n_trials`` trials. What it checks before any work (docs/sweeps.md,
 *Validation*): the sweeper's keys, the search ranges, the storage; a trial's config error
 that names no searched parameter stops the sweep (every trial would fail the same way).
+With two objectives (``hydra.sweeper.directions`` and ``objectives``, docs/sweeps.md *Two
+objectives*), the second is read from the trial's run directory once the task has returned
+(:mod:`pathrl.sweep.objectives`) and the study is told both values.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from optuna.trial import TrialState
 from hydra_plugins.hydra_optuna_sweeper._impl import OptunaSweeperImpl, create_params_from_overrides
 from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start, storage_for, studies, study_dir_for, study_name_for
+from pathrl.sweep import objectives as obj
 from pathrl.sweep.outputs import write_outputs
 
 log = logging.getLogger("pathrl.sweep")
@@ -64,6 +68,9 @@ class SweeperImpl(OptunaSweeperImpl):
         heartbeat_interval: int | None,
         grace_period: int | None,
         plots: bool,
+        directions: Any = None,
+        objectives: Any = None,
+        pareto_tolerance: Any = obj.DEFAULT_TOLERANCE,
     ) -> None:
         n_trials = _positive_int("hydra.sweeper.n_trials", n_trials)
         n_jobs = _positive_int("hydra.sweeper.n_jobs", n_jobs, null=True)
@@ -92,6 +99,11 @@ class SweeperImpl(OptunaSweeperImpl):
         self.heartbeat_interval = heartbeat_interval
         self.grace_period = grace_period
         self.plots = bool(plots)
+        # checked in init_paths, which knows the command line (direction and directions both given)
+        self.objectives_cfg = (direction, directions, objectives, pareto_tolerance)
+        self.directions: list[str] = []
+        self.objectives: list[str] = []
+        self.tolerance = obj.DEFAULT_TOLERANCE
 
     @classmethod
     def from_config(cls, config: DictConfig) -> SweeperImpl:
@@ -107,6 +119,21 @@ class SweeperImpl(OptunaSweeperImpl):
         self.init_paths(config)
 
     def init_paths(self, config: DictConfig) -> None:
+        """The objectives (checked), the study's name, directory and storage of ``config``."""
+        given = {
+            o.lstrip("+").split("=", 1)[0]
+            for o in (config.hydra.get("overrides", {}).get("hydra") or [])
+            if not o.startswith("~")
+        }
+        direction, directions, names, tolerance = (
+            OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v for v in self.objectives_cfg
+        )
+        self.directions, self.objectives, self.tolerance = obj.resolve(direction, directions, names, tolerance, given)
+        if "training_s" in self.objectives and not config.get("logging", {}).get("csv", True):
+            raise ConfigError(
+                "hydra.sweeper.objectives: training_s is read from metrics/scalars/time/elapsed_s.csv, "
+                "which logging.csv=false does not write"
+            )
         self.study_name = study_name_for(config)
         self.study_dir = study_dir_for(config)
         self.storage = storage_for(config)
@@ -133,6 +160,10 @@ class SweeperImpl(OptunaSweeperImpl):
         )
         if isinstance(sampler, functools.partial):
             raise ConfigError("hydra/sweeper/sampler=grid is not supported by pathrl's sweeper (continuous weights)")
+        if len(self.directions) > 1 and isinstance(sampler, optuna.samplers.CmaEsSampler):
+            raise ConfigError(
+                "hydra/sweeper/sampler=cmaes is single-objective: with hydra.sweeper.directions use tpe, gp or random"
+            )
         return sampler, seed, derived
 
     def _enqueue(self, study: optuna.Study, space: dict) -> None:
@@ -223,11 +254,14 @@ class SweeperImpl(OptunaSweeperImpl):
 
         Returns ``(storage, study, n_stored)``, ``n_stored`` counted before the enqueued trials.
         """
-        directions = self._get_directions()
-        if len(directions) != 1:
-            raise ConfigError(f"hydra.sweeper.direction must be one direction (feasible_area), got {directions}")
         storage = studies.make_storage(self.storage, self.heartbeat_interval, self.grace_period, log=log)
-        study = studies.load_or_create(storage, self.study_name, directions[0], log=log)
+        study = studies.load_or_create(
+            storage,
+            self.study_name,
+            self.directions[0] if len(self.directions) == 1 else self.directions,
+            log=log,
+            objectives=self.objectives,
+        )
         studies.fail_stale(study, log=log)
         n_stored = len(study.get_trials(deepcopy=False))
         self._enqueue(study, space)
@@ -259,6 +293,13 @@ class SweeperImpl(OptunaSweeperImpl):
             f"{self.n_trials} asked for in total; {type(sampler).__name__} seed {derived}"
             + (f" (from seed {seed} and the {n_stored} stored trials)" if derived != seed else "")
             + f"; {batch} trial(s) per batch; outputs in {self.study_dir}"
+            + (
+                ""
+                if len(self.objectives) == 1
+                else "; objectives "
+                + ", ".join(f"{n} ({d})" for n, d in zip(self.objectives, self.directions))
+                + f"; best.yaml: {obj.rule_text(self.objectives, self.tolerance)}"
+            )
         )
 
         while True:
@@ -306,17 +347,29 @@ class SweeperImpl(OptunaSweeperImpl):
                 raise stop[0]
 
         self._write_outputs(study)
-        summary = studies.summary(study)
+        summary = studies.summary(study, self.tolerance)
         log.info(f"study {self.study_name!r} done: {summary}")
 
     def _tell(self, study: optuna.Study, trial: optuna.Trial, ret: JobReturn, space: dict) -> ConfigError | None:
-        """Tell the study a trial's outcome; the :class:`ConfigError` that stops the sweep, if it is one."""
+        """Tell the study a trial's outcome; the :class:`ConfigError` that stops the sweep, if it is one.
+
+        With two objectives the second is read from the trial's run directory; when it cannot be
+        read, the trial is failed with the reason (``training_s: ...: no such file``).
+        """
         value, reason, err = job_outcome(ret)
+        run_dir_attr = trial.user_attrs.get("run_dir")
+        values = [value]
+        if reason is None and len(self.objectives) > 1:
+            try:
+                values = obj.read_all(self.objectives, run_dir_attr, known={obj.FIRST: value})
+            except obj.ObjectiveUnavailable as why:
+                reason = f"its objectives could not be read: {why}"[:500]
         if reason is None:
-            study.tell(trial, value)
-            log.info(f"trial {trial.number}: feasible_area {value:,.0f} with {trial.params}")
+            study.tell(trial, value if len(values) == 1 else values)
+            shown = "".join(f", {n} {v:.4g}" for n, v in zip(self.objectives[1:], values[1:]))
+            log.info(f"trial {trial.number}: feasible_area {value:,.0f}{shown} with {trial.params}")
             return None
-        run_dir = Path(trial.user_attrs.get("run_dir", ""))
+        run_dir = Path(run_dir_attr or "")
         if err is not None and run_dir.is_dir():
             (run_dir / "error.txt").write_text("".join(traceback.format_exception(err)))
         if isinstance(err, ConfigError) and not names_searched_key(str(err), {*space, *trial.params}):
@@ -339,7 +392,7 @@ class SweeperImpl(OptunaSweeperImpl):
 
     def _write_outputs(self, study: optuna.Study) -> None:
         try:
-            write_outputs(study, self.study_dir, plots=self.plots)
+            write_outputs(study, self.study_dir, plots=self.plots, tolerance=self.tolerance)
         except Exception as err:  # outputs are a view of the study: never stop the sweep for them
             log.warning(f"could not write the study's outputs in {self.study_dir}: {type(err).__name__}: {err}")
 

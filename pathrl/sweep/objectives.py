@@ -10,7 +10,8 @@ sweep closes it), so ``pathrl.train`` knows nothing of it:
 - ``median_path_ratio`` (minimise): the median, over the starts the run's policy flies to the
   goal, of the flown length over the exact shortest length (:func:`pathrl.plan.plan` from the
   201 starts of :func:`pathrl.compare.random_starts` with ``n=200, seed=0``, the defaults of
-  ``python -m pathrl.compare``). It needs the finished run (``policy.pt2``) and a few seconds.
+  ``python -m pathrl.compare``). It needs the finished run (``policy.pt2``); under a second
+  once the planner is imported (docs/sweeps.md, *Two objectives*).
 
 An objective that cannot be read (a missing file, no successful start) raises
 :class:`ObjectiveUnavailable` with a one-line reason: the trial is failed with it.
@@ -77,9 +78,7 @@ def resolve(
     names = _names("hydra.sweeper.objectives", objectives)
     for i, name in enumerate(names):
         if name not in OBJECTIVES:
-            raise ConfigError(
-                f"hydra.sweeper.objectives[{i}] must be one of {', '.join(OBJECTIVES)}, got {name!r}"
-            )
+            raise ConfigError(f"hydra.sweeper.objectives[{i}] must be one of {', '.join(OBJECTIVES)}, got {name!r}")
     if names and names[0] != FIRST:
         raise ConfigError(f"hydra.sweeper.objectives[0] must be {FIRST} (what the task returns), got {names[0]!r}")
     if len(set(names)) != len(names):
@@ -160,10 +159,11 @@ def _median_path_ratio(run_dir: Path) -> float:
 
     try:
         planner = Planner.from_run(run_dir)
-    except ConfigError as err:  # not a finished run
-        raise ObjectiveUnavailable(str(err).splitlines()[0]) from None
-    starts = random_starts(planner.scenario, RATIO_STARTS, seed=RATIO_SEED)
-    result = planner(starts)
+        starts = random_starts(planner.scenario, RATIO_STARTS, seed=RATIO_SEED)
+        result = planner(starts)
+    except Exception as err:  # not a finished run (ConfigError), an unreadable policy: this trial's, not the sweep's
+        msg = (str(err).strip().splitlines() or [""])[0]
+        raise ObjectiveUnavailable(msg if isinstance(err, ConfigError) else f"{type(err).__name__}: {msg}") from None
     ratios = [float(r) for r, o in zip(result.ratio, result.outcomes) if o == "success" and math.isfinite(r)]
     if not ratios:
         raise ObjectiveUnavailable(
@@ -178,6 +178,8 @@ READERS = {"feasible_area": _feasible_area, "training_s": _training_s, "median_p
 
 def read(name: str, run_dir: str | Path) -> float:
     """Objective ``name`` of the run ``run_dir``, a finite number, else :class:`ObjectiveUnavailable`."""
+    if name not in READERS:
+        raise ObjectiveUnavailable(f"not an objective pathrl reads ({', '.join(READERS)})")
     value = READERS[name](Path(run_dir))
     if not math.isfinite(value):
         raise ObjectiveUnavailable(f"it is {value}")
@@ -208,8 +210,10 @@ def pick_from_front(front: dict[Any, Sequence[float]], tolerance: float = DEFAUL
 
     The second objective is minimised: with ``b`` its smallest value on the front, the trials
     whose second objective is at most ``b + tolerance * |b|`` are kept, and the one with the
-    largest ``feasible_area`` is picked (ties: the smaller second objective, then the smaller
-    key). ``tolerance=0``: the front's best second objective; a large one: the largest area.
+    largest ``feasible_area`` is picked; of trials with the same values, the smaller key (trial
+    number). (Two Pareto-optimal trials with the same area have the same second objective: the
+    one with the smaller would dominate the other.) ``tolerance=0``: the front's best second
+    objective; a large one: the largest area.
     """
     if not front:
         raise ValueError("an empty Pareto front")

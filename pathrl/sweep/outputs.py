@@ -3,11 +3,15 @@
 In the study directory (``sweeps/<study_name>/`` by default):
 
 - ``best.yaml``: the best trial's value (``feasible_area``), parameters and ready-made
-  overrides: ``python -m pathrl.train $(python -m pathrl.sweep best sweeps/<study>)``;
-- ``trials.csv``: one row per trial: number, state, value, coverage, the parameters,
-  duration, ``fail_reason``, whether it counts towards ``n_trials``, worker and run dir;
+  overrides: ``python -m pathrl.train $(python -m pathrl.sweep best sweeps/<study>)``; with two
+  objectives, the trial :func:`pathrl.sweep.objectives.pick_from_front` picks from the Pareto
+  front (the rule is in the file's header; docs/sweeps.md, *Two objectives*);
+- ``trials.csv``: one row per trial: number, state, a column per objective (``feasible_area``
+  and, with two, the second and ``pareto_optimal``), coverage, the parameters, duration,
+  ``fail_reason``, whether it counts towards ``n_trials``, worker and run dir;
 - ``optimization_history.png``, ``param_importances.png`` (from 2 complete trials on),
-  ``slice.png``: Optuna's matplotlib plots.
+  ``slice.png``: Optuna's matplotlib plots (of ``feasible_area``), and with two objectives
+  ``pareto_front.png``.
 
 Every file is written to a temporary name and renamed, so a reader (or a second worker
 writing the same files) never sees half a file.
@@ -27,13 +31,16 @@ import optuna
 import yaml
 from optuna.trial import FrozenTrial, TrialState
 
-from pathrl.sweep.studies import SWEEPER_ATTRS, fail_reason, is_counted
+from pathrl.sweep.objectives import DEFAULT_TOLERANCE, pick_from_front, rule_text
+from pathrl.sweep.studies import SWEEPER_ATTRS, fail_reason, is_counted, objective_names
 
 __all__ = ["write_outputs", "write_trials_csv", "write_best_yaml", "write_plots", "best_overrides"]
 
 log = logging.getLogger("pathrl.sweep")
 
 PLOTS = ("optimization_history", "param_importances", "slice")
+PARETO_PLOT = "pareto_front"  # two objectives
+VERB = {"maximize": "maximise", "minimize": "minimise"}
 
 
 def _atomic_write(path: Path, data: bytes | str) -> None:
@@ -60,7 +67,13 @@ def _coverage(trial: FrozenTrial) -> float | None:
         return None
 
 
-def write_trials_csv(trials: list[FrozenTrial], path: Path) -> None:
+def write_trials_csv(
+    trials: list[FrozenTrial], path: Path, objectives: list[str] | None = None, front: set[int] | None = None
+) -> None:
+    """One row per trial; a column per objective (``objectives``, default ``[feasible_area]``) and, with
+    two, ``pareto_optimal`` (1 for the trial numbers in ``front``)."""
+    objectives = objectives or ["feasible_area"]
+    multi = len(objectives) > 1
     names = sorted({k for t in trials for k in t.params})
     buf = io.StringIO()
     w = csv.writer(buf)
@@ -68,7 +81,8 @@ def write_trials_csv(trials: list[FrozenTrial], path: Path) -> None:
         [
             "number",
             "state",
-            "feasible_area",
+            *objectives,
+            *(["pareto_optimal"] if multi else []),
             "coverage",
             *names,
             "duration_s",
@@ -84,11 +98,13 @@ def write_trials_csv(trials: list[FrozenTrial], path: Path) -> None:
     for t in trials:
         cov = _coverage(t)
         dur = t.duration.total_seconds() if t.duration is not None else None
+        values = t.values if t.values is not None else [None] * len(objectives)
         w.writerow(
             [
                 t.number,
                 t.state.name,
-                "" if t.value is None else repr(float(t.value)),
+                *["" if v is None else repr(float(v)) for v in values],
+                *([int(t.number in (front or ()))] if multi else []),
                 "" if cov is None else f"{cov:.2f}",
                 *[repr(t.params[n]) if n in t.params else "" for n in names],
                 "" if dur is None else f"{dur:.1f}",
@@ -109,7 +125,10 @@ def best_overrides(params: dict) -> list[str]:
     return [f"{k}={v!r}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items()]
 
 
-def write_best_yaml(study: optuna.Study, trials: list[FrozenTrial], path: Path) -> dict | None:
+def write_best_yaml(
+    study: optuna.Study, trials: list[FrozenTrial], path: Path, tolerance: float = DEFAULT_TOLERANCE
+) -> dict | None:
+    """``best.yaml``: the best trial (one objective) or the trial the rule picks from the Pareto front (two)."""
     complete = [t for t in trials if t.state == TrialState.COMPLETE]
     n_failed = sum(t.state == TrialState.FAIL for t in trials)
     if not complete:
@@ -118,12 +137,34 @@ def write_best_yaml(study: optuna.Study, trials: list[FrozenTrial], path: Path) 
             f"# study {study.study_name!r}: no trial has completed yet ({len(trials)} trials, {n_failed} failed)\n",
         )
         return None
-    best = study.best_trial
+    directions = [d.name.lower() for d in study.directions]
+    names = objective_names(study)
+    if len(directions) == 1:
+        best = study.best_trial
+        head = {"study_name": study.study_name, "direction": directions[0]}
+        header = f"# Best trial of Optuna study {study.study_name!r} ({VERB[directions[0]]} feasible_area).\n"
+    else:
+        front = {t.number: t for t in study.best_trials}
+        best = front[pick_from_front({n: t.values for n, t in front.items()}, tolerance)]
+        head = {
+            "study_name": study.study_name,
+            "directions": directions,
+            "objectives": names,
+            "values": {n: float(v) for n, v in zip(names, best.values)},
+            "rule": rule_text(names, tolerance),
+            "pareto_tolerance": float(tolerance),
+            "pareto_front": sorted(front),
+        }
+        header = (
+            f"# Picked from the Pareto front of Optuna study {study.study_name!r} "
+            f"({', '.join(f'{VERB[d]} {n}' for n, d in zip(names, directions))}):\n"
+            f"# {rule_text(names, tolerance)}.\n"
+            "# Trials with equal values: the lower trial number (docs/sweeps.md, Two objectives).\n"
+        )
     fixed = {k: v for k, v in best.user_attrs.items() if k not in SWEEPER_ATTRS}
     doc = {
-        "study_name": study.study_name,
-        "direction": study.direction.name.lower(),
-        "value": float(best.value),  # feasible_area, square units
+        **head,
+        "value": float(best.values[0]),  # feasible_area, square units
         "coverage": _coverage(best),
         "trial": best.number,
         "params": {k: float(v) if isinstance(v, (int, float)) else v for k, v in best.params.items()},
@@ -134,16 +175,19 @@ def write_best_yaml(study: optuna.Study, trials: list[FrozenTrial], path: Path) 
         "n_complete": len(complete),
         "n_failed": n_failed,
     }
-    header = (
-        f"# Best trial of Optuna study {study.study_name!r} (maximise feasible_area).\n"
-        f"# Retrain it:  python -m pathrl.train $(python -m pathrl.sweep best {path.parent})\n"
-    )
+    header += f"# Retrain it:  python -m pathrl.train $(python -m pathrl.sweep best {path.parent})\n"
     _atomic_write(path, header + yaml.safe_dump(doc, sort_keys=False))
     return doc
 
 
-def write_plots(study: optuna.Study, out_dir: Path, trials: list[FrozenTrial]) -> list[str]:
-    """Optuna's optimisation history, parameter importances and slice plots; the names written."""
+def write_plots(
+    study: optuna.Study, out_dir: Path, trials: list[FrozenTrial], best: FrozenTrial | None = None
+) -> list[str]:
+    """Optuna's optimisation history, parameter importances and slice plots; the names written.
+
+    With two objectives the first three show ``feasible_area`` and ``pareto_front.png`` is added
+    (every complete trial, the Pareto-optimal ones highlighted, ``best`` circled: best.yaml's).
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -151,15 +195,21 @@ def write_plots(study: optuna.Study, out_dir: Path, trials: list[FrozenTrial]) -
     from optuna.visualization import matplotlib as ovm
 
     n_complete = sum(t.state == TrialState.COMPLETE for t in trials)
+    multi = len(study.directions) > 1
+    first = objective_names(study)[0]
+    kw = {"target": lambda t: t.values[0], "target_name": first} if multi else {}
     written = []
-    for name in PLOTS:
+    for name in (*PLOTS, PARETO_PLOT) if multi else PLOTS:
         if n_complete < (2 if name == "param_importances" else 1):
             continue  # nothing to draw yet (importances need two complete trials)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 plt.close("all")
-                ax = getattr(ovm, f"plot_{name}")(study)
+                ax = getattr(ovm, f"plot_{name}")(study, **({} if name == PARETO_PLOT else kw))
+                if name == PARETO_PLOT and best is not None:
+                    ax.scatter(*best.values[:2], s=200, facecolors="none", edgecolors="black", zorder=5)
+                    ax.annotate(f" best.yaml: trial {best.number}", best.values[:2], fontsize=8, zorder=5)
                 fig = (ax.flat[0] if hasattr(ax, "flat") else ax).figure
                 fig.set_size_inches(max(6.4, fig.get_size_inches()[0]), 4.8)
                 fig.tight_layout()
@@ -174,13 +224,20 @@ def write_plots(study: optuna.Study, out_dir: Path, trials: list[FrozenTrial]) -
     return written
 
 
-def write_outputs(study: optuna.Study, out_dir: str | Path, plots: bool = True) -> dict | None:
-    """Rewrite ``best.yaml``, ``trials.csv`` and (``plots``) the PNGs in ``out_dir``; return best.yaml's content."""
+def write_outputs(
+    study: optuna.Study, out_dir: str | Path, plots: bool = True, tolerance: float = DEFAULT_TOLERANCE
+) -> dict | None:
+    """Rewrite ``best.yaml``, ``trials.csv`` and (``plots``) the PNGs in ``out_dir``; return best.yaml's content.
+
+    ``tolerance``: ``hydra.sweeper.pareto_tolerance``, the rule's of a two-objective study.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     trials = study.get_trials(deepcopy=False)
-    write_trials_csv(trials, out_dir / "trials.csv")
-    best = write_best_yaml(study, trials, out_dir / "best.yaml")
+    front = {t.number for t in study.best_trials} if len(study.directions) > 1 else None
+    write_trials_csv(trials, out_dir / "trials.csv", objective_names(study), front)
+    best = write_best_yaml(study, trials, out_dir / "best.yaml", tolerance)
     if plots:
-        write_plots(study, out_dir, trials)
+        picked = None if best is None else next(t for t in trials if t.number == best["trial"])
+        write_plots(study, out_dir, trials, picked if len(study.directions) > 1 else None)
     return best

@@ -7,9 +7,13 @@ when workers raced past the total, and those that stopped the sweep with a confi
 every trial would share. A failed trial (the training raised or diverged) counts: it was
 evaluated.
 
-An interrupted trial whose run directory already holds its result (``feasible_set.json``)
-is completed with that value instead; an interrupted trial that was enqueued
-(``hydra.sweeper.enqueue``, e.g. the paper's weights) is enqueued again.
+An interrupted trial whose run directory already holds its result (``feasible_set.json``, and
+the second objective of a two-objective study, :mod:`pathrl.sweep.objectives`) is completed with
+those values instead; an interrupted trial that was enqueued (``hydra.sweeper.enqueue``, e.g.
+the paper's weights) is enqueued again.
+
+A study's objectives are its Optuna metric names (``study.metric_names``, set when a
+two-objective study is created); a single-objective study has none: ``feasible_area``.
 
 Trial user attributes written by the sweeper (:data:`SWEEPER_ATTRS`):
 ``worker_host``, ``worker_pid``, ``worker_start`` (the process that asked for it),
@@ -23,9 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
-import json
 import logging
-import math
 import random
 import threading
 import time
@@ -39,11 +41,13 @@ from optuna.trial import FrozenTrial, TrialState
 
 from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start
+from pathrl.sweep.objectives import DEFAULT_TOLERANCE, FIRST, ObjectiveUnavailable, pick_from_front, read_all
 
 __all__ = [
     "make_storage",
     "check_sqlite",
     "load_or_create",
+    "objective_names",
     "derive_seed",
     "fail_stale",
     "close_interrupted",
@@ -189,24 +193,56 @@ def make_storage(
 
 
 def load_or_create(
-    storage, study_name: str, direction: str = "maximize", sampler=None, log: logging.Logger = _log
+    storage,
+    study_name: str,
+    direction: str | list[str] = "maximize",
+    sampler=None,
+    log: logging.Logger = _log,
+    objectives: list[str] | None = None,
 ) -> optuna.Study:
-    """The study ``study_name``, created when missing (safe when several workers start at once)."""
+    """The study ``study_name``, created when missing (safe when several workers start at once).
+
+    ``direction``: one direction, or a list (two objectives, named ``objectives``: the study's
+    metric names). An existing study must have the same directions and objectives.
+    """
     url = getattr(storage, "url", None)
+    directions = [str(direction)] if isinstance(direction, str) else [str(d) for d in direction]
     study = _retry(
         f"creating study {study_name!r}",
         lambda: optuna.create_study(
-            storage=storage, study_name=study_name, direction=direction, sampler=sampler, load_if_exists=True
+            storage=storage, study_name=study_name, directions=directions, sampler=sampler, load_if_exists=True
         ),
         log=log,
         sqlite=_sqlite_path(str(url)) if url else None,
     )
-    if study.direction.name.lower() != str(direction).lower():
+    have = [d.name.lower() for d in study.directions]
+    if have != [d.lower() for d in directions]:
+        key = f"hydra.sweeper.direction{'s' if len(directions) > 1 else ''}="
+        key += directions[0] if len(directions) == 1 else f"[{','.join(directions)}]"
         raise ConfigError(
-            f"study {study_name!r} exists with direction {study.direction.name.lower()}, "
-            f"not hydra.sweeper.direction={direction}"
+            f"study {study_name!r} exists with direction{'s' if len(have) > 1 else ''} "
+            f"{have[0] if len(have) == 1 else have}, not {key} (give this sweep its own hydra.sweeper.study_name)"
         )
+    if len(directions) > 1:
+        names = list(objectives or [])
+        if study.metric_names is None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                study.set_metric_names(names)
+        elif list(study.metric_names) != names:
+            raise ConfigError(
+                f"study {study_name!r} exists with objectives {list(study.metric_names)}, not "
+                f"hydra.sweeper.objectives={names} (give this sweep its own hydra.sweeper.study_name)"
+            )
     return study
+
+
+def objective_names(study: optuna.Study) -> list[str]:
+    """The study's objectives: its metric names, or ``[feasible_area]`` for a single-objective study."""
+    names = study.metric_names
+    if names:
+        return list(names)
+    return [FIRST] if len(study.directions) == 1 else [f"objective_{i}" for i in range(len(study.directions))]
 
 
 def derive_seed(seed: int | None, n_stored: int, distributed: bool = False) -> int | None:
@@ -254,18 +290,14 @@ def counted_trials(trials: Iterable[FrozenTrial]) -> list[FrozenTrial]:
     return [t for t in trials if is_counted(t)]
 
 
-def result_in_run_dir(trial: FrozenTrial) -> tuple[float, Path] | None:
-    """``(feasible_area, path)`` from the trial's ``<run_dir>/feasible_set.json`` when it holds a finite
-    ``feasible_area`` (the training had finished and written its result), else None."""
+def result_in_run_dir(trial: FrozenTrial, names: list[str] | None = None) -> tuple[list[float], Path]:
+    """``(values, path)``: the objectives ``names`` (default ``[feasible_area]``) read from the trial's
+    run directory (:func:`pathrl.sweep.objectives.read_all`), ``path`` its ``feasible_set.json``: the
+    training had finished and written its result. :class:`ObjectiveUnavailable` when one cannot be read
+    (missing, half written, not a result)."""
     run_dir = trial.user_attrs.get("run_dir")
-    if not run_dir:
-        return None
-    path = Path(run_dir) / "feasible_set.json"
-    try:
-        value = float(json.loads(path.read_text())["feasible_area"])
-    except (OSError, ValueError, KeyError, TypeError):  # missing, half written, not a result
-        return None
-    return (value, path) if math.isfinite(value) else None
+    values = read_all(names or [FIRST], run_dir)
+    return values, Path(run_dir) / "feasible_set.json"
 
 
 def _fail(storage, trial: FrozenTrial, reason: str, **attrs) -> bool:
@@ -278,10 +310,10 @@ def _fail(storage, trial: FrozenTrial, reason: str, **attrs) -> bool:
         return False  # another worker got there first
 
 
-def _complete(storage, trial: FrozenTrial, value: float, path: Path) -> bool:
+def _complete(storage, trial: FrozenTrial, values: list[float], path: Path) -> bool:
     try:
         storage.set_trial_user_attr(trial._trial_id, "completed_from", str(path))
-        return bool(storage.set_trial_state_values(trial._trial_id, state=TrialState.COMPLETE, values=[value]))
+        return bool(storage.set_trial_state_values(trial._trial_id, state=TrialState.COMPLETE, values=values))
     except optuna.exceptions.UpdateFinishedTrialError:
         return False  # another worker got there first
 
@@ -304,27 +336,28 @@ def requeue(study: optuna.Study, trial, log: logging.Logger = _log) -> bool:
 def close_interrupted(study: optuna.Study, trial, reason: str, log: logging.Logger = _log) -> str:
     """Close a trial whose sweep process will not finish it (killed, stopped, machine lost).
 
-    Its run directory holds its result (``feasible_set.json``: the training had finished):
-    the trial is completed with that value (``"complete"``). Otherwise it is failed as
-    ``interrupted`` with ``reason`` (it does not count; ``"failed"``) and, when it was an
-    enqueued trial, enqueued again. ``""``: another worker closed it first.
+    Its run directory holds its result (``feasible_set.json``: the training had finished; and
+    the study's second objective, when it has two): the trial is completed with those values
+    (``"complete"``). Otherwise it is failed as ``interrupted`` with ``reason`` (it does not count;
+    ``"failed"``) and, when it was an enqueued trial, enqueued again. ``""``: another worker closed
+    it first.
     """
     frozen = study._storage.get_trial(trial._trial_id)
-    found = result_in_run_dir(frozen)
-    if found is not None:
-        value, path = found
-        if not _complete(study._storage, frozen, value, path):
+    names = objective_names(study)
+    try:
+        values, path = result_in_run_dir(frozen, names)
+    except ObjectiveUnavailable as err:
+        why = f" (no result to complete it from: {err})" if len(names) > 1 else ""
+        if not _fail(study._storage, frozen, reason, interrupted=True):
             return ""
-        log.warning(
-            f"trial {frozen.number}: {reason}, after its training had finished; completed from {path} "
-            f"(feasible_area {value:,.0f})"
-        )
-        return "complete"
-    if not _fail(study._storage, frozen, reason, interrupted=True):
+        log.warning(f"trial {frozen.number}: {reason}; marked failed (it does not count towards n_trials){why}")
+        requeue(study, frozen, log=log)
+        return "failed"
+    if not _complete(study._storage, frozen, values, path):
         return ""
-    log.warning(f"trial {frozen.number}: {reason}; marked failed (it does not count towards n_trials)")
-    requeue(study, frozen, log=log)
-    return "failed"
+    shown = ", ".join(f"{n} {v:,.0f}" if n == FIRST else f"{n} {v:.4g}" for n, v in zip(names, values))
+    log.warning(f"trial {frozen.number}: {reason}, after its training had finished; completed from {path} ({shown})")
+    return "complete"
 
 
 def fail_stopped(study: optuna.Study, trial, reason: str, log: logging.Logger = _log) -> None:
@@ -374,6 +407,8 @@ def fail_stale(study: optuna.Study, log: logging.Logger = _log) -> int:
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             optuna.storages.fail_stale_trials(study)
         return n + len(study.get_trials(deepcopy=False, states=(TrialState.FAIL,))) - before
+    if not stale:  # none, or heartbeats off (heartbeat_interval: null)
+        return n
     backend = getattr(study._storage, "_backend", study._storage)  # a study's RDBStorage is wrapped in a cache
     grace = getattr(backend, "grace_period", None) or 2 * study._storage.get_heartbeat_interval()
     for tid in stale:
@@ -428,17 +463,24 @@ def heartbeats(storage, trial_ids: list[int], interval: int | None, log: logging
         thread.join()
 
 
-def summary(study: optuna.Study) -> str:
-    """``"12 trials: 10 complete, 2 failed; best 231,000 at trial 7 {...}"``."""
+def summary(study: optuna.Study, tolerance: float = DEFAULT_TOLERANCE) -> str:
+    """``"12 trials: 10 complete, 2 failed; best 231,000 at trial 7 {...}"``; with two objectives, the
+    Pareto front's trials and best.yaml's pick (:func:`pathrl.sweep.objectives.pick_from_front`)."""
     trials = study.get_trials(deepcopy=False)
     counts: dict[str, int] = {}
     for t in trials:
         counts[t.state.name.lower()] = counts.get(t.state.name.lower(), 0) + 1
     text = f"{len(trials)} trials: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items()))
     complete = [t for t in trials if t.state == TrialState.COMPLETE]
-    if complete:
+    if not complete:
+        return text + "; no trial completed"
+    if len(study.directions) == 1:
         best = study.best_trial
-        text += f"; best feasible_area {best.value:,.0f} at trial {best.number} {best.params}"
-    else:
-        text += "; no trial completed"
-    return text
+        return text + f"; best feasible_area {best.value:,.0f} at trial {best.number} {best.params}"
+    names = objective_names(study)
+    front = {t.number: t for t in study.best_trials}
+    best = front[pick_from_front({n: t.values for n, t in front.items()}, tolerance)]
+    return (
+        text + f"; Pareto front: trials {sorted(front)}; picked trial {best.number} "
+        f"({names[0]} {best.values[0]:,.0f}, {names[1]} {best.values[1]:.4g}) {best.params}"
+    )

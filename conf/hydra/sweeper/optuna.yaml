@@ -10,7 +10,13 @@
 _target_: hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper
 defaults:
   - sampler: tpe            # conf/hydra/sweeper/sampler/tpe.yaml; or gp, cmaes (hydra-optuna-sweeper's)
-direction: maximize         # the task returns feasible_area
+direction: maximize         # the task returns feasible_area (one objective)
+directions: null            # two objectives instead: [maximize, minimize], with `objectives` (then leave
+                            #   `direction` as it is); docs/sweeps.md, Two objectives
+objectives: null            # what each direction is: [feasible_area, training_s] or
+                            #   [feasible_area, median_path_ratio] (the second read from the trial's run dir)
+pareto_tolerance: 0.1       # two objectives: best.yaml is the Pareto-optimal trial with the largest
+                            #   feasible_area whose second objective is at most 10% above the front's best
 study_name: null            # null: <scenario>_<reward>[_<experiment>][_<debug>], e.g. single_apf_delta
 storage: null               # null: sqlite:///<hydra.sweep.dir>/<study_name>/study.db; or a URL, e.g.
                             #   postgresql+psycopg2://user@host/db (several machines on one study)
@@ -22,3 +28,4 @@ enqueue: []                 # trials run first, once per study: [{reward.w1: 500
 heartbeat_interval: 60      # seconds between a running trial's heartbeats in the storage (null: off)
 grace_period: null          # no heartbeat for this long: its worker died, the trial is failed (null: 2 x interval)
 plots: true                 # optimization_history.png, param_importances.png, slice.png after each batch
+                            #   (and pareto_front.png with two objectives)

@@ -1,0 +1,528 @@
+"""Bad input, run as the user runs it: one line ``error: ...`` naming the key or path, exit status 2 (bad
+input) or 1 (a fault met while running), no traceback, nothing written (docs/errors.md).
+
+Every case of :data:`CASES` is its own process, ``python -m pathrl.<tool> ARGS`` (training cases with
+``debug=smoke`` and ``hydra.run.dir=<tmp>/run``, unless the case says otherwise). Starting Python with
+torch, TorchRL and Hydra costs 4-6 s a process on the busy 2-core machine, so the processes are forked
+from one server that has imported them (:data:`SERVER`): each case is still a fresh process running the
+tool's ``__main__`` with its own argv, working directory, environment, stdout, stderr and exit status.
+The cases marked ``spawn`` (one or more per tool, the one without ``hydra.run.dir`` among them) always
+start a new interpreter with ``python -m``; ``PATHRL_BAD_INPUTS_SPAWN=1`` runs every case that way.
+
+Each case checks: the exit status; that the last non-empty line of stderr starts with ``error:`` and
+holds the case's ``needle`` (the key or path); no ``Traceback`` on stderr; and that no file was created,
+changed or removed in the case's temporary directory, the shared finished run, the checkout's top level
+and its ``logs/runs`` and ``logs/multiruns`` (the cases that train until a fault instead check that no
+half-written temporary file is left).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SPAWN_ALL = os.environ.get("PATHRL_BAD_INPUTS_SPAWN", "") not in ("", "0")
+TIMEOUT = 300
+
+# A fork server: imports what the tools import (no torch op runs, no thread starts), then forks one process a
+# request; the child runs the tool's __main__ as `python -m` would and exits with its exit status.
+SERVER = r"""
+import json, os, runpy, sys, traceback
+import torch, torchrl, tensordict, hydra, omegaconf, matplotlib  # noqa: F401 (the cost of an interpreter start)
+import pathrl.build, pathrl.train, pathrl.evaluate, pathrl.compare.run, pathrl.plan, pathrl.figures  # noqa: F401
+import pathrl.inspect, pathrl.peers.benchmark, pathrl.sweep._impl  # noqa: F401
+PRELOADED = {m for m in sys.modules if m.startswith("pathrl")}
+print("ready", flush=True)
+for line in sys.stdin:
+    req = json.loads(line)
+    sys.stdout.flush(); sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            os.chdir(req["cwd"])
+            os.environ.clear()
+            os.environ.update(req["env"])
+            null = os.open(os.devnull, os.O_RDONLY)
+            os.dup2(null, 0)
+            for fd, path in ((1, req["out"]), (2, req["err"])):
+                os.dup2(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644), fd)
+            for m in PRELOADED:  # the tools' modules run afresh, as in a new interpreter (torch stays loaded)
+                sys.modules.pop(m, None)
+            sys.argv = [req["module"], *req["args"]]
+            try:
+                runpy.run_module(req["module"], run_name="__main__", alter_sys=True)
+                code = 0
+            except SystemExit as e:
+                if e.code is None or isinstance(e.code, int):
+                    code = e.code or 0
+                else:
+                    print(e.code, file=sys.stderr)
+                    code = 1
+            except BaseException:
+                traceback.print_exc()
+                code = 1
+        finally:
+            try:  # what a normal interpreter exit runs: atexit (multiprocessing's finalizers among them), flush
+                import atexit
+                atexit._run_exitfuncs()
+                sys.stdout.flush(); sys.stderr.flush()
+            finally:
+                os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    print(json.dumps({"code": os.waitstatus_to_exitcode(status)}), flush=True)
+"""
+
+
+class Forker:
+    """The fork server (:data:`SERVER`): ``run(module, args, cwd, env, tmp)`` -> ``(exit status, stdout, stderr)``."""
+
+    def __init__(self) -> None:
+        env = _clean_env()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", SERVER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=ROOT, env=env
+        )
+        assert self.proc.stdout.readline().strip() == "ready"
+
+    def run(self, module: str, args: list[str], cwd: Path, env: dict, tmp: Path) -> tuple[int, str, str]:
+        out, err = tmp.parent / f".{tmp.name}.out", tmp.parent / f".{tmp.name}.err"
+        request = {"module": module, "args": args, "cwd": str(cwd), "env": env, "out": str(out), "err": str(err)}
+        self.proc.stdin.write(json.dumps(request) + "\n")
+        self.proc.stdin.flush()
+        code = json.loads(self.proc.stdout.readline())["code"]
+        texts = out.read_text(), err.read_text()
+        out.unlink()
+        err.unlink()
+        return code, *texts
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.wait(timeout=30)
+
+
+def _clean_env(**extra: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("PATHRL_TRACEBACK", "HYDRA_FULL_ERROR")}
+    env.update(OMP_NUM_THREADS="1", PYTHONWARNINGS="ignore::DeprecationWarning", **extra)
+    return env
+
+
+def spawn(module: str, args: list[str], cwd: Path, env: dict) -> tuple[int, str, str]:
+    proc = subprocess.run(
+        [sys.executable, "-m", module, *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=TIMEOUT
+    )
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def execute(forker: Forker | None, module: str, args: list[str], env: dict, tmp: Path) -> tuple[int, str, str]:
+    """``python -m module args`` in the checkout: forked from the server, or spawned when ``forker`` is None."""
+    return spawn(module, args, ROOT, env) if forker is None else forker.run(module, args, ROOT, env, tmp)
+
+
+# ----------------------------------------------------------------------------- what a case must not change
+def tree(path: Path) -> dict[str, str]:
+    """Every entry under ``path``: a file's sha256, a symlink's target, ``dir`` for a directory."""
+    out: dict[str, str] = {}
+    if not path.exists():
+        return out
+    for p in sorted(path.rglob("*")):
+        rel = p.relative_to(path).as_posix()
+        if p.is_symlink():
+            out[rel] = "-> " + os.readlink(p)
+        elif p.is_dir():
+            out[rel] = "dir"
+        else:
+            out[rel] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+def checkout_state() -> dict[str, object]:
+    """The checkout's top level and Hydra's default run and sweep directories (logs/runs, logs/multiruns)."""
+    return {
+        "top": sorted(p.name for p in ROOT.iterdir()),
+        "logs": sorted(p.name for p in (ROOT / "logs").iterdir()) if (ROOT / "logs").is_dir() else [],
+        "runs": tree(ROOT / "logs" / "runs"),
+        "multiruns": tree(ROOT / "logs" / "multiruns"),
+    }
+
+
+# ----------------------------------------------------------------------------- the cases
+@dataclass(frozen=True)
+class Case:
+    """``python -m pathrl.<tool> <args>`` must exit ``code`` with ``needle`` in its last stderr line.
+
+    ``{tmp}`` in ``args`` and ``needle`` is the case's temporary directory, ``{run}`` the shared finished run
+    (:func:`finished_run`), ``{ro}`` a read-only directory, ``{trunc}`` a run whose ``policy.pt2`` is cut,
+    ``{nojson}`` a finished run without ``feasible_set.json``. ``setup`` names a preparation of ``{tmp}``
+    (:func:`prepare`); ``works``: the case trains until the fault, so its run directory may hold work (checked
+    for half-written files instead); ``run_dir``: a training case's ``hydra.run.dir`` (None: Hydra's default,
+    under the checkout's logs/).
+    """
+
+    id: str
+    tool: str
+    args: tuple[str, ...]
+    code: int
+    needle: str
+    setup: str | None = None
+    works: bool = False
+    run_dir: str | None = "{tmp}/run"
+    spawn: bool = False
+
+
+def T(id, *args, needle, code=2, **kw) -> Case:  # noqa: N802 (a training case)
+    return Case(id, "train", args, code, needle, **kw)
+
+
+def C(id, tool, *args, needle, code=2, **kw) -> Case:  # noqa: N802 (another tool's case)
+    return Case(id, tool, args, code, needle, **kw)
+
+
+CASES = [
+    # --- tracebacks before (division by zero, int('abc'), a degenerate covariance)
+    T("num_envs_zero", "env.num_envs=0", needle="env.num_envs"),
+    T("num_envs_zero_default_run_dir", "env.num_envs=0", needle="env.num_envs", run_dir=None, spawn=True),
+    T("every_frames_zero", "evaluation.every_frames=0", needle="evaluation.every_frames"),
+    T("seed_abc", "seed=abc", needle="seed must be an integer"),
+    T("max_minutes_abc", "training.max_minutes=abc", needle="training.max_minutes"),
+    T("stage_frames_abc", "training.stages=[{name:a,frames:abc,sigma_deg:1}]", needle="training.stages[0].frames"),
+    T("batch_size_zero", "agent.batch_size=0", needle="agent.batch_size"),
+    T("covariance_degenerate", "reward.S1=[[1e-300,0],[0,1e-300]]", needle="reward.S1 is degenerate"),
+    T("covariance_not_symmetric", "reward.S2=[[1,2],[3,4]]", needle="reward.S2 must be symmetric"),
+    T("resume_not_a_path", "resume=123", needle="resume must be"),
+    # --- silent and wrong before
+    T("max_minutes_negative", "training.max_minutes=-1", needle="training.max_minutes"),
+    T("mcap_train_every_zero", "logging.mcap_train_every=0", needle="logging.mcap_train_every"),
+    T("buffer_smaller_than_batch", "training.buffer_size=32", needle="training.buffer_size (32)"),
+    T("init_random_negative", "training.init_random_frames=-1", needle="training.init_random_frames"),
+    T("examples_negative", "evaluation.examples=-1", needle="evaluation.examples"),
+    T("threads_zero", "threads=0", needle="threads must be"),
+    T("checkpoint_every_s_zero", "training.checkpoint_every_s=0", needle="training.checkpoint_every_s"),
+    T("checkpoint_every_frames_zero", "training.checkpoint_every_frames=0", needle="training.checkpoint_every_frames"),
+    T("checkpoint_minutes_zero", "evaluation.checkpoint_minutes=[0,1]", needle="evaluation.checkpoint_minutes"),
+    T("checkpoint_minutes_text", "evaluation.checkpoint_minutes=abc", needle="evaluation.checkpoint_minutes"),
+    T("keep_best_unknown", "evaluation.keep_best=best", needle="evaluation.keep_best"),
+    T("keep_best_start_without_start", "evaluation.keep_best=start", needle="scenario.start"),
+    T("smart_heading_text", "env.smart_heading=maybe", needle="env.smart_heading"),
+    T("initial_heading_text", "env.initial_heading=north", needle="env.initial_heading"),
+    T("max_turn_too_large", "env.max_turn_deg=200", needle="env.max_turn_deg"),
+    T("frames_per_batch_not_multiple", "training.frames_per_batch=100", needle="training.frames_per_batch (100)"),
+    T("stages_empty", "training.stages=[]", needle="training.stages"),
+    T("stage_unknown_key", "training.stages=[{name:a,frames:1,sigma_deg:1,x:1}]", needle="training.stages[0].x"),
+    T(
+        "until_coverage_above_100",
+        "training.stages=[{name:a,frames:1,sigma_deg:1,until_coverage:101}]",
+        needle="training.stages[0].until_coverage",
+    ),
+    T("agent_name_unknown", "agent.name=sac", needle="agent.name"),
+    T("agent_name_td3_without_its_keys", "agent.name=td3", needle="agent.policy_noise_deg is missing"),
+    T("policy_delay_zero", "agent=td3", "agent.policy_delay=0", needle="agent.policy_delay"),
+    T("hidden_empty", "agent.hidden=[]", needle="agent.hidden"),
+    T("gamma_above_one", "agent.gamma=1.5", needle="agent.gamma"),
+    T("loss_function_unknown", "agent.loss_function=l3", needle="agent.loss_function"),
+    T("w1_infinite", "reward.w1=inf", needle="reward.w1 must be finite"),
+    T("scale_zero", "reward.scale=0", needle="reward.scale"),
+    T("shaping_with_apf_static", "reward=apf_static", "reward.shaping_gamma=0.9", needle="reward.shaping_gamma"),
+    T("zone_unknown_key", "scenario.zones=[{center:[0,0],radius:5,x:1}]", needle="scenario.zones[0].x"),
+    T("goal_radius_text", "scenario.goal_radius=abc", needle="scenario.goal_radius"),
+    T("start_outside_world", "scenario.start=[900,0]", needle="scenario.start"),
+    # --- unknown keys, Hydra's own errors in one line
+    T("unknown_key_struct", "training.foo=1", needle="training.foo"),
+    T("unknown_key_added_training", "+training.foo=1", needle="training.foo"),
+    T("unknown_key_added_agent", "+agent.foo=1", needle="agent.foo"),
+    T("unknown_key_added_evaluation", "+evaluation.foo=1", needle="evaluation.foo"),
+    T("unknown_key_added_logging", "+logging.foo=1", needle="logging.foo"),
+    T("unknown_key_added_env", "+env.foo=1", needle="env.foo"),
+    T("unknown_key_added_top_level", "+foo=1", needle="foo is not a config key"),
+    T("existing_key_added", "+env.speed=3", needle="env.speed"),
+    T("unknown_group_option", "scenario=quad", needle="scenario=quad"),
+    T("override_syntax", "seed=[1,", needle="seed=[1,"),
+    T("sweep_without_multirun", "seed=0,1", needle="seed=0,1"),
+    T("run_dir_empty", "hydra.run.dir=", needle="hydra.run.dir", run_dir=None),
+    T("resume_missing_dir", "resume={tmp}/nope", needle="resume={tmp}/nope"),
+    T(
+        "multirun_second_job_bad",
+        "-m",
+        "seed=0,abc",
+        "hydra.sweep.dir={tmp}/multi",
+        needle="job 1",
+        run_dir=None,
+        spawn=True,
+    ),
+    # --- the machine: exit status 1, before any work where it can be seen before
+    T("run_dir_read_only", needle="hydra.run.dir={ro}", code=1, setup="ro_run", run_dir="{ro}"),
+    T("run_dir_parent_read_only", needle="{ro}/run", code=1, setup="ro_parent", run_dir="{ro}/run"),
+    T("checkpoints_is_a_file", needle="{tmp}/run/checkpoints", code=1, setup="checkpoints_file"),
+    T("run_dir_under_a_file", needle="{tmp}/file", code=1, setup="file", run_dir="{tmp}/file/run"),
+    T("disk_full_at_start", needle="No space left on device", code=1, setup="probe_full"),
+    T(
+        "disk_full_at_a_checkpoint",
+        "training.checkpoint_every_frames=256",
+        needle="{tmp}/run/checkpoints/last.pt",
+        code=1,
+        setup="checkpoint_full",
+        works=True,
+    ),
+    T("diverging_run", "reward.w1=1e39", needle="training diverged at frame", code=1, works=True, spawn=True),
+    # --- pathrl.evaluate: a saved run's config with overrides is validated before any work
+    C(
+        "evaluate_grid_one",
+        "evaluate",
+        "run={run}",
+        "evaluation.grid=1",
+        "out={tmp}/e",
+        needle="evaluation.grid",
+        spawn=True,
+    ),
+    C("evaluate_grid_zero", "evaluate", "run={run}", "evaluation.grid=0", "out={tmp}/e", needle="evaluation.grid"),
+    C("evaluate_num_envs_zero", "evaluate", "run={run}", "env.num_envs=0", "out={tmp}/e", needle="env.num_envs"),
+    C("evaluate_seed_abc", "evaluate", "run={run}", "seed=abc", "out={tmp}/e", needle="seed"),
+    C("evaluate_unknown_key", "evaluate", "run={run}", "env.no_such_key=1", needle="env.no_such_key"),
+    C("evaluate_unknown_group_option", "evaluate", "run={run}", "scenario=quad", needle="scenario=quad"),
+    C("evaluate_covariance", "evaluate", "run={run}", "reward.S1=[[1e-300,0],[0,1e-300]]", needle="reward.S1"),
+    C("evaluate_truncated_policy", "evaluate", "run={trunc}", "out={tmp}/e", needle="{trunc}/policy.pt2"),
+    C("evaluate_no_run_dir", "evaluate", "run={tmp}/nope", needle="run={tmp}/nope"),
+    C("evaluate_run_missing", "evaluate", "out={tmp}/e", needle="run=... is required"),
+    C("evaluate_not_key_value", "evaluate", "run={run}", "bogus", needle="'bogus' is not key=value"),
+    C(
+        "evaluate_out_is_a_file",
+        "evaluate",
+        "run={run}",
+        "out={tmp}/file",
+        needle="out={tmp}/file",
+        code=1,
+        setup="file",
+    ),
+    C("evaluate_out_read_only", "evaluate", "run={run}", "out={ro}/e", needle="out={ro}/e", code=1, setup="ro_parent"),
+    # --- pathrl.compare
+    C("compare_starts_zero", "compare", "run={run}", "starts=0", needle="starts"),
+    C("compare_seed_negative", "compare", "run={run}", "seed=-1", needle="seed"),
+    C("compare_max_steps_zero", "compare", "run={run}", "env.max_steps=0", "out={tmp}/c", needle="env.max_steps"),
+    C("compare_runs_one_missing", "compare", "runs={run},{tmp}/nope", "out={tmp}/c", needle="run={tmp}/nope"),
+    C("compare_run_and_runs", "compare", "run={run}", "runs={run}", needle="one of them"),
+    C("compare_out_read_only", "compare", "run={run}", "out={ro}/c", needle="out={ro}/c", code=1, setup="ro_parent"),
+    # --- pathrl.plan
+    C("plan_start_inside_zone", "plan", "run={run}", "start=[0,0]", needle="start [0.0, 0.0]"),
+    C("plan_start_three_numbers", "plan", "run={run}", "start=[1,2,3]", needle="start"),
+    C("plan_max_steps_zero", "plan", "run={run}", "start=[400,400]", "max_steps=0", needle="max_steps"),
+    C("plan_backend_unknown", "plan", "run={run}", "start=[400,400]", "backend=jax", needle="backend"),
+    C("plan_no_start", "plan", "run={run}", needle="start=[x,y]"),
+    C("plan_json_is_a_directory", "plan", "run={run}", "start=[400,400]", "json={tmp}", needle="json={tmp}"),
+    C(
+        "plan_json_read_only",
+        "plan",
+        "run={run}",
+        "start=[400,400]",
+        "json={ro}/p.json",
+        needle="json={ro}",
+        code=1,
+        setup="ro_run",
+    ),
+    # --- pathrl.inspect
+    C("inspect_no_such_run", "inspect", "{tmp}/nope", needle="{tmp}/nope", spawn=True),
+    C("inspect_not_mcap", "inspect", "{run}/policy.pt2", needle="not an MCAP file"),
+    C("inspect_reversed_range", "inspect", "{run}", "episodes=5-2", needle="episodes"),
+    C("inspect_plot_dir_missing", "inspect", "{run}", "plot={tmp}/no/p.png", needle="plot={tmp}/no/p.png"),
+    C("inspect_plot_read_only", "inspect", "{run}", "plot={ro}/p.png", needle="plot={ro}", code=1, setup="ro_run"),
+    # --- pathrl.figures
+    C("figures_n_one", "figures", "heatmap", "n=1", needle="n must be an integer >= 2"),
+    C("figures_unknown_figure", "figures", "nope", needle="'nope' is not a figure"),
+    C("figures_no_run_dir", "figures", "paths", "run={tmp}/nope", "out={tmp}/f", needle="run={tmp}/nope"),
+    C("figures_no_json", "figures", "paths", "run={nojson}", "out={tmp}/f", needle="{nojson}/feasible_set.json"),
+    C(
+        "figures_delta_missing",
+        "figures",
+        "feasible",
+        "static={run}",
+        "delta={tmp}/nope",
+        "out={tmp}/f",
+        needle="run={tmp}/nope",
+    ),
+    C(
+        "figures_out_read_only",
+        "figures",
+        "heatmap",
+        "n=5",
+        "out={ro}/f",
+        needle="out={ro}/f",
+        code=1,
+        setup="ro_parent",
+    ),
+    # --- pathrl.bench
+    C("bench_methods_unknown", "bench", "peers", "methods=x", needle="methods"),
+    C("bench_every_negative", "bench", "peers", "every=-1", needle="every"),
+    C("bench_seeds_negative", "bench", "peers", "seeds=-1", needle="seeds"),
+    C("bench_config_override", "bench", "peers", "quick=true", "env.num_envs=0", "out={tmp}/b", needle="env.num_envs"),
+    C(
+        "bench_unknown_key",
+        "bench",
+        "run",
+        "method=pathrl-ddpg",
+        "seed=0",
+        "minutes=0.01",
+        "out={tmp}/b",
+        "quick=true",
+        "training.foo=1",
+        needle="training.foo",
+    ),
+    C("bench_unknown_command", "bench", "nope", needle="'nope' is not a command"),
+    # --- pathrl.sweep
+    C("sweep_no_command", "sweep", needle="command", spawn=True),
+    C("sweep_unknown_command", "sweep", "nope", needle="'nope'"),
+    C("sweep_create_unknown_key", "sweep", "create", "training.foo=1", needle="training.foo"),
+    C("sweep_best_no_study", "sweep", "best", "{tmp}/nope", needle="{tmp}/nope"),
+    C("sweep_report_bad_n_trials", "sweep", "report", "hydra.sweeper.n_trials=abc", needle="hydra.sweeper.n_trials"),
+]
+MODULES = {"bench": "pathrl.bench", "compare": "pathrl.compare", "sweep": "pathrl.sweep"}
+
+
+# ----------------------------------------------------------------------------- fixtures
+@pytest.fixture(scope="module")
+def forker():
+    server = None if SPAWN_ALL else Forker()
+    yield server
+    if server is not None:
+        server.close()
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A finished run (a smoke config, an untrained actor's ``policy.pt2``, a 3 x 3 ``feasible_set.json``), a copy
+    whose ``policy.pt2`` is cut in half, and one without ``feasible_set.json``."""
+    import torch
+    from omegaconf import OmegaConf
+
+    from pathrl.agents import make_actor
+    from pathrl.build import eval_env_factory, make_env, make_reward, make_scenario
+    from pathrl.config import compose
+    from pathrl.feasible_set import evaluate_feasible_set
+    from pathrl.run_dir import RunDir
+
+    base = tmp_path_factory.mktemp("runs")
+    cfg = compose(["debug=smoke"])
+    run = RunDir(base / "run")
+    run.config_path.parent.mkdir(parents=True)
+    OmegaConf.save(cfg, run.config_path)
+    scenario = make_scenario(cfg)
+    reward = make_reward(cfg, scenario)
+    torch.manual_seed(0)
+    net = make_actor(make_env(cfg, scenario, reward, num_envs=1), list(cfg.agent.hidden)).module
+    run.export_policy(net)
+    with torch.no_grad():
+        fs = evaluate_feasible_set(net, eval_env_factory(cfg, scenario, reward), grid=3)
+    run.save_feasible_set(fs)
+    trunc, nojson = base / "trunc", base / "nojson"
+    shutil.copytree(run.path, trunc)
+    data = (trunc / "policy.pt2").read_bytes()
+    (trunc / "policy.pt2").write_bytes(data[: len(data) // 2])
+    shutil.copytree(run.path, nojson)
+    (nojson / "feasible_set.json").unlink()
+    return {"run": run.path, "trunc": trunc, "nojson": nojson}
+
+
+def _immutable(path: Path, on: bool) -> bool:
+    """Make ``path`` read-only even for root (``chattr +i``; ``chmod`` otherwise); whether it worked."""
+    if os.geteuid() != 0:
+        path.chmod(0o555 if on else 0o755)
+        return True
+    if shutil.which("chattr") is None:
+        return False
+    return subprocess.run(["chattr", "+i" if on else "-i", str(path)], capture_output=True).returncode == 0
+
+
+def prepare(setup: str | None, tmp: Path, ro: Path) -> None:
+    """The state of ``tmp`` (and ``ro``) a case needs; ``ro`` is made read-only afterwards by the caller."""
+    if setup == "checkpoints_file":
+        (tmp / "run").mkdir()
+        (tmp / "run" / "checkpoints").write_text("a file where the run keeps its checkpoints\n")
+    elif setup == "file":
+        (tmp / "file").write_text("a file\n")
+    elif setup == "probe_full":  # the run directory's probe file writes into /dev/full: no space left
+        (tmp / "run").mkdir()
+        (tmp / "run" / ".pathrl-write-probe").symlink_to("/dev/full")
+    elif setup == "checkpoint_full":  # the first checkpoint writes into /dev/full, after a batch of training
+        (tmp / "run" / "checkpoints").mkdir(parents=True)
+        (tmp / "run" / "checkpoints" / ".last.pt.tmp").symlink_to("/dev/full")
+    elif setup == "ro_run":
+        (ro / "keep").write_text("the read-only directory's own file\n")
+
+
+def fill(text: str, tmp: Path, ro: Path, runs: dict) -> str:
+    """``{tmp}``, ``{ro}``, ``{run}``, ``{trunc}``, ``{nojson}`` replaced (other braces are the config's)."""
+    for name, path in {"tmp": tmp, "ro": ro, **runs}.items():
+        text = text.replace("{" + name + "}", str(path))
+    return text
+
+
+def command(case: Case, tmp: Path, ro: Path, runs: dict) -> tuple[str, list[str]]:
+    args = [fill(a, tmp, ro, runs) for a in case.args]
+    if case.tool == "train":
+        flags = [a for a in args if a.startswith("-")]
+        words = ["debug=smoke", *(a for a in args if not a.startswith("-"))]
+        if case.run_dir is not None:
+            words.append(f"hydra.run.dir={fill(case.run_dir, tmp, ro, runs)}")
+        args = [*flags, *words]
+    return MODULES.get(case.tool, f"pathrl.{case.tool}"), args
+
+
+# ----------------------------------------------------------------------------- the table
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_bad_input_is_one_line_and_writes_nothing(case, tmp_path, runs, forker):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    prepare(case.setup, tmp_path, ro)
+    if case.setup in ("ro_run", "ro_parent") and not _immutable(ro, True):
+        pytest.skip("cannot make a directory read-only here (root without chattr)")
+    try:
+        module, args = command(case, tmp_path, ro, runs)
+        needle = fill(case.needle, tmp_path, ro, runs)
+        shared = {k: tree(v) for k, v in runs.items()}
+        before, checkout = tree(tmp_path), checkout_state()
+        code, out, err = execute(None if case.spawn else forker, module, args, _clean_env(), tmp_path)
+        after = tree(tmp_path)
+    finally:
+        _immutable(ro, False)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    shown = f"exit {code}\n--- stderr\n{err[-3000:]}\n--- stdout\n{out[-1000:]}"
+    assert code == case.code, shown
+    assert lines and lines[-1].startswith("error: "), shown
+    assert needle in lines[-1], shown
+    assert "Traceback" not in err, shown
+    assert {k: tree(v) for k, v in runs.items()} == shared, "the shared runs changed"
+    assert checkout_state() == checkout, "a file appeared in the checkout (logs/runs, logs/multiruns, top level)"
+    if case.works:  # it trained until the fault: its work stays, no half-written temporary file
+        assert not [p for p in after if Path(p).name.startswith(".") and ".tmp" in Path(p).name], sorted(after)
+    elif case.setup == "probe_full":  # the probe removed its own (here: the symlink into /dev/full)
+        assert {k: v for k, v in before.items() if not k.endswith(".pathrl-write-probe")} == after
+    else:
+        assert after == before, "files written: " + ", ".join(sorted(set(after) ^ set(before)))
+
+
+def test_the_table_is_large_and_covers_every_tool():
+    assert len(CASES) >= 60 and len({c.id for c in CASES}) == len(CASES)
+    assert {c.tool for c in CASES} == {"train", "evaluate", "compare", "plan", "inspect", "figures", "bench", "sweep"}
+    assert {c.code for c in CASES} == {1, 2}
+
+
+# ----------------------------------------------------------------------------- the traceback switches
+@pytest.mark.parametrize("switch", ["PATHRL_TRACEBACK", "HYDRA_FULL_ERROR"])
+def test_the_switch_shows_the_traceback(switch, tmp_path, forker):
+    args = ["debug=smoke", "env.num_envs=0", f"hydra.run.dir={tmp_path}/run"]
+    code, _, err = execute(forker, "pathrl.train", args, _clean_env(**{switch: "1"}), tmp_path)
+    assert code == 1 and "Traceback (most recent call last)" in err, err
+    assert "ConfigError: env.num_envs must be a positive int, got 0" in err, err
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_tool_shows_the_traceback_with_the_switch(tmp_path, forker):
+    env = _clean_env(PATHRL_TRACEBACK="1")
+    code, _, err = execute(forker, "pathrl.evaluate", [f"run={tmp_path}/nope"], env, tmp_path)
+    assert code == 1 and "Traceback (most recent call last)" in err and "ConfigError: run=" in err, err
