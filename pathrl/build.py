@@ -46,6 +46,8 @@ __all__ = [
     "make_env",
     "make_eval_env",
     "make_agent",
+    "compile_options",
+    "compile_loss",
     "make_noise",
     "make_collector",
     "make_replay_buffer",

@@ -250,7 +250,7 @@ class Checkpointer:
             setattr(state, k, v)
         state.best = saved["best"]
         s = saved["stats"]
-        stats.running_return.copy_(s["running_return"])
+        stats.running_return.copy_(s["running_return"].to(stats.running_return.device))
         stats.episodes, stats.success, stats.return_sum = s["episodes"], s["success"], s["return_sum"]
         self.chunks = list(saved["buffer_chunks"])
         for name in self.chunks:
@@ -265,11 +265,11 @@ class Checkpointer:
     def restore_rollout(self, saved: dict, env, collector) -> None:
         """The env's in-flight episodes, the collector's carrier and every RNG (after the collector is built:
         building it resets the env)."""
-        for k, v in saved["env_state"].items():
-            setattr(env, k, v.clone())
+        for k, v in saved["env_state"].items():  # the checkpoint is loaded on the CPU: back to the env's device
+            setattr(env, k, v.to(env.device, copy=True))
         env._rng.set_state(saved["env_rng"])
         if saved.get("carrier") is not None and hasattr(collector, "_carrier"):
-            collector._carrier = saved["carrier"].clone()
+            collector._carrier = saved["carrier"].to(collector._carrier.device).clone()
         torch.set_rng_state(saved["torch_rng"])
 
     def discard_after(self, saved: dict | None) -> None:

@@ -67,15 +67,15 @@ class Key:
     def rule(self) -> str:
         """The rule in words: ``an integer >= 2``, ``a number in (0, 1]``, ``true or false``, ..."""
         if self.says:
-            text = self.says
-        elif self.kind == "bool":
+            return self.says  # its own words, null included where null is allowed
+        if self.kind == "bool":
             text = "true or false"
         elif self.kind == "choice":
             text = "one of " + ", ".join(self.choices)
         elif self.kind == "str":
             text = "a non-empty string"
         elif self.kind == "finite":
-            text = "finite"
+            text = "a finite number"
         elif self.kind == "path":
             text = "a run directory (a path)"
         else:
@@ -116,7 +116,8 @@ class Key:
         elif self.kind == "finite":  # the words of APFReward, which checks these again
             if not _is_number(v):
                 raise ConfigError(f"{key} must be a number, got {_show(v)}")
-            ok = math.isfinite(float(v))
+            if not math.isfinite(float(v)):
+                raise ConfigError(f"{key} must be finite, got {_show(v)}")
         elif self.kind == "bool":
             ok = isinstance(v, bool)
         elif self.kind == "choice":
@@ -182,7 +183,7 @@ SCHEMA: dict[str, Key] = {
     "reward.timeout_penalty": FINITE,
     "reward.w4": Key("owned", says="a number >= 0, 0 with apf_static (the navigation potential; APFReward)"),
     "reward.scale": Num(0, low_open=True, says="a number > 0 (it multiplies every term)"),
-    "reward.shaping_gamma": Num(0, 1, low_open=True, null=True, says="in (0, 1] (not with apf_static)"),
+    "reward.shaping_gamma": Num(0, 1, low_open=True, null=True, says="a number in (0, 1] or null, not with apf_static"),
     # env (SPEC section 1)
     "env.num_envs": Int(1, says="a positive int"),
     "env.speed": Num(0, low_open=True, says="a positive float"),
