@@ -269,7 +269,8 @@ class Checkpointer:
             setattr(env, k, v.to(env.device, copy=True))
         env._rng.set_state(saved["env_rng"])
         if saved.get("carrier") is not None and hasattr(collector, "_carrier"):
-            collector._carrier = saved["carrier"].to(collector._carrier.device).clone()
+            carrier, device = saved["carrier"], collector._carrier.device
+            collector._carrier = (carrier if device is None else carrier.to(device)).clone()
         torch.set_rng_state(saved["torch_rng"])
 
     def discard_after(self, saved: dict | None) -> None:

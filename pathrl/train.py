@@ -138,7 +138,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     set_sigma(noise, schedule.stage(state).sigma_deg)
 
     # --- the loop: collect, extend, update, evaluate, checkpoint
-    t_loop = time.perf_counter()
+    t_loop, stop = time.perf_counter(), None
     for data in collector:
         data = data.reshape(-1) if data.ndim > 1 else data
         state.frames += data.numel()
@@ -417,8 +417,9 @@ def _compose(overrides: list[str]):
         raise converted from None
 
 
-def _check_job(overrides: list[str], what: str = "") -> DictConfig:
-    """Compose one job's config, validate it as :func:`train` will, and check where its run directory goes."""
+def _check_job(overrides: list[str], what: str = "", multirun: bool = False) -> DictConfig:
+    """Compose one job's config, validate it as :func:`train` will, and check where its run directory goes
+    (a multirun's jobs go under ``hydra.sweep.dir``, checked by :func:`precheck`)."""
     from omegaconf import open_dict
 
     cfg = _compose(overrides)
@@ -435,8 +436,8 @@ def _check_job(overrides: list[str], what: str = "") -> DictConfig:
             check_resume(cfg)
     except ConfigError as err:
         raise ConfigError(f"{one_line(err)}{what}") from None
-    run_dir = _hydra_dir(hydra_node, "run.dir")
-    if not cfg.resume:
+    if not (cfg.resume or multirun):
+        run_dir = _hydra_dir(hydra_node, "run.dir")
         RunDir(run_dir).check_writable("hydra.run.dir")
         _EXISTING.update(_existing_ancestors(run_dir))
     return hydra_node
@@ -496,7 +497,8 @@ def precheck(argv: list[str]) -> None:
         raise (from_hydra(err) or err) from None
     hydra_node = None
     for i, job in enumerate(jobs):
-        hydra_node = _check_job(list(job), what=f" (job {i} of the multirun: {' '.join(job)})" if len(jobs) > 1 else "")
+        what = f" (job {i} of the multirun: {' '.join(job)})" if len(jobs) > 1 else ""
+        hydra_node = _check_job(list(job), what, multirun=True)
     if hydra_node is not None:
         sweep_dir = _hydra_dir(hydra_node, "sweep.dir")
         check_writable(sweep_dir, "hydra.sweep.dir")

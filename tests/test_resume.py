@@ -113,8 +113,8 @@ def reference(tmp_path_factory):
 
 @pytest.mark.parametrize(
     "moment",
-    [("collect", 100), ("evaluate", 2), ("checkpoint", 3), ("collect", 5)],
-    ids=["mid-collection", "mid-evaluation", "mid-checkpoint-write", "before-first-checkpoint"],
+    [("collect", 100), ("evaluate", 2), ("checkpoint", 3), ("collect", 5), ("evaluate", 4)],
+    ids=["mid-collection", "mid-evaluation", "mid-checkpoint-write", "before-first-checkpoint", "mid-final-evaluation"],
 )
 def test_a_killed_run_resumes_to_the_same_result(moment, reference, tmp_path):
     run = tmp_path / "run"
