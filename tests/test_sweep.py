@@ -283,14 +283,14 @@ def test_failing_trials_do_not_stop_the_sweep(tmp_path):
     )
     trials = load(tmp_path).get_trials()
     assert [t.state for t in trials] == [TrialState.FAIL, TrialState.FAIL, TrialState.COMPLETE]
-    assert trials[0].user_attrs["fail_reason"].startswith("FloatingPointError: training diverged")
+    assert trials[0].user_attrs["fail_reason"].startswith("TrainingDiverged: training diverged")
     assert trials[1].user_attrs["fail_reason"].startswith("ConfigError: reward.w1 must be finite")
-    assert "trial 0 failed: FloatingPointError" in out and "trial 1 failed: ConfigError" in out
-    assert "trial 0 failed: FloatingPointError" in (tmp_path / STUDY / "sweep.log").read_text()
+    assert "trial 0 failed: TrainingDiverged" in out and "trial 1 failed: ConfigError" in out
+    assert "trial 0 failed: TrainingDiverged" in (tmp_path / STUDY / "sweep.log").read_text()
     table = rows(tmp_path)
-    assert table[0]["fail_reason"].startswith("FloatingPointError") and table[0]["feasible_area"] == ""
+    assert table[0]["fail_reason"].startswith("TrainingDiverged") and table[0]["feasible_area"] == ""
     assert table[1]["fail_reason"].startswith("ConfigError") and table[2]["fail_reason"] == ""
-    assert "FloatingPointError" in (Path(trials[0].user_attrs["run_dir"]) / "error.txt").read_text()
+    assert "TrainingDiverged" in (Path(trials[0].user_attrs["run_dir"]) / "error.txt").read_text()
     best = yaml.safe_load((tmp_path / STUDY / "best.yaml").read_text())
     assert best["trial"] == 2 and best["n_failed"] == 2 and math.isfinite(best["value"])
 

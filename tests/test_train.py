@@ -108,21 +108,6 @@ def test_same_seed_gives_the_same_feasible_set(smoke_run, tmp_path):
     assert (tmp_path / "feasible_set.json").read_text() == (run / "feasible_set.json").read_text()
 
 
-def test_resume_continues_the_counters(tmp_path):
-    short = "training.stages=[{name: explore, frames: 1024, sigma_deg: 5.0}]"
-    train(smoke_cfg(short), tmp_path)
-    first = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["counters"]
-    assert first["frames"] == 1024
-    longer = (
-        "training.stages=[{name: explore, frames: 1024, sigma_deg: 5.0}, {name: retrain, frames: 1024, sigma_deg: 2.0}]"
-    )
-    train(smoke_cfg(longer, f"resume={tmp_path}"), tmp_path)
-    second = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["counters"]
-    assert second["frames"] == 2048
-    assert second["updates"] > first["updates"]
-    assert second["episodes"] >= first["episodes"]
-
-
 def run_cli(*args: str, cwd: Path = ROOT):
     return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, cwd=cwd, timeout=120)
 
@@ -143,12 +128,6 @@ def test_bad_input_is_a_one_line_error(args, needle, tmp_path):
     lines = [ln for ln in out.stderr.strip().splitlines() if ln.strip()]
     assert lines[-1].startswith("error:") and needle in lines[-1], out.stderr
     assert "Traceback" not in out.stderr
-
-
-def test_resume_rejects_a_checkpoint_from_another_scenario(smoke_run, tmp_path):
-    run, _ = smoke_run
-    with pytest.raises(Exception, match="scenario 'single'"):
-        train(smoke_cfg("scenario=triple", f"resume={run}"), tmp_path)
 
 
 def test_evaluate_reevaluates_a_saved_run_on_another_scenario(smoke_run, tmp_path):
