@@ -877,3 +877,14 @@ def test_objectives_of_an_interrupted_or_unreadable_trial(tmp_path):
         studies.load_or_create(storage, "two", "maximize")
     with pytest.raises(ConfigError, match=r"exists with objectives \['feasible_area', 'training_s'\]"):
         studies.load_or_create(storage, "two", ["maximize", "minimize"], objectives=["feasible_area", "x"])
+
+
+def test_a_joblib_sweep_runs_its_trials_in_parallel(tmp_path):
+    """`hydra/launcher=joblib`: two trials launched at once in joblib's worker processes; both complete with the
+    feasible area their run directories hold."""
+    out = run_sweep(tmp_path, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "hydra.sweeper.n_trials=2", *TINY)
+    assert "Joblib.Parallel(n_jobs=2" in out and "launching 2 jobs" in out
+    trials = load(tmp_path).get_trials()
+    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE]
+    for t in trials:
+        assert t.value == pytest.approx(feasible_area(t.user_attrs["run_dir"]))
