@@ -888,3 +888,17 @@ def test_a_joblib_sweep_runs_its_trials_in_parallel(tmp_path):
     assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE]
     for t in trials:
         assert t.value == pytest.approx(feasible_area(t.user_attrs["run_dir"]))
+
+
+def test_a_submitit_sweep_runs_its_trials_as_jobs(tmp_path):
+    """`hydra/launcher=submitit_local` (hydra-submitit-launcher's local executor, the SLURM launcher's twin): each
+    trial is a submitit job with its own log; both complete with their run directories' feasible area."""
+    out = run_sweep(
+        tmp_path, "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5", "hydra.sweeper.n_trials=2", *TINY
+    )
+    assert "Submitit 'local' sweep output dir" in out
+    trials = load(tmp_path).get_trials()
+    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE]
+    for t in trials:
+        assert t.value == pytest.approx(feasible_area(t.user_attrs["run_dir"]))
+    assert list(tmp_path.rglob("*_log.out"))  # submitit's per-job logs
