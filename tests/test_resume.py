@@ -113,7 +113,13 @@ def reference(tmp_path_factory):
 
 @pytest.mark.parametrize(
     "moment",
-    [("collect", 100), ("evaluate", 2), ("checkpoint", 3), ("collect", 5), ("evaluate", 4)],
+    [
+        ("collect", 100),
+        ("evaluate", 2),
+        ("checkpoint", 3),
+        pytest.param(("collect", 5), marks=pytest.mark.slow),  # make test-slow (.ci/run runs it)
+        pytest.param(("evaluate", 4), marks=pytest.mark.slow),
+    ],
     ids=["mid-collection", "mid-evaluation", "mid-checkpoint-write", "before-first-checkpoint", "mid-final-evaluation"],
 )
 def test_a_killed_run_resumes_to_the_same_result(moment, reference, tmp_path):

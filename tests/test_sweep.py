@@ -224,6 +224,7 @@ def test_smoke_sweep_end_to_end_then_rerun_resumes(tmp_path):
     assert len(rows(tmp_path)) == 5
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_sigkill_mid_trial_then_resume(tmp_path):
     """A sweep killed during a trial: the rerun keeps the completed trials and fails the stale one."""
     db = tmp_path / STUDY / "study.db"
@@ -295,6 +296,7 @@ def test_failing_trials_do_not_stop_the_sweep(tmp_path):
     assert best["trial"] == 2 and best["n_failed"] == 2 and math.isfinite(best["value"])
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_sigkill_in_the_enqueued_baseline_enqueues_it_again(tmp_path):
     """The paper's weights (enqueued trial 0) killed mid-training: on resume it is enqueued and run again."""
     run0 = tmp_path / STUDY / "trials" / "0"
@@ -323,6 +325,7 @@ def test_sigkill_in_the_enqueued_baseline_enqueues_it_again(tmp_path):
     assert len(load(tmp_path).get_trials()) == 3
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_sigkill_after_the_result_is_written_completes_the_trial_from_its_run_dir(tmp_path):
     """Killed between writing feasible_set.json and telling the study: the trial is completed with that value."""
     run0 = tmp_path / STUDY / "trials" / "0"
@@ -426,6 +429,7 @@ def test_corrupt_study_db_is_one_line_naming_the_file(tmp_path):
     assert proc.returncode == 2 and proc.stderr.strip().splitlines() == lines, proc.stdout + proc.stderr
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_config_error_of_every_trial_stops_at_the_first(tmp_path):
     """`env.speed=-1` (a fixed override): trial 0 fails with it and the sweep stops there, exit 2, one line;
     the trial does not count and the baseline is enqueued again, so the fixed rerun starts with it."""
@@ -527,6 +531,7 @@ def postgres_url():
         shutil.rmtree(root, ignore_errors=True)
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_two_workers_on_postgresql_store_every_trial_once(tmp_path, postgres_url):
     """`pathrl.sweep create`, then two workers on one study: n_trials trials, each stored and run once."""
     n_trials = 6
@@ -745,6 +750,7 @@ def test_bad_objective_keys_are_one_line_before_any_work(tmp_path, overrides, li
     assert not any(tmp_path.iterdir())  # no study directory, no trial
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_two_objective_smoke_sweep(tmp_path):
     """3 trials on (feasible_area, training_s): the study's directions, each trial's two values as its run
     directory holds them, trials.csv's columns, pareto_front.png, and best.yaml the trial the rule picks."""
@@ -785,6 +791,7 @@ def test_two_objective_smoke_sweep(tmp_path):
     assert out.split() == best["overrides"]
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_median_path_ratio_objective(tmp_path):
     """2 trials on (feasible_area, median_path_ratio): each trial's second value is the median ratio of its
     successful paths from pathrl.compare's 201 random starts, computed here with pathrl.plan; a trial
@@ -827,6 +834,7 @@ def test_median_path_ratio_objective(tmp_path):
     assert trials[0].state == TrialState.COMPLETE  # the paper's weights reach the goal from some starts
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_objectives_of_an_interrupted_or_unreadable_trial(tmp_path):
     """A killed two-objective trial is completed from its run directory only when both values are there;
     a trial whose task returned but whose second objective cannot be read is failed with the reason."""
@@ -879,6 +887,7 @@ def test_objectives_of_an_interrupted_or_unreadable_trial(tmp_path):
         studies.load_or_create(storage, "two", ["maximize", "minimize"], objectives=["feasible_area", "x"])
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_a_joblib_sweep_runs_its_trials_in_parallel(tmp_path):
     """`hydra/launcher=joblib`: two trials launched at once in joblib's worker processes; both complete with the
     feasible area their run directories hold."""
@@ -890,6 +899,7 @@ def test_a_joblib_sweep_runs_its_trials_in_parallel(tmp_path):
         assert t.value == pytest.approx(feasible_area(t.user_attrs["run_dir"]))
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it)
 def test_a_submitit_sweep_runs_its_trials_as_jobs(tmp_path):
     """`hydra/launcher=submitit_local` (hydra-submitit-launcher's local executor, the SLURM launcher's twin): each
     trial is a submitit job with its own log; both complete with their run directories' feasible area."""
