@@ -216,6 +216,15 @@ class Agent:
             self.update.state.update(state["update_state"])
 
 
+def _actor_and_critic_step(optim_actor, optim_critic, target_updater) -> None:
+    """Both Adam steps, their gradients cleared, then the soft update of the targets."""
+    optim_critic.step()
+    optim_actor.step()
+    optim_critic.zero_grad(set_to_none=True)
+    optim_actor.zero_grad(set_to_none=True)
+    target_updater.step()
+
+
 def _ddpg_update(loss_module, optim_actor, optim_critic, target_updater):
     """One DDPG gradient step: sample, TorchRL's loss, one backward, both Adam steps, soft update.
 
@@ -225,11 +234,7 @@ def _ddpg_update(loss_module, optim_actor, optim_critic, target_updater):
         losses = loss_module(buffer.sample())
         # one backward: DDPGLoss detaches the critic's parameters in the actor's loss
         (losses["loss_value"] + losses["loss_actor"]).backward()
-        optim_critic.step()
-        optim_actor.step()
-        optim_critic.zero_grad(set_to_none=True)
-        optim_actor.zero_grad(set_to_none=True)
-        target_updater.step()
+        _actor_and_critic_step(optim_actor, optim_critic, target_updater)
         return {"loss_actor": losses["loss_actor"], "loss_value": losses["loss_value"]}
 
     return update
@@ -259,11 +264,7 @@ def _td3_update(loss_module, optim_actor, optim_critic, target_updater, policy_d
         losses = loss_module(sample)
         # one backward: TD3Loss detaches the critics' parameters in the actor's loss
         (losses["loss_qvalue"] + losses["loss_actor"]).backward()
-        optim_critic.step()
-        optim_actor.step()
-        optim_critic.zero_grad(set_to_none=True)
-        optim_actor.zero_grad(set_to_none=True)
-        target_updater.step()
+        _actor_and_critic_step(optim_actor, optim_critic, target_updater)
         state["loss_actor"] = losses["loss_actor"].detach()
         return {"loss_actor": state["loss_actor"], "loss_value": losses["loss_qvalue"].detach()}
 

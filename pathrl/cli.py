@@ -29,9 +29,17 @@ from typing import Any
 
 from pathrl.errors import ConfigError
 
-__all__ = ["Arg", "parse", "boolean", "usage", "wants_help"]
+__all__ = ["Arg", "parse", "boolean", "positive_int", "usage", "wants_help"]
 
 _NO = object()
+
+
+def positive_int(text: str) -> int:
+    """a positive integer"""
+    v = int(text)
+    if v < 1:
+        raise ValueError("")
+    return v
 
 
 def boolean(text: str) -> bool:

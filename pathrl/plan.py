@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from pathrl.cli import Arg, parse, usage, wants_help
+from pathrl.cli import Arg, parse, positive_int, usage, wants_help
 from pathrl.errors import ConfigError, one_line_errors
 from pathrl.geometry import segment_circle_distance, smart_heading, wrap_angle
 from pathrl.outcomes import Outcome
@@ -542,19 +542,11 @@ def _backend(text: str) -> str:
     return text
 
 
-def _steps(text: str) -> int:
-    """a positive integer"""
-    v = int(text)
-    if v < 1:
-        raise ValueError("")
-    return v
-
-
 ARGS = (
     Arg("run", str, help="a finished run directory (also the bare first word)"),
     Arg("start", _start, None, help="one start [x, y]"),
     Arg("starts", _starts, None, help="several starts [[x, y], ...]"),
-    Arg("max_steps", _steps, None, help="episode limit (default the run's env.max_steps)"),
+    Arg("max_steps", positive_int, None, help="episode limit (default the run's env.max_steps)"),
     Arg("plot", str, None, help="FILE.png: draw the paths over the zones and goal"),
     Arg("json", str, None, help="FILE: write the result as JSON"),
     Arg("backend", _backend, "torch", help="torch (policy.pt2) or onnx (policy.onnx, onnxruntime)"),

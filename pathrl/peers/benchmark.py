@@ -47,7 +47,7 @@ from types import SimpleNamespace
 
 import torch
 
-from pathrl.cli import Arg, boolean, parse, usage, wants_help
+from pathrl.cli import Arg, boolean, parse, positive_int, usage, wants_help
 from pathrl.errors import ConfigError, one_line_errors
 
 __all__ = [
@@ -615,21 +615,13 @@ def _optional_int(text: str) -> int | None:
     return v
 
 
-def _positive_int(text: str) -> int:
-    """a positive integer"""
-    v = int(text)
-    if v < 1:
-        raise ValueError(text)
-    return v
-
-
 PEERS_ARGS = (
     Arg("methods", _methods, list(METHODS), "methods, comma-separated"),
     Arg("seeds", _seeds, [0, 1, 2], "seeds, comma-separated"),
     Arg("minutes", _positive_floats, None, "reported checkpoints (default 1,3,6,10; quick: 0.05,0.1)"),
     Arg("every", _positive_float, None, "checkpoint spacing for t95/t99 (default 0.5 min)"),
     Arg("grid", _optional_int, None, "feasible-set grid (default evaluation.grid)"),
-    Arg("jobs", _positive_int, 2, "runs at once"),
+    Arg("jobs", positive_int, 2, "runs at once"),
     Arg("out", str, None, "output directory (default logs/bench/peers_<time>)"),
     Arg("quick", boolean, False, "debug=smoke config and seconds-long runs"),
 )
