@@ -4,12 +4,16 @@
     python benchmarks/sweep_vs_paper.py --launcher joblib --trials 40
     python benchmarks/sweep_vs_paper.py --skip-sweep    # only retrain the current best.yaml and the paper's
     python benchmarks/sweep_vs_paper.py --smoke         # the whole pipeline on debug=smoke, in about a minute
+    python benchmarks/sweep_vs_paper.py --skip-sweep --baseline 5000,120,0.1 --seeds 300 301 302 --out triple_paper \
+        --launcher joblib search=triple experiment=triple_paper hydra.launcher.n_jobs=2   # a three-zone study
 
 1. ``python -m pathrl.train -m hydra/sweeper=optuna hydra.sweeper.n_trials=N`` on the default
    scenario (single zone, apf_delta): trials train on seed 0 with the per-trial budget of
    conf/search/optuna.yaml (``training.max_minutes``); the study is ``sweeps/<study>/``.
-2. The best trial's weights (``best.yaml``) and the paper's (5000, 10, 0.1) are each retrained
-   on fresh seeds (100, 101, 102 by default; the sweep never saw them) with the same budget:
+2. The best trial's weights (``best.yaml``) and the paper's (5000, 10, 0.1; ``--baseline``) are each
+   retrained on fresh seeds (100, 101, 102 by default; the sweep never saw them) with the same budget
+   and the same fixed overrides as every trial (best.yaml's ``fixed``: ``training.max_minutes``, or a
+   frame budget ``training.stages``, the experiment):
    ``python -m pathrl.train -m seed=100,101,102 reward.w1=... training.max_minutes=...``.
 3. A table of feasible area and coverage per seed, mean and standard deviation, and Welch's
    t-test of the difference; ``logs/benchmarks/sweep_vs_paper/results.json`` and ``results.md``.
@@ -89,14 +93,17 @@ def main() -> None:
     )
     ap.add_argument("--skip-sweep", action="store_true", help="use the study's current best.yaml")
     ap.add_argument("--smoke", action="store_true", help="debug=smoke, 3 trials, 2 seeds: checks the pipeline")
+    ap.add_argument("--baseline", default="5000,10,0.1", help="the weights to beat, w1,w2,w3 (the paper's)")
+    ap.add_argument("--out", default="sweep_vs_paper", help="logs/benchmarks/<out>/")
     ap.add_argument("overrides", nargs="*", help="more overrides for the sweep and the retraining")
     args = ap.parse_args()
 
+    paper = dict(zip(PAPER, (float(w) for w in args.baseline.split(","))))
     extra = list(args.overrides)
     if args.smoke:
         extra = ["debug=smoke", *extra]
         args.trials, args.seeds = min(args.trials, 3), args.seeds[:2]
-    out = ROOT / "logs" / "benchmarks" / ("sweep_vs_paper_smoke" if args.smoke else "sweep_vs_paper")
+    out = ROOT / "logs" / "benchmarks" / (f"{args.out}_smoke" if args.smoke else args.out)
     t0 = time.perf_counter()
 
     # 1. the sweep (resumes the study when it exists)
@@ -118,11 +125,18 @@ def main() -> None:
     budget = (
         args.budget_minutes if args.budget_minutes is not None else cfg.hydra.sweeper.params.get("training.max_minutes")
     )
-    train_extra = [*extra, f"training.max_minutes={'null' if budget in (None, 'null') else budget}"]
+    # what every trial ran with (a frame budget, the experiment), but not the sweep's own keys
+    fixed = [
+        f"{k}={'null' if v is None else v}"
+        for k, v in (best.get("fixed") or {}).items()
+        if k not in ("search", "training.max_minutes") and not k.startswith("hydra")
+    ]
+    own = [o for o in extra if not o.startswith(("search=", "hydra.sweeper.", "hydra/sweeper"))]
+    train_extra = [*own, *fixed, f"training.max_minutes={'null' if budget in (None, 'null') else budget}"]
 
     # 2. best and paper weights on fresh seeds, the same budget
     rows = {
-        "paper": (PAPER, retrain("paper", PAPER, args.seeds, train_extra, out, args.launcher)),
+        "paper": (paper, retrain("paper", paper, args.seeds, train_extra, out, args.launcher)),
         "tuned": (best["params"], retrain("tuned", best["params"], args.seeds, train_extra, out, args.launcher)),
     }
 
@@ -170,13 +184,16 @@ def main() -> None:
         )
     except Exception as err:  # constant samples, or scipy missing
         verdict += f" (no t-test: {err})"
-    if all(abs(float(best["params"][k]) - v) <= 1e-9 * abs(v) for k, v in PAPER.items()):
+    if all(abs(float(best["params"][k]) - v) <= 1e-9 * abs(v) for k, v in paper.items()):
         verdict += " (the sweep's best trial is the paper's weights: it found nothing better)"
     lines += ["", verdict, "", f"Total time {time.perf_counter() - t0:.0f} s (sweep {t_sweep:.0f} s)."]
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(
         json.dumps(
-            {"best": best, "budget_minutes": budget, "seeds": args.seeds, **summary, "verdict": verdict}, indent=2
+            {"best": best, "budget_minutes": budget, "fixed": fixed, "seeds": args.seeds}
+            | summary
+            | {"verdict": verdict},
+            indent=2,
         )
     )
     (out / "results.md").write_text("\n".join(lines) + "\n")

@@ -701,8 +701,13 @@ def test_two_objectives_keys_are_checked():
         0.0,
     )
     assert resolve("maximize", None, None, 0.1) == (["maximize"], ["feasible_area"], 0.1)
-    assert resolve("minimize", None, ["feasible_area"], 0.1) == (["minimize"], ["feasible_area"], 0.1)
+    # one objective that the task does not return: read from the run directory (the speed study)
+    assert resolve("minimize", None, ["time_to_coverage"], 0.1) == (["minimize"], ["time_to_coverage"], 0.1)
     bad = [
+        (("minimize", None, ["feasible_area"], 0.1), "hydra.sweeper.direction must be maximize for feasible_area"),
+        (("minimize", None, None, 0.1), "hydra.sweeper.direction must be maximize for feasible_area, got 'minimize'"),
+        (("maximize", None, ["time_to_coverage"], 0.1), "hydra.sweeper.direction must be minimize for time_to_cov"),
+        (("minimize", None, ["speed"], 0.1), "hydra.sweeper.objectives[0] must be one of"),
         (("maximize", *two, 0.1, {"hydra.sweeper.direction"}), "hydra.sweeper.direction ('maximize') and hydra."),
         (("minimize", *two, 0.1), "hydra.sweeper.direction ('minimize') and hydra.sweeper.directions are both"),
         (("up", None, None, 0.1), "hydra.sweeper.direction must be maximize or minimize, got 'up'"),

@@ -9,8 +9,8 @@ training:
   init_random_frames: 256
   buffer_size: 20000
   stages:
-    - {name: explore, frames: 2048, sigma_deg: 5.0}
-    - {name: retrain, frames: 1024, sigma_deg: 2.0}
+    - {name: explore, frames: 2048, sigma_deg: 5.0, until_coverage: null}
+    - {name: retrain, frames: 1024, sigma_deg: 2.0, until_coverage: null}
 agent:
   hidden: [32, 32]
   batch_size: 64

@@ -23,7 +23,8 @@ class PathrlSweeper(Sweeper):
     Args:
         sampler: the sampler config (``hydra/sweeper/sampler``: tpe, gp, cmaes, random, ...),
             instantiated when the sweep starts, with the seed derived for a resumed study.
-        direction: ``maximize`` (``feasible_area``), one objective.
+        direction: ``maximize`` (``feasible_area``), one objective; ``minimize`` with
+            ``objectives: [time_to_coverage]`` (or ``[training_s]``, ``[median_path_ratio]``).
         storage: an SQLAlchemy URL, or null for ``sqlite:///<study dir>/study.db``.
         study_name: or null for ``<scenario>_<reward>[_<experiment>][_<debug>]``.
         n_trials: trials in the study in total, a positive integer (trials interrupted by a
@@ -43,6 +44,10 @@ class PathrlSweeper(Sweeper):
         pareto_tolerance: best.yaml's rule for two objectives: the largest ``feasible_area`` among
             the Pareto-optimal trials whose second objective is at most this fraction above the
             front's best (docs/sweeps.md, *Two objectives*).
+        constraints: ``{objective: upper limit}`` (e.g. ``{median_path_ratio: 1.02}``), read from
+            each finished trial's run directory and given to Optuna (``Trial.set_constraint``):
+            the samplers that support constraints (TPE, GP, NSGA-II) steer to feasible trials and
+            best.yaml is the best feasible one (docs/sweeps.md, *Constraints*).
 
     A :class:`pathrl.errors.ConfigError` (a bad sweeper key, search range or storage, or a
     trial's config error that every trial would share) ends the sweep as one line on stderr,
@@ -66,6 +71,7 @@ class PathrlSweeper(Sweeper):
         directions: Any = None,
         objectives: Any = None,
         pareto_tolerance: Any = 0.1,
+        constraints: Any = None,
     ) -> None:
         # only stored: Hydra wraps what __init__ raises; setup() validates (a ConfigError stays one)
         self.kwargs = dict(
@@ -84,6 +90,7 @@ class PathrlSweeper(Sweeper):
             directions=directions,
             objectives=objectives,
             pareto_tolerance=pareto_tolerance,
+            constraints=constraints,
         )
         self.impl: Any = None
 

@@ -48,11 +48,13 @@ HOST = socket.gethostname()
 
 
 def study_name_for(cfg: DictConfig) -> str:
-    """``hydra.sweeper.study_name``, or ``<scenario>_<reward>[_<experiment>][_<debug>][_vs_<objective>]`` when null.
+    """``hydra.sweeper.study_name``, or, when null,
+    ``<scenario>_<reward>[_<experiment>][_<debug>][_vs_<objective>|_<objective>]``.
 
     The debug and experiment choices are part of the default name, so that a smoke sweep
     never adds its trials to the real study; so is the second objective of a two-objective
-    sweep (``hydra.sweeper.directions``), whose study cannot hold the single-objective trials.
+    sweep (``hydra.sweeper.directions``), whose study cannot hold the single-objective trials, and
+    the one objective of a study that does not maximise ``feasible_area`` (``single_apf_delta_time_to_coverage``).
     """
     sweeper = cfg.hydra.sweeper
     name = sweeper.get("study_name")
@@ -64,6 +66,8 @@ def study_name_for(cfg: DictConfig) -> str:
     objectives = sweeper.get("objectives")
     if sweeper.get("directions") is not None and not isinstance(objectives, str) and objectives:
         parts += ["vs", *map(str, list(objectives)[1:])]
+    elif not isinstance(objectives, str) and objectives and list(objectives)[:1] != ["feasible_area"]:
+        parts += [str(list(objectives)[0])]  # one objective that is not feasible_area: its own study
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", "_".join(parts))
 
 

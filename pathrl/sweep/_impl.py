@@ -28,6 +28,7 @@ import optuna
 from hydra.core.utils import JobReturn, JobStatus
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
+from optuna.distributions import FloatDistribution
 from optuna.trial import TrialState
 
 from hydra_plugins.hydra_optuna_sweeper._impl import OptunaSweeperImpl, create_params_from_overrides
@@ -71,6 +72,7 @@ class SweeperImpl(OptunaSweeperImpl):
         directions: Any = None,
         objectives: Any = None,
         pareto_tolerance: Any = obj.DEFAULT_TOLERANCE,
+        constraints: Any = None,
     ) -> None:
         n_trials = _positive_int("hydra.sweeper.n_trials", n_trials)
         n_jobs = _positive_int("hydra.sweeper.n_jobs", n_jobs, null=True)
@@ -104,6 +106,8 @@ class SweeperImpl(OptunaSweeperImpl):
         self.directions: list[str] = []
         self.objectives: list[str] = []
         self.tolerance = obj.DEFAULT_TOLERANCE
+        self.constraints_cfg = constraints
+        self.constraints: dict[str, float] = {}
 
     @classmethod
     def from_config(cls, config: DictConfig) -> SweeperImpl:
@@ -129,11 +133,16 @@ class SweeperImpl(OptunaSweeperImpl):
             OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v for v in self.objectives_cfg
         )
         self.directions, self.objectives, self.tolerance = obj.resolve(direction, directions, names, tolerance, given)
-        if "training_s" in self.objectives and not config.get("logging", {}).get("csv", True):
-            raise ConfigError(
-                "hydra.sweeper.objectives: training_s is read from metrics/scalars/time/elapsed_s.csv, "
-                "which logging.csv=false does not write"
-            )
+        c = self.constraints_cfg
+        c = OmegaConf.to_container(c, resolve=True) if OmegaConf.is_config(c) else c
+        self.constraints = obj.resolve_constraints(c)
+        for key, read in (("objectives", self.objectives), ("constraints", list(self.constraints))):
+            timed = [n for n in read if n in ("training_s", "time_to_coverage")]
+            if timed and not config.get("logging", {}).get("csv", True):
+                raise ConfigError(
+                    f"hydra.sweeper.{key}: {timed[0]} is read from metrics/scalars/time/elapsed_s.csv, "
+                    "which logging.csv=false does not write"
+                )
         self.study_name = study_name_for(config)
         self.study_dir = study_dir_for(config)
         self.storage = storage_for(config)
@@ -177,7 +186,9 @@ class SweeperImpl(OptunaSweeperImpl):
                         f"hydra.sweeper.enqueue[{i}].{key} is not in the search space "
                         f"(hydra.sweeper.params: {', '.join(space)})"
                     )
-                params[key] = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+                number = isinstance(value, (int, float)) and not isinstance(value, bool)
+                # a float range's value as a float; a choice's (or an int range's) as given: 256 stays an int
+                params[key] = float(value) if number and isinstance(space[key], FloatDistribution) else value
             if not self._enqueued_before(study, params):
                 study.enqueue_trial(params)
 
@@ -295,11 +306,14 @@ class SweeperImpl(OptunaSweeperImpl):
             + f"; {batch} trial(s) per batch; outputs in {self.study_dir}"
             + (
                 ""
+                if self.objectives == [obj.FIRST]
+                else f"; objective {self.objectives[0]} ({self.directions[0]})"
                 if len(self.objectives) == 1
                 else "; objectives "
                 + ", ".join(f"{n} ({d})" for n, d in zip(self.objectives, self.directions))
                 + f"; best.yaml: {obj.rule_text(self.objectives, self.tolerance)}"
             )
+            + "".join(f"; constraint {n} <= {v:g}" for n, v in self.constraints.items())
         )
 
         while True:
@@ -359,15 +373,28 @@ class SweeperImpl(OptunaSweeperImpl):
         value, reason, err = job_outcome(ret)
         run_dir_attr = trial.user_attrs.get("run_dir")
         values = [value]
-        if reason is None and len(self.objectives) > 1:
+        if reason is None and self.objectives != [obj.FIRST]:
             try:
                 values = obj.read_all(self.objectives, run_dir_attr, known={obj.FIRST: value})
             except obj.ObjectiveUnavailable as why:
                 reason = f"its objectives could not be read: {why}"[:500]
         if reason is None:
-            study.tell(trial, value if len(values) == 1 else values)
-            shown = "".join(f", {n} {v:.4g}" for n, v in zip(self.objectives[1:], values[1:]))
-            log.info(f"trial {trial.number}: feasible_area {value:,.0f}{shown} with {trial.params}")
+            known = {obj.FIRST: value, **dict(zip(self.objectives, values))}
+            checked = obj.constraint_values(self.constraints, run_dir_attr, known)
+            for name, (_, violation, why) in checked.items():
+                trial.set_constraint(name, violation)  # Optuna: feasible when <= 0
+                if why:
+                    trial.set_user_attr(f"constraint_reason:{name}", why[:300])
+            if checked:
+                trial.set_user_attr("constraints", {n: v for n, (v, _, _) in checked.items()})
+            study.tell(trial, values[0] if len(values) == 1 else values)
+            shown = ", ".join(f"{n} {v:,.0f}" if n == obj.FIRST else f"{n} {v:.4g}" for n, v in known.items())
+            shown += "".join(
+                f"; {n} {'unreadable' if v is None else f'{v:.4g}'} ({'met' if c <= 0 else 'violated'}: <= "
+                f"{self.constraints[n]:g})"
+                for n, (v, c, _) in checked.items()
+            )
+            log.info(f"trial {trial.number}: {shown} with {trial.params}")
             return None
         run_dir = Path(run_dir_attr or "")
         if err is not None and run_dir.is_dir():

@@ -7,11 +7,22 @@ sweep closes it), so ``pathrl.train`` knows nothing of it:
 
 - ``training_s`` (minimise): the last row of ``metrics/scalars/time/elapsed_s.csv``
   (``frame,value``): the training time at the last periodic evaluation (docs/metrics.md);
+- ``time_to_coverage`` (minimise; alone, ``hydra.sweeper.direction=minimize
+  hydra.sweeper.objectives=[time_to_coverage]``): ``training_s`` when the run's final-grid coverage
+  (``feasible_set.json``) is at least :data:`COVERAGE_TARGET` (99.5 %); a run that ends below it is
+  penalised with ``2 * budget + (99.5 - coverage)`` seconds, ``budget`` the larger of its
+  ``training.max_minutes`` and its own ``training_s``, so that every miss ranks behind every hit and
+  a nearer miss ahead of a farther one;
 - ``median_path_ratio`` (minimise): the median, over the starts the run's policy flies to the
   goal, of the flown length over the exact shortest length (:func:`pathrl.plan.plan` from the
   201 starts of :func:`pathrl.compare.random_starts` with ``n=200, seed=0``, the defaults of
   ``python -m pathrl.compare``). It needs the finished run (``policy.pt2``); under a second
   once the planner is imported (docs/sweeps.md, *Two objectives*).
+
+A study with a single objective may name any one of them (``time_to_coverage`` for the speed
+study, ``conf/search/speed.yaml``); a study with two has ``feasible_area`` first. Any of them can
+also be a *constraint* (``hydra.sweeper.constraints: {median_path_ratio: 1.02}``: at most that
+value), given to Optuna with ``Trial.set_constraint`` (:func:`resolve_constraints`).
 
 An objective that cannot be read (a missing file, no successful start) raises
 :class:`ObjectiveUnavailable` with a one-line reason: the trial is failed with it.
@@ -34,7 +45,10 @@ __all__ = [
     "FIRST",
     "DEFAULT_TOLERANCE",
     "ObjectiveUnavailable",
+    "COVERAGE_TARGET",
     "resolve",
+    "resolve_constraints",
+    "constraint_values",
     "read",
     "read_all",
     "pick_from_front",
@@ -43,7 +57,14 @@ __all__ = [
 
 FIRST = "feasible_area"  # what the task returns, the first objective of every study
 # each objective's direction: the only one a study may give it (the rule below relies on it)
-OBJECTIVES = {"feasible_area": "maximize", "training_s": "minimize", "median_path_ratio": "minimize"}
+OBJECTIVES = {
+    "feasible_area": "maximize",
+    "training_s": "minimize",
+    "time_to_coverage": "minimize",
+    "median_path_ratio": "minimize",
+}
+COVERAGE_TARGET = 99.5  # time_to_coverage: the final-grid coverage (percent) the time is measured to
+UNREADABLE = 1.0e6  # a constraint that cannot be read (no successful path): a violation this large
 DIRECTIONS = ("maximize", "minimize")
 DEFAULT_TOLERANCE = 0.1
 # the starts of median_path_ratio: pathrl.compare's defaults
@@ -79,7 +100,7 @@ def resolve(
     for i, name in enumerate(names):
         if name not in OBJECTIVES:
             raise ConfigError(f"hydra.sweeper.objectives[{i}] must be one of {', '.join(OBJECTIVES)}, got {name!r}")
-    if names and names[0] != FIRST:
+    if len(names) > 1 and names[0] != FIRST:
         raise ConfigError(f"hydra.sweeper.objectives[0] must be {FIRST} (what the task returns), got {names[0]!r}")
     if len(set(names)) != len(names):
         raise ConfigError(f"hydra.sweeper.objectives names an objective twice: {names}")
@@ -93,7 +114,13 @@ def resolve(
                     f"hydra.sweeper.objectives has {len(names)} names for one hydra.sweeper.direction: "
                     f"two objectives take hydra.sweeper.directions=[maximize,minimize]"
                 )
-            return [direction], [FIRST], float(tolerance)
+            name = names[0] if names else FIRST
+            if direction != OBJECTIVES[name]:
+                raise ConfigError(
+                    f"hydra.sweeper.direction must be {OBJECTIVES[name]} for {name}, got {direction!r}"
+                    + ("" if names else " (the task returns feasible_area; name another objective in objectives)")
+                )
+            return [direction], [name], float(tolerance)
         if isinstance(direction, str) or direction is None:
             raise ConfigError(f"hydra.sweeper.direction must be maximize or minimize, got {direction!r}")
         raise ConfigError(
@@ -151,6 +178,35 @@ def _training_s(run_dir: Path) -> float:
         raise ObjectiveUnavailable(f"{path}: no row frame,value") from None
 
 
+def _coverage(run_dir: Path) -> float:
+    path = run_dir / "feasible_set.json"
+    try:
+        return float(json.loads(path.read_text())["coverage"])
+    except FileNotFoundError:
+        raise ObjectiveUnavailable(f"{path}: no such file") from None
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ObjectiveUnavailable(f"{path}: no coverage ({type(err).__name__})") from None
+
+
+def _budget_s(run_dir: Path) -> float:
+    """The run's ``training.max_minutes`` in seconds (0 when null or unreadable)."""
+    import yaml
+
+    try:
+        cfg = yaml.safe_load((run_dir / ".hydra" / "config.yaml").read_text())
+        minutes = cfg["training"]["max_minutes"]
+        return 60.0 * float(minutes) if minutes is not None else 0.0
+    except (OSError, ValueError, KeyError, TypeError, yaml.YAMLError):
+        return 0.0
+
+
+def _time_to_coverage(run_dir: Path) -> float:
+    coverage, seconds = _coverage(run_dir), _training_s(run_dir)
+    if coverage >= COVERAGE_TARGET:
+        return seconds
+    return 2.0 * max(seconds, _budget_s(run_dir)) + (COVERAGE_TARGET - coverage)
+
+
 def _median_path_ratio(run_dir: Path) -> float:
     import numpy as np
 
@@ -173,7 +229,50 @@ def _median_path_ratio(run_dir: Path) -> float:
     return float(np.median(ratios))
 
 
-READERS = {"feasible_area": _feasible_area, "training_s": _training_s, "median_path_ratio": _median_path_ratio}
+READERS = {
+    "feasible_area": _feasible_area,
+    "training_s": _training_s,
+    "time_to_coverage": _time_to_coverage,
+    "median_path_ratio": _median_path_ratio,
+}
+
+
+def resolve_constraints(value: Any) -> dict[str, float]:
+    """``hydra.sweeper.constraints`` (``{objective: upper limit}``, or null), checked: a one-line ConfigError."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ConfigError(
+            f"hydra.sweeper.constraints must be a mapping, e.g. {{median_path_ratio: 1.02}}, got {value!r}"
+        )
+    out = {}
+    for name, limit in value.items():
+        if name not in READERS:
+            raise ConfigError(f"hydra.sweeper.constraints.{name}: not an objective ({', '.join(READERS)})")
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not math.isfinite(limit):
+            raise ConfigError(
+                f"hydra.sweeper.constraints.{name} must be a finite number (an upper limit), got {limit!r}"
+            )
+        out[str(name)] = float(limit)
+    return out
+
+
+def constraint_values(
+    constraints: dict[str, float], run_dir: str | Path | None, known: dict | None = None
+) -> dict[str, tuple[float | None, float, str]]:
+    """``{name: (value, violation, reason)}`` for a finished trial: ``violation`` is ``value - limit``
+    (feasible at or below 0, as Optuna's ``Trial.set_constraint`` reads it); a value that cannot be read
+    is ``None`` with violation :data:`UNREADABLE` and the reason."""
+    known = known or {}
+    out = {}
+    for name, limit in constraints.items():
+        try:
+            value = float(known[name]) if name in known else read(name, run_dir or "")
+        except ObjectiveUnavailable as err:
+            out[name] = (None, UNREADABLE, str(err))
+            continue
+        out[name] = (value, value - limit, "")
+    return out
 
 
 def read(name: str, run_dir: str | Path) -> float:

@@ -32,7 +32,7 @@ import yaml
 from optuna.trial import FrozenTrial, TrialState
 
 from pathrl.sweep.objectives import DEFAULT_TOLERANCE, pick_from_front, rule_text
-from pathrl.sweep.studies import SWEEPER_ATTRS, fail_reason, is_counted, objective_names
+from pathrl.sweep.studies import SWEEPER_ATTRS, best_single, fail_reason, is_counted, objective_names
 
 __all__ = ["write_outputs", "write_trials_csv", "write_best_yaml", "write_plots", "best_overrides"]
 
@@ -67,6 +67,11 @@ def _coverage(trial: FrozenTrial) -> float | None:
         return None
 
 
+def _constraint(trial: FrozenTrial, name: str) -> str:
+    v = trial.user_attrs.get("constraints", {}).get(name)
+    return "" if v is None else repr(float(v))
+
+
 def write_trials_csv(
     trials: list[FrozenTrial], path: Path, objectives: list[str] | None = None, front: set[int] | None = None
 ) -> None:
@@ -75,6 +80,7 @@ def write_trials_csv(
     objectives = objectives or ["feasible_area"]
     multi = len(objectives) > 1
     names = sorted({k for t in trials for k in t.params})
+    limits = sorted({k for t in trials for k in t.user_attrs.get("constraints", {})})
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(
@@ -84,6 +90,8 @@ def write_trials_csv(
             *objectives,
             *(["pareto_optimal"] if multi else []),
             "coverage",
+            *limits,
+            *(["feasible"] if limits else []),
             *names,
             "duration_s",
             "datetime_start",
@@ -106,6 +114,8 @@ def write_trials_csv(
                 *["" if v is None else repr(float(v)) for v in values],
                 *([int(t.number in (front or ()))] if multi else []),
                 "" if cov is None else f"{cov:.2f}",
+                *[_constraint(t, n) for n in limits],
+                *([("" if not t.constraints else int(all(v <= 0 for v in t.constraints.values())))] if limits else []),
                 *[repr(t.params[n]) if n in t.params else "" for n in names],
                 "" if dur is None else f"{dur:.1f}",
                 t.datetime_start.isoformat(timespec="seconds") if t.datetime_start else "",
@@ -140,9 +150,17 @@ def write_best_yaml(
     directions = [d.name.lower() for d in study.directions]
     names = objective_names(study)
     if len(directions) == 1:
-        best = study.best_trial
+        best, feasible = best_single(study, complete)
         head = {"study_name": study.study_name, "direction": directions[0]}
-        header = f"# Best trial of Optuna study {study.study_name!r} ({VERB[directions[0]]} feasible_area).\n"
+        if names != ["feasible_area"]:
+            head["objective"] = names[0]
+        header = f"# Best trial of Optuna study {study.study_name!r} ({VERB[directions[0]]} {names[0]}).\n"
+        if best.constraints:
+            header += (
+                "# The best trial that meets the constraints (hydra.sweeper.constraints).\n"
+                if feasible
+                else "# NO trial meets the constraints (hydra.sweeper.constraints): this is the best of all.\n"
+            )
     else:
         front = {t.number: t for t in study.best_trials}
         best = front[pick_from_front({n: t.values for n, t in front.items()}, tolerance)]
@@ -161,13 +179,21 @@ def write_best_yaml(
             f"# {rule_text(names, tolerance)}.\n"
             "# Trials with equal values: the lower trial number (docs/sweeps.md, Two objectives).\n"
         )
-    fixed = {k: v for k, v in best.user_attrs.items() if k not in SWEEPER_ATTRS}
+    fixed = {k: v for k, v in best.user_attrs.items() if k not in SWEEPER_ATTRS and not k.startswith("constraint")}
     doc = {
         **head,
-        "value": float(best.values[0]),  # feasible_area, square units
+        "value": float(best.values[0]),  # the first objective: feasible_area (square units), or head's objective
+        **(
+            {
+                "constraints": {n: v for n, v in best.user_attrs.get("constraints", {}).items()},
+                "feasible": all(v <= 0 for v in best.constraints.values()),
+            }
+            if best.constraints
+            else {}
+        ),
         "coverage": _coverage(best),
         "trial": best.number,
-        "params": {k: float(v) if isinstance(v, (int, float)) else v for k, v in best.params.items()},
+        "params": {k: float(v) if isinstance(v, float) else v for k, v in best.params.items()},
         "overrides": best_overrides(best.params),
         "fixed": fixed,  # the overrides every trial ran with (the per-trial budget, debug=...)
         "run_dir": best.user_attrs.get("run_dir"),
@@ -194,10 +220,11 @@ def write_plots(
     import matplotlib.pyplot as plt
     from optuna.visualization import matplotlib as ovm
 
+    logging.getLogger("matplotlib.category").setLevel(logging.WARNING)  # "Using categorical units ..." per choice
     n_complete = sum(t.state == TrialState.COMPLETE for t in trials)
     multi = len(study.directions) > 1
     first = objective_names(study)[0]
-    kw = {"target": lambda t: t.values[0], "target_name": first} if multi else {}
+    kw = {"target": lambda t: t.values[0], "target_name": first} if multi else {"target_name": first}
     written = []
     for name in (*PLOTS, PARETO_PLOT) if multi else PLOTS:
         if n_complete < (2 if name == "param_importances" else 1):

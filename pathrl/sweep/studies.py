@@ -48,6 +48,7 @@ __all__ = [
     "check_sqlite",
     "load_or_create",
     "objective_names",
+    "best_single",
     "derive_seed",
     "fail_stale",
     "close_interrupted",
@@ -223,8 +224,8 @@ def load_or_create(
             f"study {study_name!r} exists with direction{'s' if len(have) > 1 else ''} "
             f"{have[0] if len(have) == 1 else have}, not {key} (give this sweep its own hydra.sweeper.study_name)"
         )
-    if len(directions) > 1:
-        names = list(objectives or [])
+    names = list(objectives or [])
+    if len(directions) > 1 or (names and names != [FIRST]):
         if study.metric_names is None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
@@ -243,6 +244,16 @@ def objective_names(study: optuna.Study) -> list[str]:
     if names:
         return list(names)
     return [FIRST] if len(study.directions) == 1 else [f"objective_{i}" for i in range(len(study.directions))]
+
+
+def best_single(study: optuna.Study, complete: list[FrozenTrial]) -> tuple[FrozenTrial, bool]:
+    """``(trial, feasible)``: a single-objective study's best trial, the best feasible one when the trials
+    have constraints (Optuna's ``best_trial``); when none meets them, the best of all, ``feasible`` False."""
+    try:
+        return study.best_trial, True
+    except ValueError:  # "No feasible trials are completed yet."
+        sign = 1 if study.direction == optuna.study.StudyDirection.MINIMIZE else -1
+        return min(complete, key=lambda t: (sign * t.value, t.number)), False
 
 
 def derive_seed(seed: int | None, n_stored: int, distributed: bool = False) -> int | None:
@@ -475,8 +486,14 @@ def summary(study: optuna.Study, tolerance: float = DEFAULT_TOLERANCE) -> str:
     if not complete:
         return text + "; no trial completed"
     if len(study.directions) == 1:
-        best = study.best_trial
-        return text + f"; best feasible_area {best.value:,.0f} at trial {best.number} {best.params}"
+        best, feasible = best_single(study, complete)
+        name = objective_names(study)[0]
+        shown = f"{best.value:,.0f}" if name == FIRST else f"{best.value:.4g}"
+        return (
+            text
+            + f"; best {name} {shown} at trial {best.number} {best.params}"
+            + ("" if feasible else " (no trial meets the constraints: the best of all)")
+        )
     names = objective_names(study)
     front = {t.number: t for t in study.best_trials}
     best = front[pick_from_front({n: t.values for n, t in front.items()}, tolerance)]

@@ -10,11 +10,14 @@
 _target_: hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper
 defaults:
   - sampler: tpe            # conf/hydra/sweeper/sampler/tpe.yaml; or gp, cmaes (hydra-optuna-sweeper's)
-direction: maximize         # the task returns feasible_area (one objective)
+direction: maximize         # the task returns feasible_area (one objective); minimize with objectives:
+                            #   [time_to_coverage] (the speed study, conf/search/speed.yaml)
 directions: null            # two objectives instead: [maximize, minimize], with `objectives` (then leave
                             #   `direction` as it is); docs/sweeps.md, Two objectives
 objectives: null            # what each direction is: [feasible_area, training_s] or
                             #   [feasible_area, median_path_ratio] (the second read from the trial's run dir)
+constraints: null           # {objective: upper limit}, e.g. {median_path_ratio: 1.02}: Optuna's constraints
+                            #   (feasible at or below the limit); best.yaml is the best feasible trial
 pareto_tolerance: 0.1       # two objectives: best.yaml is the Pareto-optimal trial with the largest
                             #   feasible_area whose second objective is at most 10% above the front's best
 study_name: null            # null: <scenario>_<reward>[_<experiment>][_<debug>], e.g. single_apf_delta

@@ -1,0 +1,49 @@
+# @package _global_
+# The speed study (issue 15): which agent and training settings reach a full feasible set
+# soonest. The objective is time_to_coverage (pathrl/sweep/objectives.py): the run's training
+# time (metrics/scalars/time/elapsed_s.csv, evaluations included) when its final 101 x 101
+# coverage is at least 99.5 %; a run that ends below is penalised (2 x its budget + the
+# shortfall), so every miss ranks behind every hit. The path quality is a constraint: the
+# median flown length over the exact optimum (201 random starts) at most 1.02.
+#   python -m pathrl.train -m hydra/sweeper=optuna search=speed hydra/launcher=joblib hydra.launcher.n_jobs=2
+# Results: docs/results.md, "The speed study".
+hydra:
+  sweep:
+    dir: sweeps
+  sweeper:
+    direction: minimize
+    objectives: [time_to_coverage]
+    constraints: {median_path_ratio: 1.02}
+    n_trials: 40
+    sampler:
+      seed: 0
+    params:
+      agent.batch_size: choice(64, 128, 256, 512)
+      agent.actor_lr: tag(log, interval(0.0001, 0.003))
+      agent.critic_lr: tag(log, interval(0.0001, 0.01))
+      agent.tau: tag(log, interval(0.001, 0.05))
+      training.updates_per_batch: choice(8, 16, 32, 64, 128)
+      training.frames_per_batch: choice(256, 512, 1024, 2048)
+      env.num_envs: choice(16, 32, 64, 128)
+      training.stages.0.sigma_deg: interval(1.0, 8.0)
+      training.stages.1.sigma_deg: interval(0.5, 4.0)
+      training.stages.0.until_coverage: interval(90.0, 100.0)
+      training.stages.1.until_coverage: interval(99.0, 100.0)
+      evaluation.every_frames: choice(8192, 16384, 32768)
+      reward.shaping_gamma: choice(0.99, 1.0)   # 1.0: the paper's plain difference (the default); 0.99: shaping
+      # the per-trial budget, the same for every trial: one minute of training (evaluations included)
+      training.max_minutes: 1
+    enqueue:                # trial 0: today's default (shaping_gamma 1.0 is the default's plain difference)
+      - agent.batch_size: 256
+        agent.actor_lr: 0.001
+        agent.critic_lr: 0.001
+        agent.tau: 0.005
+        training.updates_per_batch: 64
+        training.frames_per_batch: 1024
+        env.num_envs: 64
+        training.stages.0.sigma_deg: 5.0
+        training.stages.1.sigma_deg: 2.0
+        training.stages.0.until_coverage: 98.0
+        training.stages.1.until_coverage: 100.0
+        evaluation.every_frames: 32768
+        reward.shaping_gamma: 1.0
