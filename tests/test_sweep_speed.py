@@ -167,7 +167,7 @@ def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
         default = compose("config")
     sweeper = cfg.hydra.sweeper
     assert sweeper.direction == "minimize" and list(sweeper.objectives) == ["time_to_coverage"]
-    assert OmegaConf.to_container(sweeper.constraints) == {"median_path_ratio": 1.02}
+    assert OmegaConf.to_container(sweeper.constraints) == {"median_path_ratio_all": 1.02}
     (trial0,) = OmegaConf.to_container(sweeper.enqueue)
     assert set(trial0) == set(sweeper.params) - {"training.max_minutes"}
     for key, value in trial0.items():
@@ -189,7 +189,13 @@ def test_speed_sweep_smoke(tmp_path):
         study_name="single_apf_delta_smoke_time_to_coverage",
         storage=f"sqlite:///{out}/single_apf_delta_smoke_time_to_coverage/study.db",
     )
-    from pathrl.sweep.objectives import read
+    import numpy as np
+
+    from pathrl.build import make_scenario
+    from pathrl.compare import random_starts
+    from pathrl.plan import plan
+    from pathrl.run_dir import RunDir
+    from pathrl.sweep.objectives import UNREADABLE
 
     trials = study.get_trials()
     assert [t.state for t in trials] == [TrialState.COMPLETE] * 2
@@ -201,7 +207,19 @@ def test_speed_sweep_smoke(tmp_path):
         # the formula of the docs, by hand: smoke runs stay far below 99.5 %, within the 1-minute budget
         assert coverage < 99.5 and seconds < 60
         assert t.value == pytest.approx(2 * 60.0 + (99.5 - coverage), rel=1e-12)
-        ratio = read("median_path_ratio", run)
-        assert t.user_attrs["constraints"] == {"median_path_ratio": ratio}
-        assert t.constraints == {"median_path_ratio": pytest.approx(ratio - 1.02)}
+        # the constraint by hand from pathrl.plan: failures count as infinitely long paths
+        starts = random_starts(make_scenario(RunDir(run).load_config()), 200, seed=0)
+        result = plan(run, starts)
+        ok = np.array(result.outcomes) == "success"
+        lengths = np.where(ok, result.ratio, np.inf)
+        if ok.sum() > len(starts) / 2:
+            expected = float(np.median(lengths))
+            assert t.user_attrs["constraints"] == {"median_path_ratio_all": pytest.approx(expected, rel=1e-6)}
+            assert t.constraints == {"median_path_ratio_all": pytest.approx(expected - 1.02, rel=1e-6)}
+        else:  # smoke policies reach few starts: unreadable, a violation of UNREADABLE, with the reason
+            assert t.user_attrs["constraints"] == {"median_path_ratio_all": None}
+            assert t.constraints == {"median_path_ratio_all": UNREADABLE}
+            why = t.user_attrs["constraint_reason:median_path_ratio_all"]
+            fails = int((~ok).sum())
+            assert why == f"{fails} of the 201 starts are not reached: the median over all starts is infinite"
     assert trials[0].params["agent.batch_size"] == 256 and isinstance(trials[0].params["agent.batch_size"], int)

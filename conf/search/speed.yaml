@@ -4,7 +4,9 @@
 # time (metrics/scalars/time/elapsed_s.csv, evaluations included) when its final 101 x 101
 # coverage is at least 99.5 %; a run that ends below is penalised (2 x its budget + the
 # shortfall), so every miss ranks behind every hit. The path quality is a constraint: the
-# median flown length over the exact optimum (201 random starts) at most 1.02.
+# median flown length over the exact optimum, over 201 random starts with a start it does not
+# reach counted as an infinitely long path, at most 1.02 (median_path_ratio_all: over the
+# successes alone, a policy that fails the hard starts met it; docs/results.md).
 #   python -m pathrl.train -m hydra/sweeper=optuna search=speed hydra/launcher=joblib hydra.launcher.n_jobs=2
 # Results: docs/results.md, "The speed study".
 hydra:
@@ -13,7 +15,7 @@ hydra:
   sweeper:
     direction: minimize
     objectives: [time_to_coverage]
-    constraints: {median_path_ratio: 1.02}
+    constraints: {median_path_ratio_all: 1.02}   # failures count as infinitely long: no gaming by failing hard starts
     n_trials: 40
     sampler:
       seed: 0

@@ -20,6 +20,8 @@ hydra:
       reward.w3: tag(log, interval(0.001, 1.0))       # energy, paper 0.1
       training.max_minutes: null
       training.stages: "[{name:explore,frames:200000,sigma_deg:5.0,until_coverage:null},{name:retrain,frames:100000,sigma_deg:2.0,until_coverage:null}]"
+      evaluation.every_frames: 50000   # 6 periodic evaluations (the kept policy is the best of them)
+      logging.onnx: false              # a trial needs no ONNX export (its policy.pt2 is written)
     enqueue:
       - {reward.w1: 5000, reward.w2: 120, reward.w3: 0.1}   # the paper's three-zone weights
       - {reward.w1: 5000, reward.w2: 30, reward.w3: 0.1}    # pathrl's overlays (triple_specialised, triple_generalist)

@@ -17,7 +17,10 @@ sweep closes it), so ``pathrl.train`` knows nothing of it:
   goal, of the flown length over the exact shortest length (:func:`pathrl.plan.plan` from the
   201 starts of :func:`pathrl.compare.random_starts` with ``n=200, seed=0``, the defaults of
   ``python -m pathrl.compare``). It needs the finished run (``policy.pt2``); under a second
-  once the planner is imported (docs/sweeps.md, *Two objectives*).
+  once the planner is imported (docs/sweeps.md, *Two objectives*);
+- ``median_path_ratio_all`` (minimise): the same median over *all* 201 starts, a start the policy
+  does not reach counting as an infinitely long path: a policy that reaches only easy starts
+  cannot look straight (the speed study's constraint); unavailable when more than half fail.
 
 A study with a single objective may name any one of them (``time_to_coverage`` for the speed
 study, ``conf/search/speed.yaml``); a study with two has ``feasible_area`` first. Any of them can
@@ -62,6 +65,7 @@ OBJECTIVES = {
     "training_s": "minimize",
     "time_to_coverage": "minimize",
     "median_path_ratio": "minimize",
+    "median_path_ratio_all": "minimize",
 }
 COVERAGE_TARGET = 99.5  # time_to_coverage: the final-grid coverage (percent) the time is measured to
 UNREADABLE = 1.0e6  # a constraint that cannot be read (no successful path): a violation this large
@@ -207,7 +211,7 @@ def _time_to_coverage(run_dir: Path) -> float:
     return 2.0 * max(seconds, _budget_s(run_dir)) + (COVERAGE_TARGET - coverage)
 
 
-def _median_path_ratio(run_dir: Path) -> float:
+def _median_path_ratio(run_dir: Path, all_starts: bool = False) -> float:
     import numpy as np
 
     from pathrl.compare.starts import random_starts
@@ -226,7 +230,20 @@ def _median_path_ratio(run_dir: Path) -> float:
             f"no successful path from the {len(starts)} starts (pathrl.compare.random_starts, "
             f"n={RATIO_STARTS}, seed={RATIO_SEED}): the median is undefined"
         )
+    if all_starts:  # a start the policy does not reach: an infinitely long path
+        ratios += [math.inf] * (len(starts) - len(ratios))
+        value = float(np.median(ratios))
+        if not math.isfinite(value):
+            raise ObjectiveUnavailable(
+                f"{sum(1 for r in ratios if r == math.inf)} of the {len(starts)} starts are not reached: "
+                "the median over all starts is infinite"
+            )
+        return value
     return float(np.median(ratios))
+
+
+def _median_path_ratio_all(run_dir: Path) -> float:
+    return _median_path_ratio(run_dir, all_starts=True)
 
 
 READERS = {
@@ -234,6 +251,7 @@ READERS = {
     "training_s": _training_s,
     "time_to_coverage": _time_to_coverage,
     "median_path_ratio": _median_path_ratio,
+    "median_path_ratio_all": _median_path_ratio_all,
 }
 
 
