@@ -87,7 +87,7 @@ def main() -> None:
     ap.add_argument("--only", choices=["default", "best"], default=None)
     ap.add_argument("--report", action="store_true", help="only measure the runs already in logs/benchmarks/")
     ap.add_argument("overrides", nargs="*", help="more overrides for both sides")
-    args = ap.parse_args()
+    args = ap.parse_intermixed_args()
     sys.path.insert(0, str(ROOT))
 
     best = yaml.safe_load((args.study / "best.yaml").read_text())
@@ -95,7 +95,7 @@ def main() -> None:
     results = {}
     for label, overrides in sides.items():
         make = not args.report and args.only in (None, label)
-        if make or (OUT / label).is_dir():
+        if make or (args.report and (OUT / label).is_dir()):
             results[label] = side(label, overrides, args.seeds, args.jobs, args.overrides, make)
 
     lines = [

@@ -223,3 +223,24 @@ def test_speed_sweep_smoke(tmp_path):
             fails = int((~ok).sum())
             assert why == f"{fails} of the 201 starts are not reached: the median over all starts is infinite"
     assert trials[0].params["agent.batch_size"] == 256 and isinstance(trials[0].params["agent.batch_size"], int)
+
+
+def test_a_fixed_null_reaches_the_trial_as_null():
+    """``training.max_minutes: null`` among the search config's fixed params is the override ``=null`` (Hydra's
+    null), not ``=None`` (the string 'None', which the trial's validation refuses): conf/search/triple.yaml."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from pathrl.sweep.__main__ import compose_sweep_config
+    from pathrl.sweep._impl import SweeperImpl
+
+    impl = SweeperImpl.from_config(compose_sweep_config(["search=triple", "experiment=triple_paper"]))
+    space, fixed, _ = impl.search_space([])
+    assert set(space) == {"reward.w1", "reward.w2", "reward.w3"}
+    assert fixed["training.max_minutes"] == "null"
+    (override,) = OverridesParser.create().parse_overrides(["training.max_minutes=" + fixed["training.max_minutes"]])
+    assert override.value() is None
+    (stages,) = OverridesParser.create().parse_overrides([f"training.stages={fixed['training.stages']}"])
+    assert [(s["frames"], s["sigma_deg"], s["until_coverage"]) for s in stages.value()] == [
+        (150000, 5.0, None),
+        (50000, 2.0, None),
+    ]

@@ -239,7 +239,8 @@ class SweeperImpl(OptunaSweeperImpl):
         :class:`ConfigError` naming its key.
         """
         self._process_searchspace_config()
-        from_params = self._parse_sweeper_params_config()
+        # hydra-optuna-sweeper writes a fixed null (training.max_minutes: null) as "key=None", the string 'None'
+        from_params = [f"{k!s}=null" if v is None else f"{k!s}={v}" for k, v in (self.params or {}).items()]
         params_conf = from_params + list(arguments)
         for i, override in enumerate(params_conf):
             try:
@@ -254,6 +255,7 @@ class SweeperImpl(OptunaSweeperImpl):
         space, fixed_params, fixed_overrides = create_params_from_overrides(params_conf)
         for name in fixed_params:
             space.pop(name, None)
+        fixed_params = {k: "null" if v is None else v for k, v in fixed_params.items()}  # the same in the trials
         if not space and self.custom_search_space_extender is None:
             raise ConfigError(
                 "hydra.sweeper.params has no search space (e.g. reward.w1: tag(log, interval(500.0, 50000.0)))"
