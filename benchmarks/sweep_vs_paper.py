@@ -132,7 +132,8 @@ def main() -> None:
         if k not in ("search", "training.max_minutes") and not k.startswith("hydra")
     ]
     own = [o for o in extra if not o.startswith(("search=", "hydra.sweeper.", "hydra/sweeper"))]
-    train_extra = [*own, *fixed, f"training.max_minutes={'null' if budget in (None, 'null') else budget}"]
+    merged = {o.split("=", 1)[0]: o for o in [*own, *fixed]}  # once each: a group given twice is a Hydra error
+    train_extra = [*merged.values(), f"training.max_minutes={'null' if budget in (None, 'null') else budget}"]
 
     # 2. best and paper weights on fresh seeds, the same budget
     rows = {

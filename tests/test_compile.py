@@ -23,7 +23,7 @@ def _world(cfg):
     return make_env(cfg, scenario, make_reward(cfg, scenario))
 
 
-@pytest.mark.parametrize("name", ["ddpg", "td3"])
+@pytest.mark.parametrize("name", ["ddpg", pytest.param("td3", marks=pytest.mark.slow)])  # td3: make test-slow
 def test_compiled_updates_match_eager(name, monkeypatch):
     """Six updates from the same networks and the same random state: eager and compiled parameters (with
     their targets) agree to 1e-5; TD3 covers three actor steps and three critic-only steps."""

@@ -140,6 +140,7 @@ def test_a_killed_run_resumes_to_the_same_result(moment, reference, tmp_path):
         assert frames == theirs, csv.name
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes
 def test_the_resumed_log_reads_as_one(reference, tmp_path):
     from pathrl.mcap import read_log
 

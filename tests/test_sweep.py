@@ -277,6 +277,7 @@ def test_sigkill_mid_trial_then_resume(tmp_path):
     assert row["state"] == "FAIL" and row["fail_reason"].startswith("interrupted") and row["counted"] == "0"
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes
 def test_failing_trials_do_not_stop_the_sweep(tmp_path):
     """A diverging trial (w1=1e38: inf loss) and a raising one (w1=inf: ConfigError) fail; the rest run."""
     out = run_sweep(

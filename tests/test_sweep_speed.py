@@ -175,6 +175,7 @@ def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
         assert have == value or (key == "reward.shaping_gamma" and have is None and value == 1.0), key
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes
 def test_speed_sweep_smoke(tmp_path):
     """Two smoke trials of the speed study through pathrl.train -m: each completes with its time_to_coverage
     and its median_path_ratio constraint stored (what the real 40-trial study runs, shrunk)."""
