@@ -158,14 +158,19 @@ def resolve(
 
 
 # ----------------------------------------------------------------------------- reading a run directory
-def _feasible_area(run_dir: Path) -> float:
+def _feasible_set(run_dir: Path, key: str) -> float:
+    """``feasible_set.json``'s ``key`` (``feasible_area``, ``coverage``)."""
     path = run_dir / "feasible_set.json"
     try:
-        return float(json.loads(path.read_text())["feasible_area"])
+        return float(json.loads(path.read_text())[key])
     except FileNotFoundError:
         raise ObjectiveUnavailable(f"{path}: no such file") from None
     except (OSError, ValueError, KeyError, TypeError) as err:  # half written, not a result
-        raise ObjectiveUnavailable(f"{path}: no feasible_area ({type(err).__name__})") from None
+        raise ObjectiveUnavailable(f"{path}: no {key} ({type(err).__name__})") from None
+
+
+def _feasible_area(run_dir: Path) -> float:
+    return _feasible_set(run_dir, "feasible_area")
 
 
 def _training_s(run_dir: Path) -> float:
@@ -182,16 +187,6 @@ def _training_s(run_dir: Path) -> float:
         raise ObjectiveUnavailable(f"{path}: no row frame,value") from None
 
 
-def _coverage(run_dir: Path) -> float:
-    path = run_dir / "feasible_set.json"
-    try:
-        return float(json.loads(path.read_text())["coverage"])
-    except FileNotFoundError:
-        raise ObjectiveUnavailable(f"{path}: no such file") from None
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise ObjectiveUnavailable(f"{path}: no coverage ({type(err).__name__})") from None
-
-
 def _budget_s(run_dir: Path) -> float:
     """The run's ``training.max_minutes`` in seconds (0 when null or unreadable)."""
     import yaml
@@ -205,7 +200,7 @@ def _budget_s(run_dir: Path) -> float:
 
 
 def _time_to_coverage(run_dir: Path) -> float:
-    coverage, seconds = _coverage(run_dir), _training_s(run_dir)
+    coverage, seconds = _feasible_set(run_dir, "coverage"), _training_s(run_dir)
     if coverage >= COVERAGE_TARGET:
         return seconds
     return 2.0 * max(seconds, _budget_s(run_dir)) + (COVERAGE_TARGET - coverage)
