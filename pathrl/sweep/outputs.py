@@ -32,7 +32,7 @@ import yaml
 from optuna.trial import FrozenTrial, TrialState
 
 from pathrl.sweep.objectives import DEFAULT_TOLERANCE, pick_from_front, rule_text
-from pathrl.sweep.studies import SWEEPER_ATTRS, best_single, fail_reason, is_counted, objective_names
+from pathrl.sweep.studies import SWEEPER_ATTRS, best_single, fail_reason, is_counted, is_feasible, objective_names
 
 __all__ = ["write_outputs", "write_trials_csv", "write_best_yaml", "write_plots", "best_overrides"]
 
@@ -115,7 +115,7 @@ def write_trials_csv(
                 *([int(t.number in (front or ()))] if multi else []),
                 "" if cov is None else f"{cov:.2f}",
                 *[_constraint(t, n) for n in limits],
-                *([("" if not t.constraints else int(all(v <= 0 for v in t.constraints.values())))] if limits else []),
+                *([("" if not t.constraints else int(is_feasible(t)))] if limits else []),
                 *[repr(t.params[n]) if n in t.params else "" for n in names],
                 "" if dur is None else f"{dur:.1f}",
                 t.datetime_start.isoformat(timespec="seconds") if t.datetime_start else "",
@@ -185,8 +185,8 @@ def write_best_yaml(
         "value": float(best.values[0]),  # the first objective: feasible_area (square units), or head's objective
         **(
             {
-                "constraints": {n: v for n, v in best.user_attrs.get("constraints", {}).items()},
-                "feasible": all(v <= 0 for v in best.constraints.values()),
+                "constraints": dict(best.user_attrs.get("constraints", {})),
+                "feasible": is_feasible(best),
             }
             if best.constraints
             else {}

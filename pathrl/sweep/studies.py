@@ -49,6 +49,7 @@ __all__ = [
     "load_or_create",
     "objective_names",
     "best_single",
+    "is_feasible",
     "derive_seed",
     "fail_stale",
     "close_interrupted",
@@ -244,6 +245,11 @@ def objective_names(study: optuna.Study) -> list[str]:
     if names:
         return list(names)
     return [FIRST] if len(study.directions) == 1 else [f"objective_{i}" for i in range(len(study.directions))]
+
+
+def is_feasible(trial: FrozenTrial) -> bool:
+    """Whether every constraint of ``trial`` is met (Optuna: a value at or below 0); True without constraints."""
+    return all(v <= 0 for v in trial.constraints.values())
 
 
 def best_single(study: optuna.Study, complete: list[FrozenTrial]) -> tuple[FrozenTrial, bool]:
