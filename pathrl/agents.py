@@ -17,7 +17,9 @@ from collections.abc import Sequence
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
-from torchrl.objectives import SoftUpdate
+from torchrl.objectives import SoftUpdate, TD3Loss
+
+from pathrl.errors import ConfigError
 
 __all__ = [
     "ObservationScaler",
@@ -26,6 +28,7 @@ __all__ = [
     "make_actor",
     "make_critic",
     "FastSoftUpdate",
+    "FirstCriticTD3Loss",
     "network_scales",
 ]
 
@@ -45,6 +48,39 @@ class DirectTensorDictModule(TensorDictModule):
                     tensordict.set(key, value)
             return tensordict
         return super()._write_to_tensordict(tensordict, tensors, tensordict_out, out_keys)
+
+
+class FirstCriticTD3Loss(TD3Loss):
+    """TorchRL's ``TD3Loss`` whose actor loss evaluates only the first critic.
+
+    TD3's actor loss is ``-Q1(s, pi(s))`` (Fujimoto et al. 2018, and TorchRL's: ``loss_actor`` is
+    ``-(q[0])``), but ``TD3Loss.actor_loss`` computes both twins through ``torch.vmap`` over the stacked
+    critic parameters and keeps the first: half of that forward, and its backward, is discarded. Here the
+    first critic's (detached) parameters are put into the critic module with TensorDict's ``to_module``,
+    as ``TD3Loss`` does for the actor, and only that critic runs. ``value_loss``, the target policy
+    smoothing, the delayed updates and every key are TorchRL's, unchanged. The loss and the actor's
+    gradient are those of ``TD3Loss`` to rounding (tests/test_td3.py); ``state_action_value_actor`` in the
+    loss's output is the first critic's value, ``[B]``, instead of both twins', ``[2, B]``. The cost saved:
+    docs/results.md, "TD3's update".
+    """
+
+    def actor_loss(self, tensordict) -> tuple[torch.Tensor, dict]:
+        weights = self._maybe_get_priority_weight(tensordict)
+        td = tensordict.select(*self.actor_network.in_keys, strict=False)
+        with self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
+            td = self.actor_network(td)
+        td = td.select(*self.qvalue_network.in_keys, strict=False)
+        with self._cached_detach_qvalue_network_params[0].to_module(self.qvalue_network, preserve_module_state=False):
+            q1 = self.qvalue_network(td).get(self.tensor_keys.state_action_value).squeeze(-1)
+        loss_actor = self._reduce_loss(-q1, tensordict=tensordict, weights=weights)
+        self._clear_weakrefs(
+            tensordict,
+            "actor_network_params",
+            "qvalue_network_params",
+            "target_actor_network_params",
+            "target_qvalue_network_params",
+        )
+        return loss_actor, {"state_action_value_actor": q1.detach()}
 
 
 class FastSoftUpdate(SoftUpdate):
@@ -89,6 +125,56 @@ class ObservationScaler(nn.Module):
         return torch.cat((xy, torch.cos(phi), torch.sin(phi), t), -1)
 
 
+class RelativeFeatures(nn.Module):
+    """Raw ``[..., 4]`` observation to :class:`ObservationScaler`'s 5 inputs and, for the goal and each
+    zone, where it lies as seen from the vehicle: the cosine and sine of its bearing relative to the
+    heading and its distance (to a zone's edge), over ``L``; ``[..., 5 + 3 (1 + Z)]``.
+
+    With ``h = (cos phi, sin phi)`` and ``u`` the unit vector to the point: ``cos = h . u``,
+    ``sin = h x u`` (positive: to the left). Computed from the raw observation with products and one
+    square root per point (no ``atan2``), so the exported policy takes the same ``[N, 4]`` input.
+
+    Args:
+        length_scale: ``L``. max_steps: ``T``.
+        goal: ``[x, y]``. zones: ``[[cx, cy, r], ...]``.
+    """
+
+    def __init__(self, length_scale: float, max_steps: int, goal: Sequence[float], zones) -> None:
+        super().__init__()
+        self.base = ObservationScaler(length_scale, max_steps)
+        pts = [[float(goal[0]), float(goal[1]), 0.0]] + [[float(a) for a in z] for z in zones]
+        self.register_buffer("points", torch.tensor(pts, dtype=torch.float32))  # [1 + Z, 3]: x, y, radius
+        self.register_buffer("inv_length", torch.tensor(1.0 / float(length_scale)))
+
+    @property
+    def n_out(self) -> int:
+        return 5 + 3 * int(self.points.shape[0])
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        base = self.base(obs)
+        c, s = base[..., 2:3], base[..., 3:4]
+        dx = self.points[:, 0] - obs[..., 0:1]  # [..., 1 + Z]
+        dy = self.points[:, 1] - obs[..., 1:2]
+        dist = torch.sqrt(dx * dx + dy * dy + 1e-6)
+        cos_rel = (c * dx + s * dy) / dist
+        sin_rel = (c * dy - s * dx) / dist
+        edge = (dist - self.points[:, 2]) * self.inv_length
+        return torch.cat((base, cos_rel, sin_rel, edge), -1)
+
+
+def make_features(length_scale: float, max_steps: int, features: str = "absolute", goal=None, zones=()):
+    """``agent.features``: ``absolute`` (:class:`ObservationScaler`, 5 inputs) or ``relative``
+    (:class:`RelativeFeatures`: also the goal's and each zone's bearing and distance)."""
+    if features == "absolute":
+        return ObservationScaler(length_scale, max_steps), 5
+    if features == "relative":
+        if goal is None:
+            raise ConfigError("agent.features=relative needs the scenario's goal and zones")
+        f = RelativeFeatures(length_scale, max_steps, goal, zones)
+        return f, f.n_out
+    raise ConfigError(f"agent.features must be absolute or relative, got {features!r}")
+
+
 def _mlp(n_in: int, hidden: Sequence[int], n_out: int) -> nn.Sequential:
     layers: list[nn.Module] = []
     for h in hidden:
@@ -109,11 +195,18 @@ class PolicyNet(nn.Module):
     """
 
     def __init__(
-        self, length_scale: float, max_steps: int, max_turn: float, hidden: Sequence[int] = (128, 128)
+        self,
+        length_scale: float,
+        max_steps: int,
+        max_turn: float,
+        hidden: Sequence[int] = (128, 128),
+        features: str = "absolute",
+        goal=None,
+        zones=(),
     ) -> None:
         super().__init__()
-        self.scaler = ObservationScaler(length_scale, max_steps)
-        self.mlp = _mlp(5, hidden, 1)
+        self.scaler, n_in = make_features(length_scale, max_steps, features, goal, zones)
+        self.mlp = _mlp(n_in, hidden, 1)
         self.register_buffer("max_turn", torch.tensor(float(max_turn)))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
@@ -124,11 +217,18 @@ class QNet(nn.Module):
     """Critic: ``Q(observation, action)``, raw observation and action in rad."""
 
     def __init__(
-        self, length_scale: float, max_steps: int, max_turn: float, hidden: Sequence[int] = (128, 128)
+        self,
+        length_scale: float,
+        max_steps: int,
+        max_turn: float,
+        hidden: Sequence[int] = (128, 128),
+        features: str = "absolute",
+        goal=None,
+        zones=(),
     ) -> None:
         super().__init__()
-        self.scaler = ObservationScaler(length_scale, max_steps)
-        self.mlp = _mlp(6, hidden, 1)
+        self.scaler, n_in = make_features(length_scale, max_steps, features, goal, zones)
+        self.mlp = _mlp(n_in + 1, hidden, 1)
         self.register_buffer("inv_turn", torch.tensor(1.0 / float(max_turn)))
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -142,15 +242,22 @@ def network_scales(env) -> tuple[float, int, float]:
     return max(x1 - x0, y1 - y0) / 2.0, env.max_steps, env.max_turn
 
 
-def make_actor(env, hidden: Sequence[int] = (128, 128)) -> TensorDictModule:
+def landmarks(env) -> dict:
+    """The goal and the zones ``[[cx, cy, r], ...]`` of the env's scenario (``agent.features=relative``)."""
+    sc = env.scenario
+    zones = [[float(cx), float(cy), float(r)] for (cx, cy), r in zip(sc.centers.tolist(), sc.radii.tolist())]
+    return {"goal": [float(v) for v in sc.goal_tensor.reshape(-1).tolist()], "zones": zones}
+
+
+def make_actor(env, hidden: Sequence[int] = (128, 128), features: str = "absolute") -> TensorDictModule:
     """The actor as a TensorDictModule reading ``observation`` and writing ``action``."""
     length, steps, turn = network_scales(env)
-    return DirectTensorDictModule(PolicyNet(length, steps, turn, hidden), in_keys=["observation"], out_keys=["action"])
+    net = PolicyNet(length, steps, turn, hidden, features, **landmarks(env))
+    return DirectTensorDictModule(net, in_keys=["observation"], out_keys=["action"])
 
 
-def make_critic(env, hidden: Sequence[int] = (128, 128)) -> TensorDictModule:
+def make_critic(env, hidden: Sequence[int] = (128, 128), features: str = "absolute") -> TensorDictModule:
     """The critic reading ``observation``, ``action`` and writing ``state_action_value``."""
     length, steps, turn = network_scales(env)
-    return DirectTensorDictModule(
-        QNet(length, steps, turn, hidden), in_keys=["observation", "action"], out_keys=["state_action_value"]
-    )
+    net = QNet(length, steps, turn, hidden, features, **landmarks(env))
+    return DirectTensorDictModule(net, in_keys=["observation", "action"], out_keys=["state_action_value"])

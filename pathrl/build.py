@@ -318,14 +318,15 @@ def make_agent(agent_cfg, env) -> Agent:
     """Actor and critic (``agent.hidden``) on the env's device, TorchRL's ``DDPGLoss`` or ``TD3Loss``
     (``agent.name``) with a TD(0) value estimator, soft-updated targets, Adam for each, and the update
     rule (with ``agent.compile``: on the loss compiled by :func:`compile_loss`)."""
-    from torchrl.objectives import DDPGLoss, TD3Loss, ValueEstimators
+    from torchrl.objectives import DDPGLoss, ValueEstimators
 
-    from pathrl.agents import FastSoftUpdate, make_actor, make_critic
+    from pathrl.agents import FastSoftUpdate, FirstCriticTD3Loss, make_actor, make_critic
 
     compiled = compile_options(agent_cfg)
     hidden = list(agent_cfg.hidden)
-    actor = make_actor(env, hidden).to(env.device)
-    critic = make_critic(env, hidden).to(env.device)
+    features = agent_cfg.get("features", "absolute")  # runs made before the key read as absolute
+    actor = make_actor(env, hidden, features).to(env.device)
+    critic = make_critic(env, hidden, features).to(env.device)
     name = agent_cfg.name
     if name == "ddpg":
         loss = DDPGLoss(actor, critic, loss_function=agent_cfg.loss_function, delay_actor=True, delay_value=True)
@@ -334,7 +335,8 @@ def make_agent(agent_cfg, env) -> Agent:
         policy_delay = agent_cfg.policy_delay
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ConfigError(f"agent.policy_delay must be a positive integer, got {policy_delay!r}")
-        loss = TD3Loss(
+        # TorchRL's TD3Loss, its actor loss on the first critic only (pathrl.agents.FirstCriticTD3Loss)
+        loss = FirstCriticTD3Loss(
             actor,
             critic,
             # one agent's bound: the env's spec is batched ([N, 1]), the loss clamps [B, 1] target actions

@@ -197,6 +197,7 @@ SCHEMA: dict[str, Key] = {
     # agent (pathrl.build.make_agent)
     "agent.name": Key("choice", choices=("ddpg", "td3")),
     "agent.hidden": Key("ints", 1),
+    "agent.features": Key("choice", choices=("absolute", "relative")),
     "agent.actor_lr": POSITIVE,
     "agent.critic_lr": POSITIVE,
     "agent.gamma": Num(0, 1, low_open=True),

@@ -121,3 +121,51 @@ def test_a_bad_policy_delay_is_a_config_error(bad):
     scenario = make_scenario(cfg)
     with pytest.raises(ConfigError, match="agent.policy_delay"):
         make_agent(cfg.agent, make_env(cfg, scenario, make_reward(cfg, scenario)))
+
+
+def test_first_critic_actor_loss_is_torchrl_td3_actor_loss():
+    # pathrl's TD3 actor loss runs only the first critic (pathrl.agents.FirstCriticTD3Loss); TorchRL's runs both
+    # through vmap and keeps the first. Same batch, same parameters: the same loss and actor gradient, and the
+    # loss is -mean Q1(s, pi(s)) computed here with plain module calls on the first critic's parameters.
+    import math
+
+    from torchrl.objectives import TD3Loss
+
+    from pathrl.agents import FirstCriticTD3Loss, make_actor, make_critic
+    from pathrl.build import make_env, make_reward, make_scenario
+
+    cfg = smoke_cfg("agent=td3", "agent.hidden=[16]")
+    scenario = make_scenario(cfg)
+    env = make_env(cfg, scenario, make_reward(cfg, scenario), seed=0)
+    torch.manual_seed(0)
+    data = env.rollout(8, break_when_any_done=False).reshape(-1)
+    actor, critic = make_actor(env, [16]), make_critic(env, [16])
+    spec = env.action_spec[(0,) * (len(env.action_spec.shape) - 1)]
+    kw = dict(action_spec=spec, num_qvalue_nets=2, policy_noise=math.radians(3), noise_clip=math.radians(7.5))
+    theirs, ours = TD3Loss(actor, critic, **kw), FirstCriticTD3Loss(actor, critic, **kw)
+    with torch.no_grad():  # make the twins differ a lot, so that keeping the wrong one would show
+        theirs.qvalue_network_params.apply_(lambda p: p.copy_(torch.randn_like(p)))
+    ours.load_state_dict(theirs.state_dict())
+
+    def grads(loss):
+        value, meta = loss.actor_loss(data.clone())
+        params = [p for p in loss.actor_network_params.flatten_keys().values() if p.requires_grad]
+        return value, meta, torch.autograd.grad(value, params)
+
+    (l_t, m_t, g_t), (l_o, m_o, g_o) = grads(theirs), grads(ours)
+    torch.testing.assert_close(l_o, l_t, rtol=1e-6, atol=1e-7)
+    for a, b in zip(g_o, g_t):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-8)
+    torch.testing.assert_close(m_o["state_action_value_actor"], m_t["state_action_value_actor"][0])
+    assert not torch.allclose(m_t["state_action_value_actor"][0], m_t["state_action_value_actor"][1])
+    # independently: the first critic's own parameters in a copy of the critic module, no loss module
+    q1_net, pi_net = copy.deepcopy(critic.module), copy.deepcopy(actor.module)
+    q1_net.load_state_dict(
+        {k.replace("module.", "", 1): v[0] for k, v in theirs.qvalue_network_params.flatten_keys(".").items()}
+    )
+    pi_net.load_state_dict(
+        {k.replace("module.", "", 1): v for k, v in theirs.actor_network_params.flatten_keys(".").items()}
+    )
+    obs = data["observation"]
+    expected = -q1_net(obs, pi_net(obs)).mean()
+    torch.testing.assert_close(l_o, expected, rtol=1e-5, atol=1e-6)

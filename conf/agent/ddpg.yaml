@@ -1,6 +1,8 @@
 # DDPG (the paper's method): TorchRL's DDPGLoss with soft-updated target networks.
 name: ddpg
 hidden: [128, 128]          # both MLPs; they scale the raw observation inside (pathrl/agents.py)
+features: absolute          # the networks' inputs: absolute (x, y, heading, time) or relative (also the goal's
+                            # and each zone's bearing from the heading and distance; pathrl/agents.py RelativeFeatures)
 actor_lr: 1.0e-3
 critic_lr: 1.0e-3
 gamma: 0.99

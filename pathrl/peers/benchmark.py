@@ -124,7 +124,8 @@ def _run_pathrl(cfg, run_dir: Path, minutes: list[float]) -> dict:
     last = run.load_checkpoint()
     scenario = make_scenario(cfg)
     env = make_env(cfg, scenario, make_reward(cfg, scenario), num_envs=1)
-    net = make_actor(env, list(cfg.agent.hidden)).module.eval()  # the PolicyNet that train() built
+    # the PolicyNet that train() built
+    net = make_actor(env, list(cfg.agent.hidden), cfg.agent.get("features", "absolute")).module.eval()
     checkpoints = []
     for m in minutes:
         st = run.load_best_at(m)
