@@ -212,7 +212,7 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
         train_freq=(int(t.frames_per_batch) // n, "step"),
         gradient_steps=int(t.updates_per_batch),
         action_noise=noise,
-        policy_kwargs=sb3_policy_kwargs(env, list(a.hidden)),
+        policy_kwargs=sb3_policy_kwargs(env, list(a.hidden), a.get("features", "absolute")),
         seed=int(cfg.seed),
         device="cpu",
     )

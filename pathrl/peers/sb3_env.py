@@ -7,8 +7,8 @@ Needs the optional ``bench`` extra (``pip install -e .[bench]``: stable-baseline
 
 * Observation: the env's *raw* ``(x, y, phi_prev [rad], t [steps])``, float32 ``[N, 4]``.
   SB3's networks scale it with :class:`ScaledObservation`, a features extractor that is
-  pathrl's own :class:`~pathrl.agents.ObservationScaler`: both libraries' MLPs see the
-  same 5 inputs ``(x/L, y/L, cos phi, sin phi, 2t/T - 1)``.
+  pathrl's own network inputs (:func:`~pathrl.agents.make_features`, ``agent.features``): both libraries' MLPs see the
+  same inputs (by default the 5 of ``(x/L, y/L, cos phi, sin phi, 2t/T - 1)``).
 * Action: ``Box(-max_turn, max_turn, (1,))`` in rad. SB3 squashes its actor with tanh into
   [-1, 1] and rescales to the box (pathrl's actor is ``max_turn * tanh``); SB3's critic
   takes the [-1, 1] action, as pathrl's critic takes ``action / max_turn``.
@@ -41,7 +41,7 @@ from gymnasium import spaces
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecEnv
 
-from pathrl.agents import ObservationScaler, network_scales
+from pathrl.agents import landmarks, make_features, network_scales
 from pathrl.env import PathPlanningEnv
 from pathrl.rewards import Outcome
 
@@ -117,26 +117,43 @@ class PathPlanningVecEnv(VecEnv):
 
 
 class ScaledObservation(BaseFeaturesExtractor):
-    """SB3 features extractor: pathrl's :class:`~pathrl.agents.ObservationScaler` (raw ``[B, 4]`` -> ``[B, 5]``).
+    """SB3 features extractor: pathrl's network inputs (:func:`~pathrl.agents.make_features`): with
+    ``features="absolute"`` its :class:`~pathrl.agents.ObservationScaler` (raw ``[B, 4]`` -> ``[B, 5]``), with
+    ``"relative"`` its :class:`~pathrl.agents.RelativeFeatures` (``agent.features``).
 
     Args:
         observation_space: the raw observation box.
         length_scale: ``L``, half the start square's width. max_steps: ``T``.
+        features, goal, zones: as :func:`~pathrl.agents.make_features`.
     """
 
-    def __init__(self, observation_space: spaces.Box, length_scale: float = 500.0, max_steps: int = 300) -> None:
-        super().__init__(observation_space, features_dim=5)
-        self.scaler = ObservationScaler(length_scale, max_steps)
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        length_scale: float = 500.0,
+        max_steps: int = 300,
+        features: str = "absolute",
+        goal=None,
+        zones=(),
+    ) -> None:
+        scaler, n_out = make_features(length_scale, max_steps, features, goal, zones)
+        super().__init__(observation_space, features_dim=n_out)
+        self.scaler = scaler
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         return self.scaler(observations)
 
 
-def sb3_policy_kwargs(env: PathPlanningEnv, hidden: Sequence[int]) -> dict:
-    """``policy_kwargs`` for SB3's DDPG/TD3: pathrl's MLP sizes on pathrl's scaled observation."""
+def sb3_policy_kwargs(env: PathPlanningEnv, hidden: Sequence[int], features: str = "absolute") -> dict:
+    """``policy_kwargs`` for SB3's DDPG/TD3: pathrl's MLP sizes on pathrl's network inputs (``agent.features``)."""
     length_scale, max_steps, _ = network_scales(env)  # the scales of pathrl's own networks
     return {
         "net_arch": list(hidden),
         "features_extractor_class": ScaledObservation,
-        "features_extractor_kwargs": {"length_scale": length_scale, "max_steps": max_steps},
+        "features_extractor_kwargs": {
+            "length_scale": length_scale,
+            "max_steps": max_steps,
+            "features": features,
+            **landmarks(env),
+        },
     }
