@@ -51,7 +51,7 @@ def smoke_run(where: Path) -> Path:
 
 def with_onnx(run: Path, where: Path) -> Path | None:
     """A copy of ``run``'s config and policy with ``policy.onnx`` of its checkpoint's best actor (None: no extra)."""
-    from pathrl.agents import PolicyNet, network_scales
+    from pathrl.agents import make_actor
     from pathrl.export import export_onnx, onnx_available
 
     if not onnx_available():
@@ -63,8 +63,8 @@ def with_onnx(run: Path, where: Path) -> Path | None:
     shutil.copy(rd.policy_path, where / "policy.pt2")
     shutil.copy(rd.feasible_set_path, where / "feasible_set.json")
     sc = make_scenario(cfg)
-    length, steps, turn = network_scales(make_env(cfg, sc, make_reward(cfg, sc), num_envs=1))
-    net = PolicyNet(length, steps, turn, hidden=list(cfg.agent.hidden))
+    env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
+    net = make_actor(env, list(cfg.agent.hidden), cfg.agent.get("features", "absolute")).module  # as train() built it
     net.load_state_dict(rd.load_checkpoint()["best"]["actor"])
     export_onnx(net, where / "policy.onnx")
     return where

@@ -4,6 +4,8 @@
     python benchmarks/speed_fresh.py <study dir> --seeds 200 201 --jobs 1
     python benchmarks/speed_fresh.py <study dir> --only default                    # one side
     python benchmarks/speed_fresh.py <study dir> --report                          # the table of runs already made
+    python benchmarks/speed_fresh.py --only default --seeds 500 501 502 503 504 --jobs 1 --out logs/benchmarks/x
+                                                                # the default alone (no study needed)
 
 Each side is one Hydra multirun of the whole command a user types, without the study's per-trial
 budget (``training.max_minutes``): ``python -m pathrl.train -m seed=200,...`` for the default, and
@@ -60,8 +62,10 @@ def measure(run: Path) -> dict:
     }
 
 
-def side(label: str, overrides: list[str], seeds: list[int], jobs: int, extra: list[str], make: bool) -> list[dict]:
-    sweep_dir = OUT / label
+def side(
+    label: str, overrides: list[str], seeds: list[int], jobs: int, extra: list[str], make: bool, out: Path = OUT
+) -> list[dict]:
+    sweep_dir = out / label
     if make:
         cmd = [sys.executable, "-m", "pathrl.train", "-m", f"seed={','.join(map(str, seeds))}", *overrides, *extra,
                "logging.progress=false", f"hydra.sweep.dir={sweep_dir}"]  # fmt: skip
@@ -81,26 +85,35 @@ def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0], epilog=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("study", type=Path, help="the speed study's directory (its best.yaml)")
+    ap.add_argument("study", type=Path, nargs="?", help="the speed study's directory (its best.yaml)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[200, 201, 202, 203, 204])
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (joblib); 1: one after the other")
     ap.add_argument("--only", choices=["default", "best"], default=None)
     ap.add_argument("--report", action="store_true", help="only measure the runs already in logs/benchmarks/")
+    ap.add_argument("--out", type=Path, default=OUT, help=f"output directory (default {OUT.relative_to(ROOT)})")
     ap.add_argument("overrides", nargs="*", help="more overrides for both sides")
     args = ap.parse_intermixed_args()
     sys.path.insert(0, str(ROOT))
+    out = args.out if args.out.is_absolute() else ROOT / args.out
 
-    best = yaml.safe_load((args.study / "best.yaml").read_text())
-    sides = {"default": [], "best": list(best["overrides"])}
+    if args.study is None and args.only != "default":
+        ap.error("a study directory is needed unless --only default")
+    best = yaml.safe_load((args.study / "best.yaml").read_text()) if args.study is not None else None
+    sides = {"default": [], "best": list(best["overrides"])} if best else {"default": []}
     results = {}
     for label, overrides in sides.items():
         make = not args.report and args.only in (None, label)
-        if make or (args.report and (OUT / label).is_dir()):
-            results[label] = side(label, overrides, args.seeds, args.jobs, args.overrides, make)
+        if make or (args.report and (out / label).is_dir()):
+            results[label] = side(label, overrides, args.seeds, args.jobs, args.overrides, make, out)
 
-    lines = [
+    head = (
         f"Study {best['study_name']!r}: best trial {best['trial']} ({best['value']:.4g} s on the study's seed, "
-        f"feasible: {best.get('feasible')}); fresh seeds {args.seeds}.",
+        f"feasible: {best.get('feasible')}); fresh seeds {args.seeds}."
+        if best
+        else f"The default alone; seeds {args.seeds}."
+    )
+    lines = [
+        head,
         "",
         "| config | seed | coverage % | training s | time_to_coverage | command s | median ratio | p90 | within 5 % |",
         "|---|---|---|---|---|---|---|---|---|",
@@ -126,9 +139,9 @@ def main() -> None:
         b = [r["training_s"] for r in results["default"]]
         p = float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
         lines.append(f"- training time, best against default: two-sided Mann-Whitney U p = {p:.3g}")
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "results.json").write_text(json.dumps({"best": best, "seeds": args.seeds, **results}, indent=2))
-    (OUT / "results.md").write_text("\n".join(lines) + "\n")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps({"best": best, "seeds": args.seeds, **results}, indent=2))
+    (out / "results.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

@@ -1,4 +1,4 @@
-# pathrl: train DDPG to plan paths around circular no-go zones.
+# pathrl: train TD3 (DDPG's successor; agent=ddpg is the paper's DDPG) to plan paths around circular no-go zones.
 #   python -m pathrl.train                          # the single-zone scenario, apf_delta reward
 #   python -m pathrl.train reward=apf_static env.smart_heading=false
 #   python -m pathrl.train -m seed=0,1,2            # several seeds
@@ -9,7 +9,7 @@ defaults:
   - scenario: single        # the world: zones, goal, start square      (conf/scenario)
   - reward: apf_delta       # the APF reward, its weights and covariances (conf/reward)
   - env: default            # vehicle and batched env                    (conf/env)
-  - agent: ddpg             # networks, loss, optimisers                 (conf/agent)
+  - agent: td3              # networks, loss, optimisers (agent=ddpg: the paper's) (conf/agent)
   - training: default       # the paper's two stages, budgets in frames  (conf/training)
   - evaluation: default     # the feasible-set grid                      (conf/evaluation)
   - logging: default        # CSV metrics, MCAP episodes, progress bar   (conf/logging)

@@ -37,9 +37,11 @@ def smoke_run(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def td3_run(tmp_path_factory):
-    """``agent=td3 debug=smoke`` with a wall-clock checkpoint early in the run and one after its end."""
+    """``agent=td3 debug=smoke`` on the inputs, reward and model selection of ``experiment=previous_default`` (its
+    stored fingerprint was recorded with them), with a wall-clock checkpoint early in the run and one after its end."""
     from pathrl.train import train
 
     run = tmp_path_factory.mktemp("td3")
-    area = train(smoke_cfg("agent=td3", "evaluation.checkpoint_minutes=[0.001,100]"), run)
+    cfg = smoke_cfg("experiment=previous_default", "agent=td3", "evaluation.checkpoint_minutes=[0.001,100]")
+    area = train(cfg, run)
     return run, area

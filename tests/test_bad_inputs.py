@@ -223,7 +223,7 @@ CASES = [
         needle="training.stages[0].until_coverage",
     ),
     T("agent_name_unknown", "agent.name=sac", needle="agent.name"),
-    T("agent_name_td3_without_its_keys", "agent.name=td3", needle="agent.policy_noise_deg is missing"),
+    T("agent_name_td3_without_its_keys", "agent=ddpg", "agent.name=td3", needle="agent.policy_noise_deg is missing"),
     T("policy_delay_zero", "agent=td3", "agent.policy_delay=0", needle="agent.policy_delay"),
     T("hidden_empty", "agent.hidden=[]", needle="agent.hidden"),
     T("gamma_above_one", "agent.gamma=1.5", needle="agent.gamma"),

@@ -36,7 +36,8 @@ def test_the_paper_reward_smoke_run_is_unchanged(tmp_path):
 
 
 def test_the_td3_smoke_run_is_unchanged(td3_run):
-    # td3_run is agent=td3 debug=smoke seed=0 with wall-clock checkpoints that do not end it early
+    # td3_run is experiment=previous_default agent=td3 debug=smoke seed=0 with wall-clock checkpoints that do not
+    # end it early
     stored = STORED["td3_smoke"]
     outcomes, steps = fingerprint(td3_run[0])
     assert outcomes == stored["outcomes"]
@@ -45,11 +46,12 @@ def test_the_td3_smoke_run_is_unchanged(td3_run):
 
 @pytest.mark.slow
 def test_the_default_run_is_unchanged(tmp_path):
-    """The full default command, seed 0 (about 4 minutes on 2 cores)."""
+    """The full default command as it was when the fingerprint was stored (``experiment=previous_default``), seed 0
+    (about 4 minutes on 2 cores)."""
     import hashlib
 
     stored = STORED["default_seed0"]
-    train(full_cfg("seed=0", "logging.progress=false"), tmp_path)
+    train(full_cfg("experiment=previous_default", "seed=0", "logging.progress=false"), tmp_path)
     outcomes, steps = fingerprint(tmp_path)
     assert hashlib.sha256(f"{outcomes}|{steps}".encode()).hexdigest() == stored["sha256"]
     assert outcomes.count("1") == stored["successes"]

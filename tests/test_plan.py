@@ -38,7 +38,7 @@ def run(tmp_path_factory):
 
     ``(run dir, cfg, PolicyNet)``; the net is the best actor of the checkpoint, the one exported.
     """
-    from pathrl.agents import PolicyNet, network_scales
+    from pathrl.agents import make_actor
     from pathrl.export import export_onnx
     from pathrl.train import train
 
@@ -49,8 +49,8 @@ def run(tmp_path_factory):
     OmegaConf.save(cfg, path / ".hydra" / "config.yaml")
     rd = RunDir(path)
     sc = make_scenario(cfg)
-    length, steps, turn = network_scales(make_env(cfg, sc, make_reward(cfg, sc), num_envs=1))
-    net = PolicyNet(length, steps, turn, hidden=list(cfg.agent.hidden))
+    env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
+    net = make_actor(env, list(cfg.agent.hidden), cfg.agent.get("features", "absolute")).module  # as train() built it
     net.load_state_dict(rd.load_checkpoint()["best"]["actor"])
     net.eval()
     # what the training run's finish does: policy.onnx from the same actor as policy.pt2

@@ -53,16 +53,25 @@ def ref_terms(
     out_of_bounds_penalty=0.0,
     timeout_penalty=0.0,
     scale=1.0,
+    shaping_gamma=None,
+    w4=0.0,
+    distance=None,
 ):
+    """Each term of one step's reward. ``shaping_gamma`` (potential-based shaping) multiplies the potentials
+    at ``p1`` in the difference terms; ``w4`` adds the navigation potential ``-w4 D`` shaped the same way, with
+    ``D = distance(p)`` the shortest path's length to the goal."""
+    k = 1.0 if shaping_gamma is None else shaping_gamma
     if name == "apf_delta":  # eq. e:reward
-        att = w1 * (ref_n(p1, GOAL, s1) - ref_n(p0, GOAL, s1))
-        rep = -w2 * sum(ref_n(p1, c, s2) - ref_n(p0, c, s2) for c in centers)
+        att = w1 * (k * ref_n(p1, GOAL, s1) - ref_n(p0, GOAL, s1))
+        rep = -w2 * sum(k * ref_n(p1, c, s2) - ref_n(p0, c, s2) for c in centers)
     elif name == "apf_static":  # eq. e:reward2
         att = w1 * ref_n(p0, GOAL, s1)
         rep = -w2 * sum(ref_n(p0, c, s2) for c in centers)
     else:  # apf_multi, eq. e:reward1
-        att = w1 * (ref_n(p1, GOAL, s1) - ref_n(p0, GOAL, s1))
+        att = w1 * (k * ref_n(p1, GOAL, s1) - ref_n(p0, GOAL, s1))
         rep = -w2 * sum(ref_n(p1, c, s2) for c in centers)
+    if w4:
+        att -= w4 * (k * distance(p1) - distance(p0))
     energy = -w3 * math.degrees(a_rad) ** 2
     step = 0.0 if outcome == Outcome.SUCCESS else -step_penalty
     terminal = {
@@ -175,7 +184,8 @@ def test_terminal_terms_and_step_penalty():
 @pytest.mark.parametrize("name", ["apf_delta", "apf_static", "apf_multi"])
 @pytest.mark.parametrize("reward_terms", [False, True])
 def test_env_reward_equals_the_formula(name, reward_terms):
-    """The env's reward for scripted steps equals the plain-Python formula at the positions it reports."""
+    """The env's reward for scripted steps equals the plain-Python formula at the positions it reports, with the
+    shipped weights (apf_delta's: shaping and the navigation potential)."""
     scenario = "triple" if name == "apf_multi" else "single"
     cfg = dict(load_group("reward", name), **TERMINAL)  # the shipped weights, whatever their scale
     starts = torch.tensor([[300.0, 300.0], [-150.0, 260.0], [-205.0, -385.0], [600.0, -600.0]])
@@ -183,6 +193,17 @@ def test_env_reward_equals_the_formula(name, reward_terms):
         scenario, cfg, num_envs=4, smart_heading=False, initial_heading=-90.0, max_steps=3, reward_terms=reward_terms
     )
     td = env.reset(TensorDict({"start": starts}, [4]))
+    distance = None
+    if cfg.get("w4"):  # the navigation potential's D from the tangent graph (an independent construction)
+        from pathrl.baselines import TangentGraph
+        from pathrl.build import make_scenario
+        from pathrl.config import compose
+
+        graph = TangentGraph(make_scenario(compose([f"scenario={scenario}"])))
+
+        def distance(p):
+            return graph.query(list(p)).length
+
     c = dict(
         w1=cfg["w1"],
         w2=cfg["w2"],
@@ -192,9 +213,13 @@ def test_env_reward_equals_the_formula(name, reward_terms):
         centers=THREE_ZONES if name == "apf_multi" else ONE_ZONE,
         step_penalty=cfg["step_penalty"],
         scale=cfg.get("scale", 1.0),
+        shaping_gamma=cfg.get("shaping_gamma"),
+        w4=cfg.get("w4", 0.0),
+        distance=distance,
         **TERMINAL,
     )
-    tol = 1e-3 * c["scale"]
+    # float32 positions and distances of ~500 units: a few 1e-4 units in D, times w4 and the scale
+    tol = 1e-3 * c["scale"] * (1.0 + c["w4"])
     actions = [0.1, -0.3, 0.2]  # -0.3 is beyond the 15 deg bound: the env clamps it
     outcomes = []
     for a in actions:

@@ -157,8 +157,8 @@ def test_best_yaml_says_when_no_trial_meets_the_constraints(tmp_path):
 
 
 def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
-    """conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 is today's default config
-    (shaping_gamma 1.0 is the default's plain difference), and every searched key exists in the config."""
+    """conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 is today's default config, and
+    every searched key exists in the config."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
@@ -172,7 +172,7 @@ def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
     assert set(trial0) == set(sweeper.params) - {"training.max_minutes"}
     for key, value in trial0.items():
         have = OmegaConf.select(default, key)
-        assert have == value or (key == "reward.shaping_gamma" and have is None and value == 1.0), key
+        assert have == value, key
 
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes

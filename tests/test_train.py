@@ -51,7 +51,10 @@ def test_exported_policy_matches_the_actor_without_pathrl(smoke_run, tmp_path):
     state = torch.load(run / "checkpoints" / "last.pt", weights_only=False)
     from pathrl.agents import PolicyNet
 
-    net = PolicyNet(500.0, 120, torch.deg2rad(torch.tensor(15.0)).item(), hidden=(32, 32))
+    # the default network inputs: relative (the goal's and the zone's bearing and distance, computed inside)
+    net = PolicyNet(
+        500.0, 120, torch.deg2rad(torch.tensor(15.0)).item(), (32, 32), "relative", [-200.0, -400.0], [[0, 0, 240.0]]
+    )
     net.load_state_dict(state["best"]["actor"])
     obs = torch.tensor([[400.0, 400.0, 0.3, 0.0], [-300.0, 100.0, -2.0, 17.0], [0.0, -450.0, 3.1, 119.0]])
     # a fresh interpreter that never imports pathrl

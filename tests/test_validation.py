@@ -143,13 +143,13 @@ def test_docs_errors_holds_the_schema_table():
         ("reward.w1=inf", "reward.w1 must be finite, got inf"),
         ("env.smart_heading=no_way", "env.smart_heading must be true or false, got 'no_way'"),
         ("+training.foo=1", "training.foo is not a key of the training group"),
-        ("agent.name=td3", "agent.policy_noise_deg is missing (agent.name=td3 needs it"),
+        ("agent=ddpg agent.name=td3", "agent.policy_noise_deg is missing (agent.name=td3 needs it"),
         ("evaluation.keep_best=start", "evaluation.keep_best=start needs a fixed start"),
     ],
 )
 def test_a_bad_value_is_one_line_naming_the_key(override, words):
     with pytest.raises(ConfigError) as info:
-        validate_cfg(compose([override]))
+        validate_cfg(compose(override.split()))
     assert words in str(info.value) and "\n" not in str(info.value), str(info.value)
 
 

@@ -1,8 +1,9 @@
 # DDPG (the paper's method): TorchRL's DDPGLoss with soft-updated target networks.
 name: ddpg
 hidden: [128, 128]          # both MLPs; they scale the raw observation inside (pathrl/agents.py)
-features: absolute          # the networks' inputs: absolute (x, y, heading, time) or relative (also the goal's
-                            # and each zone's bearing from the heading and distance; pathrl/agents.py RelativeFeatures)
+features: relative          # the networks' inputs: relative adds to (x, y, heading, time) the goal's and each zone's
+                            # bearing from the heading and distance (pathrl/agents.py RelativeFeatures); absolute: not
+                            # (the default before 2026-12-18); measured: docs/results.md, "Near-optimal by default"
 actor_lr: 1.0e-3
 critic_lr: 1.0e-3
 gamma: 0.99

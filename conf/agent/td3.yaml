@@ -7,8 +7,9 @@
 # (SB3's 0.2 and 0.5 of the [-1, 1] action: 3 and 7.5 deg of the 15-deg bound).
 name: td3
 hidden: [128, 128]          # both MLPs (twin critics: two copies of the critic), as for DDPG
-features: absolute          # the networks' inputs: absolute (x, y, heading, time) or relative (also the goal's
-                            # and each zone's bearing from the heading and distance; pathrl/agents.py RelativeFeatures)
+features: relative          # the networks' inputs: relative adds to (x, y, heading, time) the goal's and each zone's
+                            # bearing from the heading and distance (pathrl/agents.py RelativeFeatures); absolute: not
+                            # (the default before 2026-12-18); measured: docs/results.md, "Near-optimal by default"
 actor_lr: 1.0e-3
 critic_lr: 1.0e-3
 gamma: 0.99

@@ -1,12 +1,21 @@
 # @package _global_
 # Figs. feasibleArea2 and paths_smart_heading: the paper's proposal, eq. e:reward
-# (reward=apf_delta) with the smart initial heading -- pathrl's defaults, stated here so
-# that the experiment reads as one command beside its baseline (paper_fig_feasible_static).
+# (reward=apf_delta) with the smart initial heading, DDPG on absolute inputs -- pathrl's defaults until
+# 2026-12-18 (experiment=previous_default), stated here so that the experiment reads as one command beside
+# its baseline (paper_fig_feasible_static).
 #   python -m pathrl.train experiment=paper_fig_feasible_delta seed=0 hydra.run.dir=logs/exp/delta_s0
 #   python -m pathrl.figures feasible --static logs/exp/static_s0 --delta logs/exp/delta_s0
 #   python -m pathrl.figures paths --run logs/exp/delta_s0         # -> docs/figures/paths_smart_heading.png
 #   python -m pathrl.compare runs=logs/exp/delta_s0,logs/exp/delta_s1,logs/exp/delta_s2
 defaults:
+  - override /agent: ddpg    # the paper's DDPG on absolute inputs, as before 2026-12-18 (experiment=previous_default)
   - override /reward: apf_delta
 env:
   smart_heading: true
+agent:
+  features: absolute
+reward:
+  shaping_gamma: null        # the paper's plain differences
+  w4: 0
+evaluation:
+  keep_best: coverage

@@ -8,7 +8,15 @@
 #   python -m pathrl.figures feasible --static logs/exp/static_s0 --delta logs/exp/pen_s0
 #   python -m pathrl.figures paths --run logs/exp/static_s0        # -> docs/figures/path_no_heading.png
 defaults:
+  - override /agent: ddpg    # the paper's DDPG on absolute inputs, as before 2026-12-18 (experiment=previous_default)
   - override /reward: apf_static
 env:
   smart_heading: false
   initial_heading: goal
+agent:
+  features: absolute
+reward:
+  shaping_gamma: null        # the paper's plain differences
+  w4: 0
+evaluation:
+  keep_best: coverage

@@ -2,9 +2,17 @@
 # The paper's rewards exactly as printed: no terminal terms, no scaling.
 #   python -m pathrl.train experiment=paper_reward
 #   python -m pathrl.train experiment=paper_reward reward=apf_static env.smart_heading=false
+defaults:
+  - override /agent: ddpg    # the paper's DDPG on absolute inputs, as before 2026-12-18 (experiment=previous_default)
 reward:
+  shaping_gamma: null        # the paper's plain differences
+  w4: 0
   goal_bonus: 0
   collision_penalty: 0
   out_of_bounds_penalty: 0
   timeout_penalty: 0
   scale: 1.0
+agent:
+  features: absolute
+evaluation:
+  keep_best: coverage

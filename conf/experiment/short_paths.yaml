@@ -11,9 +11,13 @@
 # 5-6 minutes of training.
 #   python -m pathrl.compare run=logs/runs/<run>
 defaults:
+  - override /agent: ddpg    # as measured: DDPG on absolute inputs (the default before 2026-12-18)
   - override /reward: apf_delta
 reward:
   shaping_gamma: 0.99        # = agent.gamma
+  w4: 0
+agent:
+  features: absolute
 training:
   stages:                    # longer than the default, and a third stage with little noise
     - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}

@@ -7,9 +7,14 @@
 # 120 (its static repulsion makes every path past a zone expensive); failure penalty 1000 and
 # scale 0.01 are pathrl's defaults (conf/reward/apf_multi.yaml).
 defaults:
+  - override /agent: ddpg    # the paper's DDPG on absolute inputs, as before 2026-12-18 (experiment=previous_default)
   - override /scenario: triple
   - override /reward: apf_multi
 reward:
   w2: 30
 training:
   max_minutes: 20
+agent:
+  features: absolute
+evaluation:
+  keep_best: coverage

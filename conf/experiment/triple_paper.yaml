@@ -5,6 +5,7 @@
 # under eq. e:reward1 that path scores worse than leaving the world.
 #   python -m pathrl.train experiment=triple_paper
 defaults:
+  - override /agent: ddpg    # the paper's DDPG on absolute inputs, as before 2026-12-18 (experiment=previous_default)
   - override /scenario: triple
   - override /reward: apf_multi
 scenario:
@@ -16,3 +17,7 @@ reward:
   out_of_bounds_penalty: 0
   timeout_penalty: 0
   scale: 1.0
+agent:
+  features: absolute
+evaluation:
+  keep_best: coverage

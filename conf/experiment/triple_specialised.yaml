@@ -13,6 +13,7 @@
 #     in the fewest steps (the passage is ~106 steps, around the lower-right zone ~170), then coverage.
 # The failure penalty (1000) and scale (0.01) are pathrl's defaults (conf/reward/apf_multi.yaml).
 defaults:
+  - override /agent: ddpg    # the paper's DDPG on absolute inputs, as before 2026-12-18 (experiment=previous_default)
   - override /scenario: triple
   - override /reward: apf_multi
 scenario:
@@ -26,3 +27,5 @@ evaluation:
   keep_best: start
 training:
   max_minutes: 8
+agent:
+  features: absolute

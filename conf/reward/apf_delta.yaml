@@ -16,5 +16,8 @@ collision_penalty: 1000    # subtracted when a step enters a zone
 out_of_bounds_penalty: 1000  # subtracted when a step leaves scenario.world
 timeout_penalty: 0         # a timeout is a truncation: the critic bootstraps through it
 scale: 0.01                # multiplies every term: returns of order 10 for the critic; the optimal policy is unchanged
-shaping_gamma: null        # null: the paper's plain differences; a gamma: potential-based shaping (pathrl/rewards.py)
-w4: 0                      # the navigation potential -w4 D(P) (D: obstacle-aware distance to the goal; pathrl/rewards.py), shaped like the Gaussians
+shaping_gamma: 0.99        # potential-based shaping (= agent.gamma; pathrl/rewards.py): no pay for circling the goal;
+                           # null: the paper's plain differences (experiment=paper_reward)
+w4: 1                      # the navigation potential -w4 D(P) (D: obstacle-aware distance to the goal; pathrl/rewards.py),
+                           # shaped like the Gaussians; 1 = step_penalty / step length: -D is the value of flying the
+                           # shortest path (0: the paper's reward)

@@ -8,7 +8,8 @@
 # reach counted as an infinitely long path, at most 1.02 (median_path_ratio_all: over the
 # successes alone, a policy that fails the hard starts met it; docs/results.md).
 #   python -m pathrl.train -m hydra/sweeper=optuna search=speed hydra/launcher=joblib hydra.launcher.n_jobs=2
-# Results: docs/results.md, "The speed study".
+# Results: docs/results.md, "The speed study" (its 40 trials ran on 2026-12-16 on the default of then,
+# experiment=previous_default: shaping_gamma 1.0 was its plain difference, trial 0 its settings).
 hydra:
   sweep:
     dir: sweeps
@@ -32,10 +33,10 @@ hydra:
       training.stages.0.until_coverage: interval(90.0, 100.0)
       training.stages.1.until_coverage: interval(99.0, 100.0)
       evaluation.every_frames: choice(8192, 16384, 32768)
-      reward.shaping_gamma: choice(0.99, 1.0)   # 1.0: the paper's plain difference (the default); 0.99: shaping
+      reward.shaping_gamma: choice(0.99, 1.0)   # 0.99: shaping (the default); 1.0: the paper's plain difference
       # the per-trial budget, the same for every trial: one minute of training (evaluations included)
       training.max_minutes: 1
-    enqueue:                # trial 0: today's default (shaping_gamma 1.0 is the default's plain difference)
+    enqueue:                # trial 0: today's default
       - agent.batch_size: 256
         agent.actor_lr: 0.001
         agent.critic_lr: 0.001
@@ -48,4 +49,4 @@ hydra:
         training.stages.0.until_coverage: 98.0
         training.stages.1.until_coverage: 100.0
         evaluation.every_frames: 32768
-        reward.shaping_gamma: 1.0
+        reward.shaping_gamma: 0.99
