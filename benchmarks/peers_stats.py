@@ -21,7 +21,7 @@ from pathlib import Path
 
 from scipy.stats import mannwhitneyu
 
-from pathrl.bench import frames_to, time_to
+from pathrl.peers.benchmark import frames_to, time_to
 
 
 def runs(dirs: list[Path], method: str) -> list[dict]:
