@@ -181,6 +181,7 @@ def test_no_plugin_scan_warning(tmp_path):
     assert proc.returncode == 0 and SCAN_WARNING not in proc.stderr, proc.stderr
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes
 def test_smoke_sweep_end_to_end_then_rerun_resumes(tmp_path):
     """Trials complete, best.yaml parses, values are the trials' feasible areas; a rerun keeps the total."""
     t0 = time.perf_counter()
