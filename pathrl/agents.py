@@ -5,7 +5,9 @@ and scale it inside (SPEC section 10)::
 
     (x / L, y / L, cos phi, sin phi, 2 t / T - 1)
 
-so that an exported policy needs no pre-processing. The actor's last layer is
+so that an exported policy needs no pre-processing. With ``agent.features=relative`` (the default since
+2026-12-18) the networks also compute, from the same raw observation, the goal's and each zone's bearing
+from the heading and distance (:class:`RelativeFeatures`). The actor's last layer is
 ``max_turn * tanh``: its output is always within the action bound.
 """
 
@@ -186,6 +188,8 @@ def _mlp(n_in: int, hidden: Sequence[int], n_out: int) -> nn.Sequential:
 
 class PolicyNet(nn.Module):
     """Deterministic actor: raw observation ``[N, 4]`` -> heading change ``[N, 1]`` rad.
+
+    ``features``, ``goal``, ``zones``: the network's inputs (:func:`make_features`; ``agent.features``).
 
     Examples:
         >>> net = PolicyNet(length_scale=500, max_steps=300, max_turn=math.radians(15))
