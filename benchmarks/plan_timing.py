@@ -51,7 +51,7 @@ def smoke_run(where: Path) -> Path:
 
 def with_onnx(run: Path, where: Path) -> Path | None:
     """A copy of ``run``'s config and policy with ``policy.onnx`` of its checkpoint's best actor (None: no extra)."""
-    from pathrl.agents import make_actor
+    from pathrl.agents import features_of, make_actor
     from pathrl.export import export_onnx, onnx_available
 
     if not onnx_available():
@@ -64,7 +64,7 @@ def with_onnx(run: Path, where: Path) -> Path | None:
     shutil.copy(rd.feasible_set_path, where / "feasible_set.json")
     sc = make_scenario(cfg)
     env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-    net = make_actor(env, list(cfg.agent.hidden), cfg.agent.get("features", "absolute")).module  # as train() built it
+    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module  # as train() built it
     net.load_state_dict(rd.load_checkpoint()["best"]["actor"])
     export_onnx(net, where / "policy.onnx")
     return where

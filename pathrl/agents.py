@@ -31,6 +31,7 @@ __all__ = [
     "make_critic",
     "FastSoftUpdate",
     "FirstCriticTD3Loss",
+    "features_of",
     "network_scales",
 ]
 
@@ -162,6 +163,11 @@ class RelativeFeatures(nn.Module):
         sin_rel = (c * dy - s * dx) / dist
         edge = (dist - self.points[:, 2]) * self.inv_length
         return torch.cat((base, cos_rel, sin_rel, edge), -1)
+
+
+def features_of(agent_cfg) -> str:
+    """``agent.features`` of a config; a run saved before the key existed (2026-12-18) was ``absolute``."""
+    return agent_cfg.get("features", "absolute")
 
 
 def make_features(length_scale: float, max_steps: int, features: str = "absolute", goal=None, zones=()):

@@ -38,7 +38,7 @@ def run(tmp_path_factory):
 
     ``(run dir, cfg, PolicyNet)``; the net is the best actor of the checkpoint, the one exported.
     """
-    from pathrl.agents import make_actor
+    from pathrl.agents import features_of, make_actor
     from pathrl.export import export_onnx
     from pathrl.train import train
 
@@ -50,7 +50,7 @@ def run(tmp_path_factory):
     rd = RunDir(path)
     sc = make_scenario(cfg)
     env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-    net = make_actor(env, list(cfg.agent.hidden), cfg.agent.get("features", "absolute")).module  # as train() built it
+    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module  # as train() built it
     net.load_state_dict(rd.load_checkpoint()["best"]["actor"])
     net.eval()
     # what the training run's finish does: policy.onnx from the same actor as policy.pt2
