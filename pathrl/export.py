@@ -39,6 +39,9 @@ OUTPUT_NAME = "action"
 _NEEDED = ("onnx", "onnxscript", "onnxruntime")
 
 
+_QUIET_LOGGERS = ("torch.onnx", "onnxscript", "onnx_ir")
+
+
 def onnx_available() -> bool:
     """Whether the optional extra ``onnx`` is installed (onnx, onnxscript and onnxruntime)."""
     return all(importlib.util.find_spec(name) is not None for name in _NEEDED)
@@ -71,10 +74,12 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
     batch = torch.export.Dim("batch", min=1)
     tmp = path.with_name(f".{path.stem}.tmp.onnx")
     # the exporter prints its progress on stdout and logs the operators it skips (torchvision's) as
-    # warnings; a training run's log needs neither
-    log = logging.getLogger("torch.onnx")
-    level = log.level
-    log.setLevel(logging.ERROR)
+    # warnings, and its optimiser (onnxscript, onnx_ir) logs each pass at INFO (50 lines in a run's
+    # train.log under Hydra); a training run's log needs none of them
+    logs = [logging.getLogger(name) for name in _QUIET_LOGGERS]
+    levels = [log.level for log in logs]
+    for log in logs:
+        log.setLevel(logging.ERROR)
     try:
         with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
             # torch's own deprecation inside the exporter (a pytree LeafSpec check), not pathrl's to fix
@@ -94,7 +99,8 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
         tmp.unlink(missing_ok=True)
         raise
     finally:
-        log.setLevel(level)
+        for log, level in zip(logs, levels):
+            log.setLevel(level)
     tmp.replace(path)
     return path
 

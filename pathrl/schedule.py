@@ -3,8 +3,9 @@
 The paper trains in two stages (SPEC section 6): exploration with a larger noise sigma until
 a threshold or a budget, then retraining with a smaller one, from the same networks and
 buffer. :class:`Schedule` holds those rules (a stage ends when its frame budget is spent or
-at a periodic evaluation whose coverage reaches its ``until_coverage``; an evaluation every
-``evaluation.every_frames``), :class:`BestKeeper` keeps the best evaluated policy by
+at a periodic evaluation whose coverage reaches its ``until_coverage``; the whole training ends
+at a periodic evaluation whose coverage reaches ``training.until_coverage``, whatever the stage;
+an evaluation every ``evaluation.every_frames``), :class:`BestKeeper` keeps the best evaluated policy by
 ``evaluation.keep_best``, and :class:`TrainState` is everything the loop changes. Both
 ``pathrl.train`` and the Stable-Baselines3 benchmark (``pathrl.peers``) drive these objects,
 so the two follow the same rules.
@@ -19,6 +20,10 @@ Examples:
     'stage explore ends at frame 1024: periodic coverage 99.0% >= until_coverage 98.0'
     >>> s.stage(state).name, state.stage_start, state.next_eval, state.done
     ('retrain', 1024, 2048, False)
+    >>> s = Schedule([Stage("explore", 2048, 5.0, 98.0), Stage("retrain", 1024, 2.0)], 1024, until_coverage=99.5)
+    >>> state = TrainState(frames=1024)
+    >>> s.after_evaluation(state, coverage=99.6), state.done   # the run's target: no stage runs on
+    ('training ends at frame 1024: periodic coverage 99.6% >= training.until_coverage 99.5', True)
 """
 
 from __future__ import annotations
@@ -112,11 +117,12 @@ class TrainState:
 class Schedule:
     """The stages and the evaluation cadence (``training.stages``, ``evaluation.every_frames``)."""
 
-    def __init__(self, stages: list[Stage], every_frames: int) -> None:
+    def __init__(self, stages: list[Stage], every_frames: int, until_coverage: float | None = None) -> None:
         if not stages:
             raise ConfigError("training.stages must list at least one stage {name, frames, sigma_deg}")
         self.stages = list(stages)
         self.every_frames = int(every_frames)
+        self.until_coverage = None if until_coverage is None else float(until_coverage)
 
     @classmethod
     def from_config(cls, cfg) -> Schedule:
@@ -134,7 +140,9 @@ class Schedule:
             )
             for s in raw
         ]
-        return cls(stages, int(cfg.evaluation.every_frames))
+        # training.until_coverage: a run saved before the key existed (2026-12-18) had none
+        until = cfg.training.get("until_coverage")
+        return cls(stages, int(cfg.evaluation.every_frames), None if until is None else float(until))
 
     def stage(self, state: TrainState) -> Stage:
         return self.stages[state.stage]
@@ -165,8 +173,15 @@ class Schedule:
 
     def after_evaluation(self, state: TrainState, coverage: float) -> str | None:
         """Advance after a periodic evaluation of ``coverage`` %: the next evaluation, and the hand-over
-        to the next stage (or ``state.done`` after the last). Returns the hand-over's message, or None."""
+        to the next stage (or ``state.done`` after the last, or at ``training.until_coverage``). Returns the
+        hand-over's message, or None."""
         state.next_eval = self._next_eval(state.frames)
+        if self.until_coverage is not None and coverage >= self.until_coverage:
+            state.done = True
+            return (
+                f"training ends at frame {state.frames}: periodic coverage {coverage:.1f}% "
+                f">= training.until_coverage {self.until_coverage:g}"
+            )
         st = self.stage(state)
         if self.stage_spent(state):
             reason = f"its budget of {st.frames} frames is spent"

@@ -215,6 +215,7 @@ SCHEMA: dict[str, Key] = {
     "training.init_random_frames": Int(0),
     "training.buffer_size": Int(1, says="a positive integer"),
     "training.stages": Key("owned", says="a non-empty list of {name, frames, sigma_deg[, until_coverage]}"),
+    "training.until_coverage": Num(0, 100, null=True),
     "training.max_minutes": Num(0, low_open=True, null=True),
     "training.checkpoint_every_s": POSITIVE,
     "training.checkpoint_every_frames": Int(1, null=True),

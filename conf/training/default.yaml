@@ -9,6 +9,7 @@ buffer_size: 1000000
 stages:
   - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
   - {name: retrain, frames: 400000, sigma_deg: 2.0, until_coverage: 100.0}
+until_coverage: null        # the whole training ends at a periodic evaluation whose coverage reaches this (%), or null
 max_minutes: null           # wall-clock cap on training (evaluation time included), or null
 checkpoint_every_s: 60      # checkpoints/last.pt every this many seconds of training (exact resume: resume=<run dir>)
 checkpoint_every_frames: null  # or every this many frames (then the seconds are not used)
