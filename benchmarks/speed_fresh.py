@@ -7,13 +7,16 @@
     python benchmarks/speed_fresh.py --only default --seeds 500 501 502 503 504 --jobs 1 --out logs/benchmarks/x
                                                                 # the default alone (no study needed)
 
-Each side is one Hydra multirun of the whole command a user types, without the study's per-trial
-budget (``training.max_minutes``): ``python -m pathrl.train -m seed=200,...`` for the default, and
-the same with best.yaml's overrides for the study's best. Per run: the final 101 x 101 coverage,
+Each side is the whole command a user types, without the study's per-trial budget
+(``training.max_minutes``): one Hydra multirun ``python -m pathrl.train -m seed=200,...`` for the default
+(with ``--jobs 1``: one ``python -m pathrl.train seed=S`` per seed, one after the other), and the same with
+best.yaml's overrides for the study's best. Per run: the final 101 x 101 coverage,
 the training time (``time/elapsed_s``, evaluations included, as the run measures it), the
 study's objective (``time_to_coverage``: that time when the coverage is at least 99.5 %, else
-penalised), the whole command's wall time (``time/total_s``: set-up, final evaluation and
-export included), and the path quality over the 201 random starts of ``pathrl.compare``
+penalised), the run's own total (``time/total_s``: set-up, training and the final evaluation and figure;
+not the imports before it nor the exports after it), with ``--jobs 1`` the whole command's wall clock
+timed from outside (one ``python -m pathrl.train seed=S`` per seed: imports and exports included),
+and the path quality over the 201 random starts of ``pathrl.compare``
 (median, p90 and share within 5 % of the exact optimum). Two-sided Mann-Whitney U on the
 training times (scipy). Output: ``logs/benchmarks/speed_fresh/results.md`` and ``.json``.
 """
@@ -25,6 +28,7 @@ import json
 import statistics
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import yaml
@@ -66,14 +70,27 @@ def side(
     label: str, overrides: list[str], seeds: list[int], jobs: int, extra: list[str], make: bool, out: Path = OUT
 ) -> list[dict]:
     sweep_dir = out / label
-    if make:
+    walls_file = sweep_dir / "wall_s.json"
+    if make and jobs == 1:  # one command per seed, as a user types it, timed from outside (imports and exports in)
+        walls = {}
+        for i, s in enumerate(seeds):
+            cmd = [sys.executable, "-m", "pathrl.train", f"seed={s}", *overrides, *extra,
+                   "logging.progress=false", f"hydra.run.dir={sweep_dir / str(i)}"]  # fmt: skip
+            print("+", " ".join(cmd), flush=True)
+            t0 = time.perf_counter()
+            subprocess.run(cmd, cwd=ROOT, check=True)
+            walls[str(i)] = time.perf_counter() - t0
+            walls_file.write_text(json.dumps(walls))
+    elif make:
         cmd = [sys.executable, "-m", "pathrl.train", "-m", f"seed={','.join(map(str, seeds))}", *overrides, *extra,
                "logging.progress=false", f"hydra.sweep.dir={sweep_dir}"]  # fmt: skip
         if jobs > 1:
             cmd += ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}"]
         print("+", " ".join(cmd), flush=True)
         subprocess.run(cmd, cwd=ROOT, check=True)
-    return [{"seed": s, **measure(sweep_dir / str(i))} for i, s in enumerate(seeds)]
+        walls_file.unlink(missing_ok=True)
+    walls = json.loads(walls_file.read_text()) if walls_file.is_file() else {}
+    return [{"seed": s, **measure(sweep_dir / str(i)), "wall_s": walls.get(str(i))} for i, s in enumerate(seeds)]
 
 
 def stats(xs: list[float]) -> str:
@@ -115,23 +132,28 @@ def main() -> None:
     lines = [
         head,
         "",
-        "| config | seed | coverage % | training s | time_to_coverage | command s | median ratio | p90 | within 5 % |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| config | seed | coverage % | training s | time_to_coverage | run s | wall s | median ratio | p90 "
+        "| within 5 % |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for label, rows in results.items():
         for r in rows:
+            wall = "" if r.get("wall_s") is None else f"{r['wall_s']:.1f}"
             lines.append(
                 f"| {label} | {r['seed']} | {r['coverage']:.2f} | {r['training_s']:.1f} | "
-                f"{r['time_to_coverage']:.1f} | {r['total_s']:.1f} | {r['median_ratio']:.3f} | {r['p90_ratio']:.3f} | "
-                f"{100 * r['within_5pct']:.1f} |"
+                f"{r['time_to_coverage']:.1f} | {r['total_s']:.1f} | {wall} | {r['median_ratio']:.3f} | "
+                f"{r['p90_ratio']:.3f} | {100 * r['within_5pct']:.1f} |"
             )
     lines.append("")
     for label, rows in results.items():
         lines.append(
-            f"- {label}: training s median {stats([r['training_s'] for r in rows])}; command s "
+            f"- {label}: training s median {stats([r['training_s'] for r in rows])}; run s "
             f"{stats([r['total_s'] for r in rows])}; coverage min {min(r['coverage'] for r in rows):.2f} %; "
             f"median ratio {stats([r['median_ratio'] for r in rows])}"
         )
+        walls = [r["wall_s"] for r in rows if r.get("wall_s") is not None]
+        if walls:
+            lines.append(f"- {label}: wall s (the whole command, from outside) median {stats(walls)}")
     if len(results) == 2:
         from scipy.stats import mannwhitneyu
 

@@ -84,7 +84,13 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     mcap_on = bool(cfg.logging.mcap)
     device = resolve_device(cfg)  # the agent, noise and collector follow the env's device
     env = make_env(cfg, scenario, reward, reward_terms=mcap_on, device=device)
-    eval_envs = eval_env_factory(cfg, scenario, reward, reward_terms=mcap_on, device=device)
+    # the reward's terms only where the log writes per-step messages (summaries and paths need none)
+    eval_envs = eval_env_factory(
+        cfg, scenario, reward, reward_terms=mcap_on and bool(cfg.logging.mcap_eval_steps), device=device
+    )
+    grid_envs = eval_env_factory(
+        cfg, scenario, reward, reward_terms=mcap_on and bool(cfg.logging.mcap_grid_steps), device=device
+    )
     agent = make_agent(cfg.agent, env)
     noise = make_noise(env, schedule.stages[0].sigma_deg)
     explore_policy = TensorDictSequential(agent.actor, noise)
@@ -209,7 +215,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
 
     # --- finish: the feasible set of the best evaluated policy, on the full grid; policy.pt2 last
     agent.policy.load_state_dict(state.best["actor"])
-    fs = evaluate_policy(agent.policy, eval_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
+    fs = evaluate_policy(agent.policy, grid_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
     if mcap is not None:
         mcap.log_rollout(fs.rollout, "grid", info={"frames": state.frames, "best_from_frame": state.best["frames"]})
         mcap.close()

@@ -185,3 +185,15 @@ def test_short_paths_overlay_composes_and_its_smoke_run_completes(tmp_path):
     assert cfg.evaluation.keep_best == "coverage_then_steps"
     area = train(smoke, tmp_path)
     assert area == pytest.approx(json.loads((tmp_path / "feasible_set.json").read_text())["feasible_area"])
+
+
+def test_training_until_coverage_ends_the_run_at_its_first_evaluation_that_reaches_it(tmp_path):
+    # debug=smoke: 256-frame batches, 256 random frames first, 4 updates a batch, an evaluation every 1024
+    # frames, stages of 2048 + 1024 frames. Any coverage reaches 0 %: the run ends at the first evaluation,
+    # frame 1024, after the batches at 512, 768 and 1024 updated (3 x 4 = 12 updates), in the explore stage.
+    train(smoke_cfg("training.until_coverage=0", "logging.mcap=false"), tmp_path)
+    rows = (tmp_path / "metrics" / "scalars" / "eval" / "coverage.csv").read_text().split()
+    assert [r.split(",")[0] for r in rows] == ["1024"]
+    assert (tmp_path / "metrics" / "scalars" / "train" / "updates.csv").read_text().split() == ["1024,12.0"]
+    saved = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)
+    assert (saved["counters"]["frames"], saved["counters"]["stage"], saved["state"]["done"]) == (1024, 0, True)

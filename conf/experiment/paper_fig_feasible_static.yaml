@@ -19,4 +19,7 @@ reward:
   shaping_gamma: null        # the paper's plain differences
   w4: 0
 evaluation:
+  every_frames: 32768        # as measured: the cadence before 2026-12-18
   keep_best: coverage
+training:
+  until_coverage: null       # as measured: the stages alone end the run (before 2026-12-18)

@@ -15,4 +15,7 @@ reward:
 agent:
   features: absolute
 evaluation:
+  every_frames: 32768        # as measured: the cadence before 2026-12-18
   keep_best: coverage
+training:
+  until_coverage: null       # as measured: the stages alone end the run (before 2026-12-18)

@@ -19,9 +19,11 @@ reward:
 agent:
   features: absolute
 training:
+  until_coverage: null       # as measured: the stages alone end the run (before 2026-12-18)
   stages:                    # longer than the default, and a third stage with little noise
     - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
     - {name: retrain, frames: 600000, sigma_deg: 2.0}    # its whole budget: no until_coverage stop
     - {name: refine, frames: 400000, sigma_deg: 0.5}     # little noise (seed 0 kept a policy from this stage)
 evaluation:
+  every_frames: 32768        # as measured: the cadence before 2026-12-18
   keep_best: coverage_then_steps   # between policies of about the same coverage, the shorter paths

@@ -13,8 +13,10 @@ defaults:
 reward:
   w2: 30
 training:
+  until_coverage: null       # as measured: the stages alone end the run (before 2026-12-18)
   max_minutes: 20
 agent:
   features: absolute
 evaluation:
+  every_frames: 32768        # as measured: the cadence before 2026-12-18
   keep_best: coverage

@@ -24,8 +24,10 @@ reward:
 env:
   start_mix: 0.8
 evaluation:
+  every_frames: 32768        # as measured: the cadence before 2026-12-18
   keep_best: start
 training:
+  until_coverage: null       # as measured: the stages alone end the run (before 2026-12-18)
   max_minutes: 8
 agent:
   features: absolute

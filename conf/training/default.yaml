@@ -1,7 +1,8 @@
 # The paper's two stages (section 2.2): exploration with sigma in [3, 5] deg until a
 # threshold or a budget, then retraining with a smaller sigma, continuing from the same
 # networks and replay buffer. A stage ends when its frame budget is spent, or at a
-# periodic evaluation whose coverage (evaluation.periodic_grid) reaches until_coverage.
+# periodic evaluation whose coverage (evaluation.periodic_grid) reaches until_coverage. The whole
+# training ends at the first periodic evaluation that reaches training.until_coverage.
 frames_per_batch: 1024      # collector batch: num_envs agents x (frames_per_batch / num_envs) steps
 updates_per_batch: 64       # gradient steps per collector batch
 init_random_frames: 4096    # uniform random actions before the first update
@@ -9,7 +10,8 @@ buffer_size: 1000000
 stages:
   - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
   - {name: retrain, frames: 400000, sigma_deg: 2.0, until_coverage: 100.0}
-until_coverage: null        # the whole training ends at a periodic evaluation whose coverage reaches this (%), or null
+until_coverage: 99.5        # the whole training ends at the first periodic evaluation whose coverage reaches this (%),
+                            # whatever the stage (null: the stages alone end it); docs/results.md, "Ending at the target"
 max_minutes: null           # wall-clock cap on training (evaluation time included), or null
 checkpoint_every_s: 60      # checkpoints/last.pt every this many seconds of training (exact resume: resume=<run dir>)
 checkpoint_every_frames: null  # or every this many frames (then the seconds are not used)

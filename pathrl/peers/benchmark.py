@@ -82,6 +82,7 @@ def bench_cfg(method: str, seed: int, overrides=(), quick: bool = False):
     stages = OmegaConf.to_container(cfg.training.stages, resolve=True)
     stages[-1]["frames"] = LONG_STAGE
     cfg.training.stages = stages
+    cfg.training.until_coverage = None  # the minutes measure a learning curve: no early end at the run's target
     return cfg
 
 
