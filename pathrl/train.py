@@ -14,6 +14,7 @@ quantity the Optuna sweep maximises.
 
 from __future__ import annotations
 
+import logging
 import math
 import sys
 import time
@@ -79,6 +80,9 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     saved = None if resume is None else resume.checkpoint
     torch.set_num_threads(int(cfg.threads))
     torch.manual_seed(int(cfg.seed))
+    # TorchRL logs at INFO when the replay buffer's storage is first filled (one coloured line a run, in the
+    # console and train.log); its warnings and errors still show
+    logging.getLogger("torchrl").setLevel(max(logging.getLogger("torchrl").level, logging.WARNING))
 
     # --- build
     mcap_on = bool(cfg.logging.mcap)

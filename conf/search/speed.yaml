@@ -10,6 +10,7 @@
 #   python -m pathrl.train -m hydra/sweeper=optuna search=speed hydra/launcher=joblib hydra.launcher.n_jobs=2
 # Results: docs/results.md, "The speed study" (its 40 trials ran on 2026-12-16 on the default of then,
 # experiment=previous_default: shaping_gamma 1.0 was its plain difference, trial 0 its settings).
+# Every trial also ends at training.until_coverage (99.5 % on the coarse grid, the default since 2026-12-18).
 hydra:
   sweep:
     dir: sweeps
@@ -48,5 +49,5 @@ hydra:
         training.stages.1.sigma_deg: 2.0
         training.stages.0.until_coverage: 98.0
         training.stages.1.until_coverage: 100.0
-        evaluation.every_frames: 32768
+        evaluation.every_frames: 16384   # the default since 2026-12-18 (32768 in the study of 2026-12-16)
         reward.shaping_gamma: 0.99

@@ -1,4 +1,4 @@
-"""Compare a trained DDPG policy with the reference solutions (SPEC section 8) over a set of starts.
+"""Compare a trained policy (DDPG or TD3: "policy" in the outputs) with the reference solutions (SPEC section 8).
 
     python -m pathrl.compare run=logs/exp/pen_s0
     python -m pathrl.compare run=logs/exp/pen_s0 starts=50 seed=1 out=logs/compare/pen_s0
@@ -13,7 +13,7 @@ Starts: ``starts`` uniform in ``scenario.start_region`` outside every zone, draw
 ``torch.Generator().manual_seed(seed)`` (:func:`random_starts`), plus (400, 400). Each
 method (:data:`METHODS`) flies from every start and gives one :class:`MethodResult`:
 
-* **DDPG** (``ddpg_single``, ``ddpg_batched``): the run's ``policy.pt2`` (deterministic,
+* **the policy** (DDPG or TD3; ``ddpg_single``, ``ddpg_batched``): the run's ``policy.pt2`` (deterministic,
   nothing is retrained) in the run's evaluation env (its initial heading: smart or not).
   Timed twice: one path at a time (a loop of single-agent steps, the policy on ``[1, 4]``)
   and all starts in one batched rollout (:func:`pathrl.feasible_set.fly`).

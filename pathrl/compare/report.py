@@ -93,7 +93,7 @@ def markdown_table(cmp: Comparison) -> str:
         "",
         "| time per decision | median (wall) | median (CPU) |",
         "|---|---|---|",
-        f"| DDPG: one policy forward, one observation `[1, 4]` | {d['policy_s'] * 1e6:.1f} us | "
+        f"| policy: one forward, one observation `[1, 4]` | {d['policy_s'] * 1e6:.1f} us | "
         f"{d['policy_cpu_s'] * 1e6:.1f} us |",
         f"| pseudo-spectral: one re-plan from the current state (heading fixed; {d['replans']} states, "
         f"{_fmt(100 * d['replan_success'], 0)} % solved) | {d['replan_s'] * 1e3:.1f} ms | "
@@ -101,9 +101,10 @@ def markdown_table(cmp: Comparison) -> str:
         f"| ratio re-plan / policy forward | {_fmt(s['replan_over_policy'], 0)} x | "
         f"{_fmt(s['replan_over_policy_cpu'], 0)} x |",
         "",
-        f"Per-path cost, same process: pseudo-spectral {s['ps_ms']:.2f} ms against batched DDPG "
+        f"Per-path cost, same process: pseudo-spectral {s['ps_ms']:.2f} ms against the batched policy "
         f"{s['ddpg_batched_ms']:.3f} ms wall, a ratio of {s['ps_over_batched']:.0f} x "
-        f"({s['ps_over_batched_cpu']:.0f} x in CPU time; DDPG one path at a time: {s['ddpg_single_ms']:.1f} ms wall).",
+        f"({s['ps_over_batched_cpu']:.0f} x in CPU time; the policy one path at a time: "
+        f"{s['ddpg_single_ms']:.1f} ms wall).",
     ]
     return "\n".join(lines)
 
@@ -119,7 +120,7 @@ def _write_methods_csv(cmp: Comparison, path: Path) -> None:
             {
                 "run": str(cmp.run),
                 "key": "policy_decision",
-                "method": "DDPG: one policy forward [1, 4]",
+                "method": "policy: one forward [1, 4]",
                 "ms_per_path": 1e3 * d["policy_s"],
                 "cpu_ms_per_path": 1e3 * d["policy_cpu_s"],
                 "timing": "median per decision",
@@ -186,7 +187,7 @@ def write_outputs(cmp: Comparison, out: Path, scenario, examples: int = 6) -> No
     b, s = cmp.methods["ddpg_batched"], cmp.methods["ddpg_single"]
     same = int(((b.outcomes == s.outcomes) & (b.steps == s.steps)).sum())
     md = [
-        f"# DDPG against the reference solutions: `{cmp.run}`",
+        f"# The trained policy against the reference solutions: `{cmp.run}`",
         "",
         f"    {_command(f'run={cmp.run}', cmp)}",
         "",
@@ -197,8 +198,8 @@ def write_outputs(cmp: Comparison, out: Path, scenario, examples: int = 6) -> No
         "",
         markdown_table(cmp),
         "",
-        "Length ratios: DDPG's flown length until it enters the goal disc (last segment cut at the disc) over the "
-        "exact shortest path to the goal disc (`length_to_goal_disc`); pseudo-spectral `length` (V T, to the goal "
+        "Length ratios: the policy's flown length until it enters the goal disc (last segment cut at the disc) over "
+        "the exact shortest path to the goal disc (`length_to_goal_disc`); pseudo-spectral `length` (V T, to the goal "
         "point) over the exact shortest path to the point (`length`). Ratios over successful starts only.",
         "Times: wall clock and this process's CPU time (`time.process_time`, one torch thread, IPOPT single-threaded); "
         "on a shared machine the wall time includes waiting for a core, the CPU time is the steadier number.",
@@ -238,7 +239,7 @@ def example_starts(cmp: Comparison, k: int = 6) -> list[int]:
 REFERENCE_STYLE = {
     "tangent_graph": dict(color="black", ls="--", lw=1.0, label="shortest path (tangent graph)"),
     "pseudo_spectral": dict(color="#1f77b4", lw=1.3, label="pseudo-spectral"),
-    "pseudo_spectral_heading": dict(color="#17becf", lw=0.9, ls="-.", label="pseudo-spectral, DDPG's heading"),
+    "pseudo_spectral_heading": dict(color="#17becf", lw=0.9, ls="-.", label="pseudo-spectral, the policy's heading"),
 }
 
 
@@ -269,9 +270,9 @@ def plot_compare_paths(cmp: Comparison, scenario, path: Path, examples: int = 6)
                 ax.plot(p[:, 0], p[:, 1], **style)
         p = ddpg.paths[i]
         name = Outcome.name(ddpg.outcomes[i])
-        ax.plot(p[:, 0], p[:, 1], color=PALETTE[name], lw=1.3, label="DDPG")
+        ax.plot(p[:, 0], p[:, 1], color=PALETTE[name], lw=1.3, label="policy")
         ax.plot(p[:1, 0], p[:1, 1], "o", color="black", ms=3)
-        tag = f"DDPG x{rd_all[i]:.3f}" if name == "success" else f"DDPG {name}"
+        tag = f"policy x{rd_all[i]:.3f}" if name == "success" else f"policy {name}"
         ax.set_title(
             f"({float(cmp.starts[i, 0]):.0f}, {float(cmp.starts[i, 1]):.0f}): {tag}, PS x{_fmt(rp_all[i])}", fontsize=8
         )
@@ -289,22 +290,22 @@ def plot_compare_paths(cmp: Comparison, scenario, path: Path, examples: int = 6)
 
 # ----------------------------------------------------------------------------- several runs
 SEED_METRICS = (
-    ("ddpg_success", "DDPG success %", 1),
-    ("ddpg_ratio_median", "DDPG length / optimum (to the goal disc), median over successes", 4),
-    ("ddpg_ratio_mean", "DDPG length / optimum, mean over successes", 4),
-    ("ddpg_within_5pct", "DDPG successes within 5 % of the optimum, %", 1),
+    ("ddpg_success", "policy success %", 1),
+    ("ddpg_ratio_median", "policy length / optimum (to the goal disc), median over successes", 4),
+    ("ddpg_ratio_mean", "policy length / optimum, mean over successes", 4),
+    ("ddpg_within_5pct", "policy successes within 5 % of the optimum, %", 1),
     ("ps_success", "pseudo-spectral success % (initial heading free)", 1),
     ("ps_ratio_median", "pseudo-spectral length / optimum (to the point), median", 5),
     ("ps_ratio_max", "pseudo-spectral length / optimum, max", 5),
-    ("psh_success", "pseudo-spectral success % (initial heading = DDPG's)", 1),
-    ("ddpg_single_ms", "DDPG one path at a time, ms per path", 2),
-    ("ddpg_batched_ms", "DDPG batched, ms per path", 3),
+    ("psh_success", "pseudo-spectral success % (initial heading = the policy's)", 1),
+    ("ddpg_single_ms", "policy one path at a time, ms per path", 2),
+    ("ddpg_batched_ms", "policy batched, ms per path", 3),
     ("ps_ms", "pseudo-spectral, ms per path", 2),
-    ("ps_over_batched", "per-path cost: pseudo-spectral / batched DDPG (wall)", 0),
-    ("ddpg_single_cpu_ms", "DDPG one path at a time, CPU ms per path", 2),
-    ("ddpg_batched_cpu_ms", "DDPG batched, CPU ms per path", 3),
+    ("ps_over_batched", "per-path cost: pseudo-spectral / batched policy (wall)", 0),
+    ("ddpg_single_cpu_ms", "policy one path at a time, CPU ms per path", 2),
+    ("ddpg_batched_cpu_ms", "policy batched, CPU ms per path", 3),
     ("ps_cpu_ms", "pseudo-spectral, CPU ms per path", 2),
-    ("ps_over_batched_cpu", "per-path cost: pseudo-spectral / batched DDPG (CPU)", 0),
+    ("ps_over_batched_cpu", "per-path cost: pseudo-spectral / batched policy (CPU)", 0),
     ("policy_decision_us", "time per decision: policy forward, us (wall)", 1),
     ("replan_ms", "time per decision: pseudo-spectral re-plan, ms (wall)", 1),
     ("replan_over_policy", "time per decision: re-plan / policy forward (wall)", 0),
@@ -319,7 +320,7 @@ def write_seed_table(comps: Sequence[Comparison], names: Sequence[str], out: Pat
     cmd = _command(runs, comps[0]) if comps else f"python -m pathrl.compare {runs}"
     head = "| metric | " + " | ".join(names) + " | mean ± std |"
     lines = [
-        f"# DDPG against the reference solutions over {len(comps)} runs",
+        f"# The trained policy against the reference solutions over {len(comps)} runs",
         "",
         f"    {cmd}",
         "",

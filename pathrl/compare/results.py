@@ -93,9 +93,11 @@ class Method:
 
 _PS_COLUMNS = ("success", "length", "ratio", "ms")
 METHODS: dict[str, Method] = {
-    "ddpg_single": Method("DDPG, one path at a time", "ddpg_single", "disc", "median per path", ("outcome", "ms")),
+    "ddpg_single": Method(
+        "policy (DDPG or TD3), one path at a time", "ddpg_single", "disc", "median per path", ("outcome", "ms")
+    ),
     "ddpg_batched": Method(
-        "DDPG, all starts in one batched rollout",
+        "policy (DDPG or TD3), all starts in one batched rollout",
         "ddpg",
         "disc",
         "batch time / starts (best of 3)",
@@ -105,7 +107,7 @@ METHODS: dict[str, Method] = {
         "pseudo-spectral, initial heading free", "ps", "point", "median solve (NLP built once)", _PS_COLUMNS
     ),
     "pseudo_spectral_heading": Method(
-        "pseudo-spectral, initial heading = DDPG's", "psh", "point", "median solve (NLP built once)", _PS_COLUMNS
+        "pseudo-spectral, initial heading = the policy's", "psh", "point", "median solve (NLP built once)", _PS_COLUMNS
     ),
     "tangent_graph": Method(
         "tangent graph (exact, no turn bound)", "tg", "itself", "median query (graph built once)", ("ms",), ms_digits=4
