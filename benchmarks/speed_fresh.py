@@ -110,6 +110,9 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=OUT, help=f"output directory (default {OUT.relative_to(ROOT)})")
     ap.add_argument("overrides", nargs="*", help="more overrides for both sides")
     args = ap.parse_intermixed_args()
+    if args.study is not None and "=" in str(args.study):  # a config override, not a study directory
+        args.overrides.insert(0, str(args.study))
+        args.study = None
     sys.path.insert(0, str(ROOT))
     out = args.out if args.out.is_absolute() else ROOT / args.out
 

@@ -181,7 +181,8 @@ def test_a_run_on_the_cpu_reproduces_the_fingerprint(override, tmp_path, monkeyp
     outcomes, steps = fingerprint(tmp_path)
     assert outcomes == stored["outcomes"]
     assert steps == stored["steps"]
-    assert seen["make_env"] == [CPU] and seen["eval_env_factory"] == [CPU] and seen["make_replay_buffer"] == [CPU]
+    # two evaluation-env factories: the periodic evaluations' and the final grid's
+    assert seen["make_env"] == [CPU] and seen["eval_env_factory"] == [CPU, CPU] and seen["make_replay_buffer"] == [CPU]
     assert seen["agent"] == {CPU}
     policy = torch.export.load(str(tmp_path / "policy.pt2")).module()
     assert _devices(policy) == {CPU}
