@@ -11,6 +11,8 @@
 # Results: docs/results.md, "The speed study" (its 40 trials ran on 2026-12-16 on the default of then,
 # experiment=previous_default: shaping_gamma 1.0 was its plain difference, trial 0 its settings).
 # Every trial also ends at training.until_coverage (99.5 % on the coarse grid, the default since 2026-12-18).
+# The second study, on that default (study_name=speed_td3_until, 2026-12-18): docs/results.md, "The speed study on
+# the new default".
 hydra:
   sweep:
     dir: sweeps
