@@ -75,6 +75,7 @@ def test_exported_policy_matches_the_actor_without_pathrl(smoke_run, tmp_path):
     assert exported.abs().max() <= torch.deg2rad(torch.tensor(15.0)) + 1e-6
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it): 38 s, keeps make test under 10 minutes
 def test_smoke_agent_beats_a_random_policy(tmp_path):  # MCAP off here: the smoke run tests it
     from pathrl.build import make_env, make_reward, make_scenario
     from pathrl.feasible_set import evaluate_feasible_set, random_policy
