@@ -141,8 +141,7 @@ class Schedule:
             for s in raw
         ]
         # training.until_coverage: a run saved before the key existed (2026-12-18) had none
-        until = cfg.training.get("until_coverage")
-        return cls(stages, int(cfg.evaluation.every_frames), None if until is None else float(until))
+        return cls(stages, int(cfg.evaluation.every_frames), cfg.training.get("until_coverage"))
 
     def stage(self, state: TrainState) -> Stage:
         return self.stages[state.stage]
