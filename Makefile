@@ -2,6 +2,9 @@
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+# pytest-xdist workers for make test / test-slow: one per core (the tests run one torch thread each);
+# WORKERS=0 runs them in this process (for -x, -s or pdb)
+WORKERS ?= auto
 STAMP := $(VENV)/.installed
 
 .PHONY: install train test test-slow lint bench clean
@@ -20,14 +23,14 @@ train: $(STAMP)
 	$(BIN)/python -m pathrl.train $(ARGS)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q $(ARGS)
+	$(BIN)/python -m pytest -q -n $(WORKERS) --dist worksteal $(ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow $(ARGS)
+	$(BIN)/python -m pytest -q -n $(WORKERS) --dist worksteal -m slow $(ARGS)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py

@@ -321,7 +321,8 @@ class Planner:
 
     @torch.no_grad()
     def rollout(self, starts: torch.Tensor, headings0: torch.Tensor | None = None):
-        """Fly every start at once until every path has ended (or ``max_steps``).
+        """Fly every start at once until every path has ended (the time limit ends the last at ``max_steps``);
+        each step evaluates the policy on the paths still running only.
 
         Args:
             starts: ``[N, 2]`` float32, checked (see :meth:`__call__`).
@@ -335,32 +336,38 @@ class Planner:
         p = starts.to(torch.float32).clone()
         phi = (self.initial_headings(starts) if headings0 is None else torch.as_tensor(headings0)).to(torch.float32)
         headings0 = phi.clone()
-        t = torch.zeros(n)
         codes = torch.zeros(n, dtype=torch.int64)
         steps = torch.zeros(n, dtype=torch.int64)
-        running = torch.ones(n, dtype=torch.bool)
         paths = torch.empty(self.max_steps + 1, n, 2)
         paths[0] = p
         step, turn, two_pi = self.step_length, self.max_turn, 2 * math.pi
         outcomes = self._outcomes
+        # only the paths still running are flown: ``rows`` are their indices, ``p`` and ``phi`` their state
+        # (a row's arithmetic does not depend on the others', so each path is the one the env flies)
+        rows = torch.arange(n)
         decisions = 0
         for k in range(self.max_steps):
+            t = torch.full((rows.shape[0],), float(k))
             obs = torch.cat((p, phi.unsqueeze(1), t.unsqueeze(1)), 1)
             action = self.policy(obs).reshape(-1).to(torch.float32).clamp(-turn, turn)
             decisions += 1
-            # the env's step, operation for operation (PathPlanningEnv._step); an ended path's row goes on
-            # turning, as in the env, but its position stays (its obs is no other row's input)
+            # the env's step, operation for operation (PathPlanningEnv._step)
             phi = phi + action
             phi = torch.where(phi > math.pi, phi - two_pi, phi)
             phi = torch.where(phi <= -math.pi, phi + two_pi, phi)
             p1 = p + torch.stack((torch.cos(phi), torch.sin(phi)), 1).mul_(step)
-            t = t + 1
-            codes = torch.where(running, outcomes(p, p1, t), codes)
-            steps += running
-            p = torch.where(running.unsqueeze(1), p1, p)
-            paths[k + 1] = p
-            running = codes == Outcome.RUNNING
-            if not bool(running.any()):
+            code = outcomes(p, p1, t + 1)
+            paths[k + 1] = paths[k]  # an ended path stays at its end point (as in pathrl.feasible_set.fly)
+            paths[k + 1, rows] = p1
+            running = code == Outcome.RUNNING
+            if not bool(running.all()):
+                ended = rows[~running]
+                codes[ended] = code[~running]
+                steps[ended] = k + 1
+                rows, p, phi = rows[running], p1[running], phi[running]
+            else:
+                p = p1
+            if rows.shape[0] == 0:
                 break
         return codes, steps, headings0, paths[: decisions + 1], decisions
 

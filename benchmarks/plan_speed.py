@@ -1,0 +1,324 @@
+"""How fast a trained policy plans: one decision, one whole path, and batched planning against the prebuilt
+pseudo-spectral solve, all in one process (issue 14, part 4).
+
+    .venv/bin/python benchmarks/plan_speed.py [run=<run dir>] [batch=8192] [paths=20] [solves=10] [repeats=5]
+
+Without ``run=`` a smoke run is trained first (``debug=smoke``, seconds) in a temporary directory; the
+published figures use a default run (``python -m pathrl.train seed=<s>``).
+
+* **one decision** (a ``[1, 4]`` observation, µs a call, median over ``repeats`` rounds of 2,000 calls):
+  the eager actor (the checkpoint's best ``PolicyNet``), ``policy.pt2``, ``policy.onnx`` with
+  ``InferenceSession.run``, and the same session with an I/O binding made once (``run_with_iobinding``:
+  the input copied into a bound buffer, the output read from one);
+* **one whole path** (ms a path, median over ``paths`` random starts planned one at a time, one thread):
+  :class:`pathrl.plan.Planner` (torch tensors) with ``policy.pt2`` and with ``policy.onnx``, and a plain
+  Python loop (``math`` and the bound onnxruntime session, as in the README's "Plan with onnxruntime alone");
+* **batched** (``batch`` random starts in one :meth:`~pathrl.plan.Planner.rollout`, µs a path; one thread,
+  then two): the loop flies only the paths still running;
+* **pseudo-spectral** (:class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`, its NLP built once
+  as ``pathrl.compare`` builds it; ms a solve, median over ``solves`` random starts).
+
+Prints the table and the ratios the issue sets targets on. Starts: ``pathrl.compare``'s random starts
+(uniform outside the zones, seeded).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+import platform
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pathrl.cli import Arg, parse
+from pathrl.outcomes import Outcome
+from pathrl.plan import Planner
+from pathrl.run_dir import RunDir
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from plan_timing import smoke_run, with_onnx  # noqa: E402
+
+
+def per_call(fn, calls: int, repeats: int) -> float:
+    """Median seconds a call of ``fn`` over ``repeats`` rounds of ``calls`` calls (after a warm-up round)."""
+    for _ in range(min(calls, 200)):
+        fn()
+    rounds = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        rounds.append((time.perf_counter() - t) / calls)
+    return statistics.median(rounds)
+
+
+def median_time(fn, items) -> tuple[float, list]:
+    """Median seconds of ``fn(item)`` over ``items`` (one warm-up call first), and the results."""
+    fn(items[0])
+    secs, out = [], []
+    for item in items:
+        t = time.perf_counter()
+        out.append(fn(item))
+        secs.append(time.perf_counter() - t)
+    return statistics.median(secs), out
+
+
+class BoundSession:
+    """``policy.onnx`` in onnxruntime with an I/O binding made once: a ``[1, 4]`` input and a ``[1, 1]`` output."""
+
+    def __init__(self, session) -> None:
+        import onnxruntime as ort
+
+        from pathrl.export import INPUT_NAME, OUTPUT_NAME
+
+        self.session = session
+        self.x = np.zeros((1, 4), np.float32)
+        self.y = np.zeros((1, 1), np.float32)
+        self.binding = session.io_binding()
+        self.x_value = ort.OrtValue.ortvalue_from_numpy(self.x)
+        self.y_value = ort.OrtValue.ortvalue_from_numpy(self.y)
+        self.binding.bind_ortvalue_input(INPUT_NAME, self.x_value)
+        self.binding.bind_ortvalue_output(OUTPUT_NAME, self.y_value)
+
+    def __call__(self, obs: np.ndarray) -> float:
+        self.x_value.update_inplace(obs)
+        self.session.run_with_iobinding(self.binding)
+        return float(self.y_value.numpy()[0, 0])
+
+
+class NumpyActor:
+    """The actor's forward for one observation in plain Python and numpy (not shipped: measured beside the
+    shipped paths): the features in ``math`` scalars, the layers as float32 ``numpy.dot`` into buffers."""
+
+    def __init__(self, net) -> None:
+        sc = net.scaler
+        base = getattr(sc, "base", sc)
+        self.inv_length = float(base.inv_length)
+        self.time_scale = float(base.time_scale)
+        self.points = [tuple(float(v) for v in p) for p in sc.points.tolist()] if hasattr(sc, "points") else None
+        self.inv_edge = float(sc.inv_length) if self.points is not None else 0.0
+        linears = [m for m in net.mlp if isinstance(m, torch.nn.Linear)]
+        self.layers = [(m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy()) for m in linears[:-1]]
+        self.out_w = linears[-1].weight.detach().numpy()[0].copy()
+        self.out_b = float(linears[-1].bias.detach()[0])
+        self.max_turn = float(net.max_turn)
+        self.x = np.zeros(linears[0].in_features, np.float32)
+        self.h = [np.zeros(w.shape[0], np.float32) for w, _ in self.layers]
+
+    def __call__(self, obs: np.ndarray) -> float:
+        x, y, phi, t = (float(v) for v in obs[0])
+        c, s = math.cos(phi), math.sin(phi)
+        f = [x * self.inv_length, y * self.inv_length, c, s, t * self.time_scale - 1.0]
+        if self.points is not None:
+            cr, sr, ed = [], [], []
+            for px, py, r in self.points:
+                dx, dy = px - x, py - y
+                d = math.sqrt(dx * dx + dy * dy + 1e-6)
+                cr.append((c * dx + s * dy) / d)
+                sr.append((c * dy - s * dx) / d)
+                ed.append((d - r) * self.inv_edge)
+            f += cr + sr + ed
+        self.x[:] = f
+        h = self.x
+        for (w, b), out in zip(self.layers, self.h):
+            np.dot(w, h, out=out)
+            np.add(out, b, out=out)
+            np.maximum(out, 0.0, out=out)
+            h = out
+        return self.max_turn * math.tanh(float(np.dot(self.out_w, h)) + self.out_b)
+
+
+def segment_distance(x0: float, y0: float, x1: float, y1: float, cx: float, cy: float) -> float:
+    """Distance from the segment ``(x0, y0) -> (x1, y1)`` to the point ``(cx, cy)``."""
+    dx, dy = x1 - x0, y1 - y0
+    dd = dx * dx + dy * dy
+    s = min(max(((cx - x0) * dx + (cy - y0) * dy) / dd, 0.0), 1.0) if dd > 0 else 0.0
+    return math.hypot(x0 + s * dx - cx, y0 + s * dy - cy)
+
+
+def python_path(policy: BoundSession, planner: Planner, start, max_steps: int) -> tuple[int, int]:
+    """One path in plain Python (``math``) with ``policy`` a decision: ``(outcome code, steps)``.
+
+    The env's step (SPEC sections 1, 3) in float64 scalars; the outcome of each step from the planner's
+    outcome rule (the same tests as the env), applied on the step's two points."""
+    sc = planner.scenario
+    x, y = float(start[0]), float(start[1])
+    phi = float(planner.initial_headings(torch.tensor([start], dtype=torch.float32))[0])
+    step, turn = planner.step_length, planner.max_turn
+    (gx, gy), r_goal = (float(v) for v in sc.goal_tensor), float(sc.goal_radius)
+    zones = [(float(cx), float(cy), float(r)) for (cx, cy), r in zip(sc.centers.tolist(), sc.radii.tolist())]
+    (wx0, wx1), (wy0, wy1) = sc.world
+    obs = np.zeros((1, 4), np.float32)
+    for t in range(max_steps):
+        obs[0] = (x, y, phi, t)
+        a = min(max(policy(obs), -turn), turn)
+        phi += a
+        if phi > math.pi:
+            phi -= 2 * math.pi
+        elif phi <= -math.pi:
+            phi += 2 * math.pi
+        x1, y1 = x + step * math.cos(phi), y + step * math.sin(phi)
+        # collision beats success beats leaving the world (the env's precedence)
+        if any(segment_distance(x, y, x1, y1, cx, cy) < r for cx, cy, r in zones):
+            return Outcome.COLLISION, t + 1
+        if segment_distance(x, y, x1, y1, gx, gy) <= r_goal:
+            return Outcome.SUCCESS, t + 1
+        if not (wx0 <= x1 <= wx1 and wy0 <= y1 <= wy1):
+            return Outcome.OUT_OF_BOUNDS, t + 1
+        x, y = x1, y1
+    return Outcome.TIMEOUT, max_steps
+
+
+def main(argv=None) -> None:
+    args, _ = parse(
+        sys.argv[1:] if argv is None else argv,
+        [
+            Arg("run", str, None, "a finished run (default: train a smoke run)"),
+            Arg("batch", int, 8192, "starts in the batched rollout"),
+            Arg("paths", int, 20, "starts planned one at a time"),
+            Arg("solves", int, 10, "pseudo-spectral solves"),
+            Arg("repeats", int, 5, "rounds of the decision timings (median)"),
+            Arg("seed", int, 0, "seed of the starts"),
+        ],
+        tool="plan_speed",
+    )
+    from pathrl.agents import features_of, make_actor
+    from pathrl.build import make_env, make_reward, make_scenario
+    from pathrl.compare.methods import make_planner
+    from pathrl.compare.starts import random_starts
+    from pathrl.export import load_onnx
+
+    torch.set_num_threads(1)
+    tmp = Path(tempfile.mkdtemp(prefix="plan_speed_"))
+    try:
+        run = Path(args["run"]) if args["run"] else smoke_run(tmp / "smoke")
+        rd = RunDir(run)
+        cfg = rd.load_config()
+        sc = make_scenario(cfg)
+        onnx_run = with_onnx(run, tmp / "onnx")  # policy.onnx of the checkpoint's best actor (the run is only read)
+        if onnx_run is None:
+            raise SystemExit("error: plan_speed needs the onnx extra (pip install -e '.[onnx]')")
+        session = load_onnx(onnx_run / "policy.onnx", threads=1)
+        bound = BoundSession(session)
+        env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
+        actor = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module.eval()
+        actor.load_state_dict(rd.load_checkpoint()["best"]["actor"])
+        numpy_actor = NumpyActor(actor)
+        pt2 = rd.load_policy()
+        torch_planner = Planner.from_run(rd)
+        onnx_planner = Planner.from_run(onnx_run, backend="onnx", threads=1)
+        print(
+            f"python {platform.python_version()}, torch {torch.__version__}, "
+            f"onnxruntime {importlib.metadata.version('onnxruntime')}, {platform.machine()}; run {run} "
+            f"(hidden {list(cfg.agent.hidden)}, features {features_of(cfg.agent)}, max_steps {cfg.env.max_steps})"
+        )
+
+        # ---- one decision
+        obs = np.array([[400.0, 400.0, -2.6, 0.0]], np.float32)
+        obs_t = torch.from_numpy(obs)
+        from pathrl.export import INPUT_NAME, OUTPUT_NAME
+
+        with torch.no_grad():
+            reference = float(actor(obs_t)[0, 0])
+            checks = {
+                "eager actor": lambda: float(actor(obs_t)[0, 0]),
+                "policy.pt2": lambda: float(pt2(obs_t)[0, 0]),
+                "onnxruntime run": lambda: float(session.run([OUTPUT_NAME], {INPUT_NAME: obs})[0][0, 0]),
+                "onnxruntime, bound I/O": lambda: bound(obs),
+                "numpy forward (not shipped)": lambda: numpy_actor(obs),
+            }
+            decision = {}
+            for name, fn in checks.items():
+                assert abs(fn() - reference) <= 1e-5, name  # every path computes the same action
+                decision[name] = per_call(fn, 2000, args["repeats"])
+        print("\none decision ([1, 4] observation, one thread)")
+        for name, s in decision.items():
+            print(f"  {name:<26} {s * 1e6:9.1f} us")
+
+        # ---- one whole path, one at a time
+        starts = random_starts(sc, args["paths"], seed=args["seed"])
+        max_steps = int(cfg.env.max_steps)
+        one = {}
+        s_torch, r_torch = median_time(lambda s: torch_planner.rollout(s.reshape(1, 2)), list(starts))
+        s_onnx, r_onnx = median_time(lambda s: onnx_planner.rollout(s.reshape(1, 2)), list(starts))
+        s_py, r_py = median_time(lambda s: python_path(bound, torch_planner, s.tolist(), max_steps), list(starts))
+        s_np, r_np = median_time(lambda s: python_path(numpy_actor, torch_planner, s.tolist(), max_steps), list(starts))
+        same = sum(
+            (int(c), int(k)) == (int(c2), int(k2)) == (int(c3), int(k3))
+            for (c, k, *_), (c2, k2, *_), (c3, k3) in zip(r_torch, r_onnx, r_py)
+        )
+        steps = [int(r[1]) for r in r_torch]
+        one = {
+            "Planner, policy.pt2": s_torch,
+            "Planner, policy.onnx": s_onnx,
+            "Python loop, bound onnxruntime": s_py,
+            "Python loop, numpy forward (not shipped)": s_np,
+        }
+        print(
+            f"\none whole path (median over {len(starts)} starts, {statistics.median(steps):.0f} steps median; "
+            f"the four loops give the same outcome and steps on {same} of {len(starts)})"
+        )
+        for name, s in one.items():
+            print(f"  {name:<42} {s * 1e3:8.2f} ms a path")
+
+        # ---- batched
+        many = random_starts(sc, args["batch"], seed=args["seed"] + 1, extra=())
+        batched = {}
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            torch_planner.rollout(many[:256])
+            t = time.perf_counter()
+            codes, steps_b, _, _, decisions = torch_planner.rollout(many)
+            batched[threads] = (time.perf_counter() - t) / many.shape[0]
+        torch.set_num_threads(1)
+        success = float((codes == Outcome.SUCCESS).double().mean())
+        print(
+            f"\nbatched: {many.shape[0]} starts in one rollout ({decisions} decisions, the mean path "
+            f"{float(steps_b.double().mean()):.0f} steps, {100 * success:.2f} % success)"
+        )
+        for threads, s in batched.items():
+            print(f"  Planner, policy.pt2, {threads} thread(s)   {s * 1e6:8.1f} us a path")
+
+        # ---- pseudo-spectral, built once
+        t = time.perf_counter()
+        ps = make_planner(cfg, sc)
+        build = time.perf_counter() - t
+        solve_starts = [s.tolist() for s in random_starts(sc, args["solves"], seed=args["seed"] + 2, extra=())]
+        s_ps, _ = median_time(ps.solve, solve_starts)
+        print(
+            f"\npseudo-spectral: built once in {build:.2f} s; {s_ps * 1e3:.2f} ms a solve "
+            f"(median of {len(solve_starts)})"
+        )
+
+        shipped_d = {k: v for k, v in decision.items() if "not shipped" not in k}
+        shipped_p = {k: v for k, v in one.items() if "not shipped" not in k}
+        fastest_decision = min(shipped_d, key=shipped_d.get)
+        fastest_path = min(shipped_p, key=shipped_p.get)
+        print("\nagainst issue 14's targets")
+        print(
+            f"  one decision <= 20 us: {decision[fastest_decision] * 1e6:.1f} us ({fastest_decision}): "
+            f"{'met' if decision[fastest_decision] <= 20e-6 else 'MISSED'} (numpy, not shipped: "
+            f"{decision['numpy forward (not shipped)'] * 1e6:.1f} us)"
+        )
+        print(
+            f"  one whole path <= 2 ms, one thread: {one[fastest_path] * 1e3:.2f} ms ({fastest_path}): "
+            f"{'met' if one[fastest_path] <= 2e-3 else 'MISSED'} (numpy, not shipped: {s_np * 1e3:.2f} ms)"
+        )
+        for threads, s in batched.items():
+            print(
+                f"  batched ({many.shape[0]}, {threads} thread(s)) >= 300 x cheaper a path than a solve: "
+                f"{s_ps / s:.0f} x: {'met' if s_ps / s >= 300 else 'MISSED'}"
+            )
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
