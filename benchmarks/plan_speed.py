@@ -1,24 +1,28 @@
 """How fast a trained policy plans: one decision, one whole path, and batched planning against the prebuilt
 pseudo-spectral solve, all in one process (issue 14, part 4).
 
-    .venv/bin/python benchmarks/plan_speed.py [run=<run dir>] [batch=8192] [paths=20] [solves=10] [repeats=5]
+    .venv/bin/python benchmarks/plan_speed.py [run=<run dir>] [batch=8192] [paths=20] [solves=10] [repeats=5] [rounds=3]
 
 Without ``run=`` a smoke run is trained first (``debug=smoke``, seconds) in a temporary directory; the
-published figures use a default run (``python -m pathrl.train seed=<s>``).
+published figures use a default run (``python -m pathrl.train seed=600``). The run is only read.
 
-* **one decision** (a ``[1, 4]`` observation, µs a call, median over ``repeats`` rounds of 2,000 calls):
-  the eager actor (the checkpoint's best ``PolicyNet``), ``policy.pt2``, ``policy.onnx`` with
-  ``InferenceSession.run``, and the same session with an I/O binding made once (``run_with_iobinding``:
-  the input copied into a bound buffer, the output read from one);
-* **one whole path** (ms a path, median over ``paths`` random starts planned one at a time, one thread):
-  :class:`pathrl.plan.Planner` (torch tensors) with ``policy.pt2`` and with ``policy.onnx``, and a plain
-  Python loop (``math`` and the bound onnxruntime session, as in the README's "Plan with onnxruntime alone");
-* **batched** (``batch`` random starts in one :meth:`~pathrl.plan.Planner.rollout`, µs a path; one thread,
-  then two): the loop flies only the paths still running;
-* **pseudo-spectral** (:class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`, its NLP built once
-  as ``pathrl.compare`` builds it; ms a solve, median over ``solves`` random starts).
+* **one decision** (a ``[1, 4]`` observation, µs a call, median over ``repeats`` rounds of 2,000 calls, one
+  thread): the eager actor (the checkpoint's best ``PolicyNet``), ``policy.pt2``, ``policy.onnx`` with
+  ``InferenceSession.run``, the same session with an I/O binding made once (``run_with_iobinding``), and,
+  not shipped, the actor's forward in plain Python and numpy (:class:`NumpyActor`: what is left when every
+  framework's per-call cost is gone); every variant's action is checked against the actor's to 1e-5;
+* **one whole path** (ms a path, median over ``paths`` random starts and (400, 400), planned one at a time,
+  one thread): :class:`pathrl.plan.Planner` (torch tensors) with ``policy.pt2`` and with ``policy.onnx``,
+  and a plain Python loop (``math``; the env's step and outcome rules) deciding with the bound onnxruntime
+  session (the README's "Plan with onnxruntime alone") or with :class:`NumpyActor`; the four must give the
+  same outcome and steps (printed);
+* **batched** (``batch`` random starts in one :meth:`~pathrl.plan.Planner.rollout`, µs a path, one and two
+  threads, ``policy.pt2`` and ``policy.onnx``) against **pseudo-spectral**
+  (:class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`, its NLP built once as ``pathrl.compare``
+  builds it; ms a solve, median over ``solves`` random starts): in ``rounds`` rounds, each a rollout of every
+  variant then the solves, the ratio taken within the round (the machine's load falls on both sides alike).
 
-Prints the table and the ratios the issue sets targets on. Starts: ``pathrl.compare``'s random starts
+Prints the tables and the ratios issue 14 sets targets on. Starts: ``pathrl.compare``'s random starts
 (uniform outside the zones, seeded).
 """
 
@@ -185,6 +189,7 @@ def main(argv=None) -> None:
             Arg("paths", int, 20, "starts planned one at a time"),
             Arg("solves", int, 10, "pseudo-spectral solves"),
             Arg("repeats", int, 5, "rounds of the decision timings (median)"),
+            Arg("rounds", int, 3, "rounds of the batched rollouts and the solves (median)"),
             Arg("seed", int, 0, "seed of the starts"),
         ],
         tool="plan_speed",
@@ -251,8 +256,8 @@ def main(argv=None) -> None:
         s_py, r_py = median_time(lambda s: python_path(bound, torch_planner, s.tolist(), max_steps), list(starts))
         s_np, r_np = median_time(lambda s: python_path(numpy_actor, torch_planner, s.tolist(), max_steps), list(starts))
         same = sum(
-            (int(c), int(k)) == (int(c2), int(k2)) == (int(c3), int(k3))
-            for (c, k, *_), (c2, k2, *_), (c3, k3) in zip(r_torch, r_onnx, r_py)
+            (int(c), int(k)) == (int(c2), int(k2)) == (int(c3), int(k3)) == (int(c4), int(k4))
+            for (c, k, *_), (c2, k2, *_), (c3, k3), (c4, k4) in zip(r_torch, r_onnx, r_py, r_np)
         )
         steps = [int(r[1]) for r in r_torch]
         one = {
@@ -268,33 +273,47 @@ def main(argv=None) -> None:
         for name, s in one.items():
             print(f"  {name:<42} {s * 1e3:8.2f} ms a path")
 
-        # ---- batched
+        # ---- batched, against the pseudo-spectral solve: in rounds (a rollout of each variant, then the solves),
+        # the ratio taken within each round, so that the machine's load falls on both sides of it alike
         many = random_starts(sc, args["batch"], seed=args["seed"] + 1, extra=())
-        batched = {}
-        for threads in (1, 2):
-            torch.set_num_threads(threads)
-            torch_planner.rollout(many[:256])
-            t = time.perf_counter()
-            codes, steps_b, _, _, decisions = torch_planner.rollout(many)
-            batched[threads] = (time.perf_counter() - t) / many.shape[0]
-        torch.set_num_threads(1)
-        success = float((codes == Outcome.SUCCESS).double().mean())
-        print(
-            f"\nbatched: {many.shape[0]} starts in one rollout ({decisions} decisions, the mean path "
-            f"{float(steps_b.double().mean()):.0f} steps, {100 * success:.2f} % success)"
-        )
-        for threads, s in batched.items():
-            print(f"  Planner, policy.pt2, {threads} thread(s)   {s * 1e6:8.1f} us a path")
-
-        # ---- pseudo-spectral, built once
         t = time.perf_counter()
         ps = make_planner(cfg, sc)
         build = time.perf_counter() - t
         solve_starts = [s.tolist() for s in random_starts(sc, args["solves"], seed=args["seed"] + 2, extra=())]
-        s_ps, _ = median_time(ps.solve, solve_starts)
+        ps.solve(solve_starts[0])
+        variants = {}
+        for threads in (1, 2):
+            variants[f"Planner, policy.pt2, {threads} thread{'s' if threads > 1 else ''}"] = (torch_planner, threads)
+            onnx_t = Planner.from_run(onnx_run, backend="onnx", threads=threads)
+            variants[f"Planner, policy.onnx, {threads} thread{'s' if threads > 1 else ''}"] = (onnx_t, threads)
+        per_path = {name: [] for name in variants}
+        ratios = {name: [] for name in variants}
+        solve_s = []
+        for _ in range(args["rounds"]):
+            round_s = {}
+            for name, (planner, threads) in variants.items():
+                torch.set_num_threads(threads)
+                t = time.perf_counter()
+                codes, steps_b, _, _, decisions = planner.rollout(many)
+                round_s[name] = (time.perf_counter() - t) / many.shape[0]
+            torch.set_num_threads(1)
+            s_ps = median_time(ps.solve, solve_starts)[0]
+            solve_s.append(s_ps)
+            for name, v in round_s.items():
+                per_path[name].append(v)
+                ratios[name].append(s_ps / v)
+        success = float((codes == Outcome.SUCCESS).double().mean())
         print(
-            f"\npseudo-spectral: built once in {build:.2f} s; {s_ps * 1e3:.2f} ms a solve "
-            f"(median of {len(solve_starts)})"
+            f"\nbatched: {many.shape[0]} starts in one rollout ({decisions} decisions, the mean path "
+            f"{float(steps_b.double().mean()):.0f} steps, {100 * success:.2f} % success); medians of "
+            f"{args['rounds']} rounds"
+        )
+        for name in variants:
+            v = per_path[name]
+            print(f"  {name:<32} {statistics.median(v) * 1e6:8.1f} us a path ({min(v) * 1e6:.0f}-{max(v) * 1e6:.0f})")
+        print(
+            f"\npseudo-spectral: built once in {build:.2f} s; {statistics.median(solve_s) * 1e3:.2f} ms a solve "
+            f"(median of {len(solve_starts)} starts a round; rounds {min(solve_s) * 1e3:.1f}-{max(solve_s) * 1e3:.1f})"
         )
 
         shipped_d = {k: v for k, v in decision.items() if "not shipped" not in k}
@@ -311,10 +330,11 @@ def main(argv=None) -> None:
             f"  one whole path <= 2 ms, one thread: {one[fastest_path] * 1e3:.2f} ms ({fastest_path}): "
             f"{'met' if one[fastest_path] <= 2e-3 else 'MISSED'} (numpy, not shipped: {s_np * 1e3:.2f} ms)"
         )
-        for threads, s in batched.items():
+        for name, r in ratios.items():
+            m = statistics.median(r)
             print(
-                f"  batched ({many.shape[0]}, {threads} thread(s)) >= 300 x cheaper a path than a solve: "
-                f"{s_ps / s:.0f} x: {'met' if s_ps / s >= 300 else 'MISSED'}"
+                f"  batched ({many.shape[0]} starts; {name}) >= 300 x cheaper a path than a solve: "
+                f"{m:.0f} x (rounds {min(r):.0f}-{max(r):.0f}): {'met' if m >= 300 else 'MISSED'}"
             )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
