@@ -108,6 +108,8 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
 def load_onnx(path: str | os.PathLike, threads: int | None = 1):
     """An onnxruntime ``InferenceSession`` of ``path`` on the CPU (``threads`` intra-op threads; None: its default).
 
+    With more than one thread (or None) the pool's threads do not spin between runs.
+
     Raises:
         ConfigError: no such file, onnxruntime not installed, or not a policy (input ``obs``, output ``action``).
     """
@@ -122,6 +124,10 @@ def load_onnx(path: str | os.PathLike, threads: int | None = 1):
     if threads is not None:
         options.intra_op_num_threads = int(threads)
         options.inter_op_num_threads = 1
+    if threads != 1:
+        # onnxruntime's pool threads spin between runs by default; in a rollout the torch steps between two runs
+        # then compete with them for the cores (2 threads took twice 1 thread's time: docs/results.md)
+        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     try:
         session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
     except Exception as err:  # onnxruntime's errors of a damaged or foreign file
