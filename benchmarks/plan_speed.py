@@ -47,7 +47,7 @@ from pathrl.plan import Planner
 from pathrl.run_dir import RunDir
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from plan_timing import smoke_run, with_onnx  # noqa: E402
+from plan_timing import best_actor, smoke_run, with_onnx  # noqa: E402
 
 
 def per_call(fn, calls: int, repeats: int) -> float:
@@ -194,8 +194,8 @@ def main(argv=None) -> None:
         ],
         tool="plan_speed",
     )
-    from pathrl.agents import features_of, make_actor
-    from pathrl.build import make_env, make_reward, make_scenario
+    from pathrl.agents import features_of
+    from pathrl.build import make_scenario
     from pathrl.compare.methods import make_planner
     from pathrl.compare.starts import random_starts
     from pathrl.export import load_onnx
@@ -212,9 +212,7 @@ def main(argv=None) -> None:
             raise SystemExit("error: plan_speed needs the onnx extra (pip install -e '.[onnx]')")
         session = load_onnx(onnx_run / "policy.onnx", threads=1)
         bound = BoundSession(session)
-        env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-        actor = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module.eval()
-        actor.load_state_dict(rd.load_checkpoint()["best"]["actor"])
+        actor = best_actor(run)
         numpy_actor = NumpyActor(actor)
         pt2 = rd.load_policy()
         torch_planner = Planner.from_run(rd)

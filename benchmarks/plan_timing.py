@@ -49,24 +49,31 @@ def smoke_run(where: Path) -> Path:
     return where
 
 
+def best_actor(run: Path) -> torch.nn.Module:
+    """The ``PolicyNet`` of ``run``'s checkpoint's best policy (what ``policy.pt2`` holds), in eval mode."""
+    from pathrl.agents import features_of, make_actor
+
+    rd = RunDir(run)
+    cfg = rd.load_config()
+    sc = make_scenario(cfg)
+    env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
+    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module  # as train() built it
+    net.load_state_dict(rd.load_checkpoint()["best"]["actor"])
+    return net.eval()
+
+
 def with_onnx(run: Path, where: Path) -> Path | None:
     """A copy of ``run``'s config and policy with ``policy.onnx`` of its checkpoint's best actor (None: no extra)."""
-    from pathrl.agents import features_of, make_actor
     from pathrl.export import export_onnx, onnx_available
 
     if not onnx_available():
         return None
     rd = RunDir(run)
-    cfg = rd.load_config()
     (where / ".hydra").mkdir(parents=True, exist_ok=True)
     shutil.copy(rd.config_path, where / ".hydra" / "config.yaml")
     shutil.copy(rd.policy_path, where / "policy.pt2")
     shutil.copy(rd.feasible_set_path, where / "feasible_set.json")
-    sc = make_scenario(cfg)
-    env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module  # as train() built it
-    net.load_state_dict(rd.load_checkpoint()["best"]["actor"])
-    export_onnx(net, where / "policy.onnx")
+    export_onnx(best_actor(run), where / "policy.onnx")
     return where
 
 
