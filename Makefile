@@ -5,6 +5,7 @@ BIN := $(VENV)/bin
 # pytest-xdist workers for make test / test-slow: one per core (the tests run one torch thread each);
 # WORKERS=0 runs them in this process (for -x, -s or pdb)
 WORKERS ?= auto
+XDIST := -n $(WORKERS) --dist worksteal
 STAMP := $(VENV)/.installed
 
 .PHONY: install train test test-slow lint bench clean
@@ -23,14 +24,14 @@ train: $(STAMP)
 	$(BIN)/python -m pathrl.train $(ARGS)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(WORKERS) --dist worksteal $(ARGS)
+	$(BIN)/python -m pytest -q $(XDIST) $(ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(WORKERS) --dist worksteal -m slow $(ARGS)
+	$(BIN)/python -m pytest -q $(XDIST) -m slow $(ARGS)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py

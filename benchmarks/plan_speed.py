@@ -147,11 +147,13 @@ def segment_distance(x0: float, y0: float, x1: float, y1: float, cx: float, cy: 
     return math.hypot(x0 + s * dx - cx, y0 + s * dy - cy)
 
 
-def python_path(policy: BoundSession, planner: Planner, start, max_steps: int) -> tuple[int, int]:
-    """One path in plain Python (``math``) with ``policy`` a decision: ``(outcome code, steps)``.
+def python_path(policy, planner: Planner, start, max_steps: int) -> tuple[int, int]:
+    """One path in plain Python (``math``), ``policy`` (a ``[1, 4]`` float32 array -> a float, rad) deciding
+    each step: ``(outcome code, steps)``.
 
-    The env's step (SPEC sections 1, 3) in float64 scalars; the outcome of each step from the planner's
-    outcome rule (the same tests as the env), applied on the step's two points."""
+    The env's step and outcome rules (SPEC sections 1, 3) written again in float64 scalars, as the README's
+    "Plan with onnxruntime alone" does; the planner gives only the world, the initial heading and the step.
+    The caller compares its outcomes and steps with the planner's."""
     sc = planner.scenario
     x, y = float(start[0]), float(start[1])
     phi = float(planner.initial_headings(torch.tensor([start], dtype=torch.float32))[0])
@@ -248,7 +250,6 @@ def main(argv=None) -> None:
         # ---- one whole path, one at a time
         starts = random_starts(sc, args["paths"], seed=args["seed"])
         max_steps = int(cfg.env.max_steps)
-        one = {}
         s_torch, r_torch = median_time(lambda s: torch_planner.rollout(s.reshape(1, 2)), list(starts))
         s_onnx, r_onnx = median_time(lambda s: onnx_planner.rollout(s.reshape(1, 2)), list(starts))
         s_py, r_py = median_time(lambda s: python_path(bound, torch_planner, s.tolist(), max_steps), list(starts))
@@ -314,6 +315,7 @@ def main(argv=None) -> None:
             f"(median of {len(solve_starts)} starts a round; rounds {min(solve_s) * 1e3:.1f}-{max(solve_s) * 1e3:.1f})"
         )
 
+        # "shipped": pathrl's code and the README's recipe (the Python loop on onnxruntime)
         shipped_d = {k: v for k, v in decision.items() if "not shipped" not in k}
         shipped_p = {k: v for k, v in one.items() if "not shipped" not in k}
         fastest_decision = min(shipped_d, key=shipped_d.get)
