@@ -8,7 +8,8 @@ Arguments (``key=value``, :mod:`pathrl.cli`; the bare first word is ``run``): ``
 run directory), ``start`` (one ``[x, y]``) or ``starts`` (``[[x, y], ...]``), ``max_steps``
 (default the run's ``env.max_steps``), ``plot`` (``FILE.png``: the paths over the zones),
 ``json`` (``FILE``: the result), ``backend`` (``torch``: the run's ``policy.pt2``; ``onnx``: its
-``policy.onnx`` with onnxruntime, :mod:`pathrl.export`).
+``policy.onnx`` with onnxruntime, :mod:`pathrl.export`; ``numpy``: ``policy.pt2``'s weights in numpy and
+each path flown alone in Python scalars, :mod:`pathrl.scalar`: the fastest for one or a few starts).
 
 Prints each path's outcome, steps, flown length and its ratio to the exact optimum.
 
@@ -26,6 +27,11 @@ out of bounds when ``P_{t+1}`` leaves the world box, else timeout at ``max_steps
 :mod:`pathrl.geometry`'s segment tests: the env's own test (``PathPlanningEnv._outcomes``)
 needs an env instance. The two agree (tests/test_plan.py) but for rounding at a circle's edge:
 they compute the same distance in a different order of float32 operations.
+
+``backend=numpy`` flies each start alone with the same rules in float64 scalars
+(:func:`pathrl.scalar.fly_one`, the actor as :class:`pathrl.scalar.NumpyPolicy`): no torch call per
+step, so one path costs a millisecond or two instead of tens; its paths agree with the batched loop's to
+rounding (tests/test_plan.py).
 
 The initial heading is the env's (``env.smart_heading``: :func:`pathrl.geometry.smart_heading`,
 else ``env.initial_heading``). Flown lengths end where the last segment enters the goal disc,
@@ -55,7 +61,7 @@ from pathrl.outcomes import Outcome
 
 __all__ = ["Plan", "Planner", "plan", "classify", "lengths_to_goal_disc", "plot_plan", "main", "BACKENDS"]
 
-BACKENDS = ("torch", "onnx")
+BACKENDS = ("torch", "onnx", "numpy")
 
 
 # ----------------------------------------------------------------------------- the result
@@ -72,8 +78,9 @@ class Plan:
         optimum: ``[N]`` the exact shortest length to the goal disc (``inf``: no path; NaN: not computed).
         ratio: ``lengths / optimum``, NaN unless ``success`` (1 for a start already in the goal disc).
         paths: ``N`` arrays ``[steps + 1, 2]``, from the start to the last point flown.
-        backend: ``torch`` or ``onnx``. max_steps: the episode limit used.
-        decisions: policy calls of the batched loop (its time steps). seconds: the loop's wall time.
+        backend: ``torch``, ``onnx`` or ``numpy``. max_steps: the episode limit used.
+        decisions: policy calls of the batched loop (its time steps; ``numpy``: of all the paths, each flown
+            alone). seconds: the loop's wall time.
     """
 
     starts: np.ndarray
@@ -234,10 +241,12 @@ class Planner:
 
     Args:
         scenario: the world (:class:`~pathrl.scenario.Scenario`).
-        policy: raw observation ``[N, 4]`` float32 -> heading change ``[N, 1]`` rad (a tensor).
+        policy: raw observation ``[N, 4]`` float32 -> heading change ``[N, 1]`` rad (a tensor); for
+            ``backend="numpy"`` a :class:`~pathrl.scalar.NumpyPolicy` (its ``decide`` flies each path alone).
         speed, dt, max_turn_deg, max_steps, smart_heading, initial_heading, heading_inflate:
             the ``env`` keys (SPEC section 9), as the env reads them.
-        backend: a label for the result.
+        backend: ``torch`` or ``onnx`` (a label for the result: the batched loop), or ``numpy`` (each path
+            flown alone in Python scalars, :mod:`pathrl.scalar`).
     """
 
     def __init__(
@@ -271,13 +280,15 @@ class Planner:
         self.backend = backend
         self._outcomes = _Outcomes(scenario, self.max_steps)
         self._graph = None
+        self._world = None
 
     @classmethod
     def from_run(cls, run, *, max_steps: int | None = None, backend: str = "torch", threads: int | None = 1):
         """The planner of a finished run: its config's scenario and ``env`` keys, its policy.
 
         ``backend="torch"``: ``policy.pt2``; ``"onnx"``: ``policy.onnx`` with onnxruntime
-        (``threads`` intra-op threads). ``max_steps`` overrides ``env.max_steps``.
+        (``threads`` intra-op threads); ``"numpy"``: ``policy.pt2``'s weights in numpy
+        (:class:`~pathrl.scalar.NumpyPolicy`). ``max_steps`` overrides ``env.max_steps``.
         """
         from pathrl.build import make_scenario
         from pathrl.run_dir import RunDir
@@ -290,6 +301,10 @@ class Planner:
         scenario = make_scenario(cfg)
         if backend == "torch":
             policy = rd.load_policy()
+        elif backend == "numpy":
+            from pathrl.scalar import NumpyPolicy
+
+            policy = NumpyPolicy.from_file(rd.policy_path)
         else:
             from pathrl.export import ONNX_NAME, load_onnx
 
@@ -331,7 +346,11 @@ class Planner:
         Returns:
             ``(codes [N], steps [N], headings0 [N], paths [T+1, N, 2], decisions)``: tensors;
             ``paths`` stays at the end point after a path ends (as in :func:`pathrl.feasible_set.fly`).
+
+        ``backend="numpy"``: :meth:`rollout_one_by_one`.
         """
+        if self.backend == "numpy":
+            return self.rollout_one_by_one(starts, headings0)
         n = starts.shape[0]
         p = starts.to(torch.float32).clone()
         phi = (self.initial_headings(starts) if headings0 is None else torch.as_tensor(headings0)).to(torch.float32)
@@ -370,6 +389,36 @@ class Planner:
             if rows.shape[0] == 0:
                 break
         return codes, steps, headings0, paths[: decisions + 1], decisions
+
+    def rollout_one_by_one(self, starts: torch.Tensor, headings0: torch.Tensor | None = None):
+        """:meth:`rollout` with each start flown alone in Python scalars (:func:`pathrl.scalar.fly_one`; the
+        initial heading :func:`pathrl.scalar.heading0`), the policy's ``decide`` (a
+        :class:`~pathrl.scalar.NumpyPolicy`) deciding each step: the same returns, ``decisions`` the policy
+        calls of all the paths."""
+        from pathrl.scalar import World, fly_one, heading0
+
+        if self._world is None:
+            self._world = World(self.scenario)
+        world, decide = self._world, self.policy.decide
+        xy = starts.double().tolist()
+        if headings0 is None:
+            smart, fixed, inflate = self.smart_heading, self.initial_heading, self.heading_inflate
+            h = [heading0(world, x, y, smart=smart, initial_heading=fixed, inflate=inflate) for x, y in xy]
+        else:
+            h = torch.as_tensor(headings0).double().expand(len(xy)).tolist()
+        step, turn, max_steps = self.step_length, self.max_turn, self.max_steps
+        flown = [
+            fly_one(world, decide, x, y, phi, step=step, max_turn=turn, max_steps=max_steps)
+            for (x, y), phi in zip(xy, h)
+        ]
+        steps = torch.tensor([k for _, k, _ in flown], dtype=torch.int64)
+        longest = int(steps.max())
+        paths = torch.empty(longest + 1, len(xy), 2)
+        for i, (_, k, points) in enumerate(flown):
+            paths[: k + 1, i] = torch.tensor(points)
+            paths[k + 1 :, i] = paths[k, i]  # an ended path stays at its end point
+        codes = torch.tensor([c for c, _, _ in flown], dtype=torch.int64)
+        return codes, steps, torch.tensor(h, dtype=torch.float32), paths, int(steps.sum())
 
     def optimum(self, starts: torch.Tensor) -> np.ndarray:
         """The exact shortest length from each start to the goal disc (SPEC section 8), ``[N]``."""
@@ -454,7 +503,8 @@ def plan(
             ``policy.pt2`` (and ``policy.onnx`` for ``backend="onnx"``).
         starts: ``[x, y]`` or ``[[x, y], ...]`` (a list, array or tensor).
         max_steps: the episode limit (default the run's ``env.max_steps``).
-        backend: ``torch`` (``policy.pt2``) or ``onnx`` (``policy.onnx`` with onnxruntime).
+        backend: ``torch`` (``policy.pt2``), ``onnx`` (``policy.onnx`` with onnxruntime) or ``numpy``
+            (``policy.pt2``'s weights in numpy, each path flown alone: the fastest for a few starts).
         headings0: initial headings, rad (default the run's).
         key: the name a bad start's error gives it.
         reference: compute the exact optimum (the tangent graph) and the ratio.
@@ -543,7 +593,7 @@ def _is_number(v) -> bool:
 
 
 def _backend(text: str) -> str:
-    """torch or onnx"""
+    """torch, onnx or numpy"""
     if text not in BACKENDS:
         raise ValueError("")
     return text
@@ -556,7 +606,12 @@ ARGS = (
     Arg("max_steps", positive_int, None, help="episode limit (default the run's env.max_steps)"),
     Arg("plot", str, None, help="FILE.png: draw the paths over the zones and goal"),
     Arg("json", str, None, help="FILE: write the result as JSON"),
-    Arg("backend", _backend, "torch", help="torch (policy.pt2) or onnx (policy.onnx, onnxruntime)"),
+    Arg(
+        "backend",
+        _backend,
+        "torch",
+        help="torch (policy.pt2), onnx (policy.onnx, onnxruntime) or numpy (one path at a time, fastest for a few)",
+    ),
 )
 
 
@@ -587,8 +642,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     result = planner(args[key], key=key)
     print(result.table())
     ok = int(result.success.sum())
+    loop = "flown one at a time" if args["backend"] == "numpy" else "of the batched loop"
     print(
-        f"{ok}/{len(result)} success; {result.decisions} decisions of the batched loop in "
+        f"{ok}/{len(result)} success; {result.decisions} decisions {loop} in "
         f"{result.seconds * 1e3:.1f} ms ({args['backend']})"
     )
     if args["json"]:
