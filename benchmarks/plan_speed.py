@@ -6,16 +6,17 @@ pseudo-spectral solve, all in one process (issue 14, part 4).
 Without ``run=`` a smoke run is trained first (``debug=smoke``, seconds) in a temporary directory; the
 published figures use a default run (``python -m pathrl.train seed=600``). The run is only read.
 
-* **one decision** (a ``[1, 4]`` observation, µs a call, median over ``repeats`` rounds of 2,000 calls, one
-  thread): the eager actor (the checkpoint's best ``PolicyNet``), ``policy.pt2``, ``policy.onnx`` with
-  ``InferenceSession.run``, the same session with an I/O binding made once (``run_with_iobinding``), and,
-  not shipped, the actor's forward in plain Python and numpy (:class:`NumpyActor`: what is left when every
-  framework's per-call cost is gone); every variant's action is checked against the actor's to 1e-5;
+* **one decision** (a ``[1, 4]`` observation, µs a call, median over ``repeats`` rounds of 2,000 calls and the
+  best round, one thread): the eager actor (the checkpoint's best ``PolicyNet``), ``policy.pt2``, ``policy.onnx`` with
+  ``InferenceSession.run``, the same session with an I/O binding made once (``run_with_iobinding``), and
+  ``backend=numpy``'s :meth:`pathrl.scalar.NumpyPolicy.decide` (the features in ``math`` scalars, the layers
+  as float32 ``numpy.dot`` into buffers); every variant's action is checked against the actor's to 1e-5;
 * **one whole path** (ms a path, median over ``paths`` random starts and (400, 400), planned one at a time,
-  one thread): :class:`pathrl.plan.Planner` (torch tensors) with ``policy.pt2`` and with ``policy.onnx``,
-  and a plain Python loop (``math``; the env's step and outcome rules) deciding with the bound onnxruntime
-  session (the README's "Plan with onnxruntime alone") or with :class:`NumpyActor`; the four must give the
-  same outcome and steps (printed);
+  one thread; the median of ``repeats`` rounds and the best): :class:`pathrl.plan.Planner`'s rollout with
+  ``policy.pt2``, with ``policy.onnx`` (torch tensors, batched) and with ``backend=numpy`` (the path flown
+  alone in Python scalars, the initial heading included), and a plain Python loop (``math``; the env's step
+  and outcome rules) deciding with the bound onnxruntime session (the README's "Plan with onnxruntime
+  alone"); the four must give the same outcome and steps (printed);
 * **batched** (``batch`` random starts in one :meth:`~pathrl.plan.Planner.rollout`, µs a path, one and two
   threads, ``policy.pt2`` and ``policy.onnx``) against **pseudo-spectral**
   (:class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`, its NLP built once as ``pathrl.compare``
@@ -50,8 +51,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from plan_timing import best_actor, smoke_run, with_onnx  # noqa: E402
 
 
-def per_call(fn, calls: int, repeats: int) -> float:
-    """Median seconds a call of ``fn`` over ``repeats`` rounds of ``calls`` calls (after a warm-up round)."""
+def per_call(fn, calls: int, repeats: int) -> tuple[float, float]:
+    """Seconds a call of ``fn`` over ``repeats`` rounds of ``calls`` calls (after a warm-up round): the median round
+    and the best (this machine's per-call times swing 1.5-2 x from one second to the next)."""
     for _ in range(min(calls, 200)):
         fn()
     rounds = []
@@ -60,18 +62,24 @@ def per_call(fn, calls: int, repeats: int) -> float:
         for _ in range(calls):
             fn()
         rounds.append((time.perf_counter() - t) / calls)
-    return statistics.median(rounds)
+    return statistics.median(rounds), min(rounds)
 
 
-def median_time(fn, items) -> tuple[float, list]:
-    """Median seconds of ``fn(item)`` over ``items`` (one warm-up call first), and the results."""
+def median_time(fn, items, rounds: int = 1) -> tuple[float, list, float]:
+    """Median seconds of ``fn(item)`` over ``items`` (one warm-up call first), and the results of the first round;
+    with ``rounds`` > 1 the median and, last, the best of the rounds' medians."""
     fn(items[0])
-    secs, out = [], []
-    for item in items:
-        t = time.perf_counter()
-        out.append(fn(item))
-        secs.append(time.perf_counter() - t)
-    return statistics.median(secs), out
+    medians, out = [], []
+    for r in range(rounds):
+        secs = []
+        for item in items:
+            t = time.perf_counter()
+            res = fn(item)
+            secs.append(time.perf_counter() - t)
+            if r == 0:
+                out.append(res)
+        medians.append(statistics.median(secs))
+    return statistics.median(medians), out, min(medians)
 
 
 class BoundSession:
@@ -95,48 +103,6 @@ class BoundSession:
         self.x_value.update_inplace(obs)
         self.session.run_with_iobinding(self.binding)
         return float(self.y_value.numpy()[0, 0])
-
-
-class NumpyActor:
-    """The actor's forward for one observation in plain Python and numpy (not shipped: measured beside the
-    shipped paths): the features in ``math`` scalars, the layers as float32 ``numpy.dot`` into buffers."""
-
-    def __init__(self, net) -> None:
-        sc = net.scaler
-        base = getattr(sc, "base", sc)
-        self.inv_length = float(base.inv_length)
-        self.time_scale = float(base.time_scale)
-        self.points = [tuple(float(v) for v in p) for p in sc.points.tolist()] if hasattr(sc, "points") else None
-        self.inv_edge = float(sc.inv_length) if self.points is not None else 0.0
-        linears = [m for m in net.mlp if isinstance(m, torch.nn.Linear)]
-        self.layers = [(m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy()) for m in linears[:-1]]
-        self.out_w = linears[-1].weight.detach().numpy()[0].copy()
-        self.out_b = float(linears[-1].bias.detach()[0])
-        self.max_turn = float(net.max_turn)
-        self.x = np.zeros(linears[0].in_features, np.float32)
-        self.h = [np.zeros(w.shape[0], np.float32) for w, _ in self.layers]
-
-    def __call__(self, obs: np.ndarray) -> float:
-        x, y, phi, t = (float(v) for v in obs[0])
-        c, s = math.cos(phi), math.sin(phi)
-        f = [x * self.inv_length, y * self.inv_length, c, s, t * self.time_scale - 1.0]
-        if self.points is not None:
-            cr, sr, ed = [], [], []
-            for px, py, r in self.points:
-                dx, dy = px - x, py - y
-                d = math.sqrt(dx * dx + dy * dy + 1e-6)
-                cr.append((c * dx + s * dy) / d)
-                sr.append((c * dy - s * dx) / d)
-                ed.append((d - r) * self.inv_edge)
-            f += cr + sr + ed
-        self.x[:] = f
-        h = self.x
-        for (w, b), out in zip(self.layers, self.h):
-            np.dot(w, h, out=out)
-            np.add(out, b, out=out)
-            np.maximum(out, 0.0, out=out)
-            h = out
-        return self.max_turn * math.tanh(float(np.dot(self.out_w, h)) + self.out_b)
 
 
 def segment_distance(x0: float, y0: float, x1: float, y1: float, cx: float, cy: float) -> float:
@@ -215,10 +181,11 @@ def main(argv=None) -> None:
         session = load_onnx(onnx_run / "policy.onnx", threads=1)
         bound = BoundSession(session)
         actor = best_actor(run)
-        numpy_actor = NumpyActor(actor)
         pt2 = rd.load_policy()
         torch_planner = Planner.from_run(rd)
         onnx_planner = Planner.from_run(onnx_run, backend="onnx", threads=1)
+        numpy_planner = Planner.from_run(rd, backend="numpy")
+        numpy_policy = numpy_planner.policy
         print(
             f"python {platform.python_version()}, torch {torch.__version__}, "
             f"onnxruntime {importlib.metadata.version('onnxruntime')}, {platform.machine()}; run {run} "
@@ -237,40 +204,45 @@ def main(argv=None) -> None:
                 "policy.pt2": lambda: float(pt2(obs_t)[0, 0]),
                 "onnxruntime run": lambda: float(session.run([OUTPUT_NAME], {INPUT_NAME: obs})[0][0, 0]),
                 "onnxruntime, bound I/O": lambda: bound(obs),
-                "numpy forward (not shipped)": lambda: numpy_actor(obs),
+                "NumpyPolicy.decide (numpy)": lambda: numpy_policy.decide(400.0, 400.0, -2.6, 0.0),
             }
-            decision = {}
+            decision, best_d = {}, {}
             for name, fn in checks.items():
                 assert abs(fn() - reference) <= 1e-5, name  # every path computes the same action
-                decision[name] = per_call(fn, 2000, args["repeats"])
-        print("\none decision ([1, 4] observation, one thread)")
+                decision[name], best_d[name] = per_call(fn, 2000, args["repeats"])
+        print(f"\none decision ([1, 4] observation, one thread; median of {args['repeats']} rounds, the best round)")
         for name, s in decision.items():
-            print(f"  {name:<26} {s * 1e6:9.1f} us")
+            print(f"  {name:<26} {s * 1e6:9.1f} us ({best_d[name] * 1e6:.1f})")
 
         # ---- one whole path, one at a time
         starts = random_starts(sc, args["paths"], seed=args["seed"])
         max_steps = int(cfg.env.max_steps)
-        s_torch, r_torch = median_time(lambda s: torch_planner.rollout(s.reshape(1, 2)), list(starts))
-        s_onnx, r_onnx = median_time(lambda s: onnx_planner.rollout(s.reshape(1, 2)), list(starts))
-        s_py, r_py = median_time(lambda s: python_path(bound, torch_planner, s.tolist(), max_steps), list(starts))
-        s_np, r_np = median_time(lambda s: python_path(numpy_actor, torch_planner, s.tolist(), max_steps), list(starts))
+        reps = args["repeats"]
+        s_torch, r_torch, b_torch = median_time(lambda s: torch_planner.rollout(s.reshape(1, 2)), list(starts), reps)
+        s_onnx, r_onnx, b_onnx = median_time(lambda s: onnx_planner.rollout(s.reshape(1, 2)), list(starts), reps)
+        s_py, r_py, b_py = median_time(
+            lambda s: python_path(bound, torch_planner, s.tolist(), max_steps), list(starts), reps
+        )
+        s_np, r_np, b_np = median_time(lambda s: numpy_planner.rollout(s.reshape(1, 2)), list(starts), reps)
         same = sum(
             (int(c), int(k)) == (int(c2), int(k2)) == (int(c3), int(k3)) == (int(c4), int(k4))
-            for (c, k, *_), (c2, k2, *_), (c3, k3), (c4, k4) in zip(r_torch, r_onnx, r_py, r_np)
+            for (c, k, *_), (c2, k2, *_), (c3, k3), (c4, k4, *_) in zip(r_torch, r_onnx, r_py, r_np)
         )
         steps = [int(r[1]) for r in r_torch]
         one = {
             "Planner, policy.pt2": s_torch,
             "Planner, policy.onnx": s_onnx,
             "Python loop, bound onnxruntime": s_py,
-            "Python loop, numpy forward (not shipped)": s_np,
+            "Planner, backend=numpy (scalars)": s_np,
         }
+        best_p = dict(zip(one, (b_torch, b_onnx, b_py, b_np)))
         print(
             f"\none whole path (median over {len(starts)} starts, {statistics.median(steps):.0f} steps median; "
-            f"the four loops give the same outcome and steps on {same} of {len(starts)})"
+            f"median of {reps} rounds, the best round; the four loops give the same outcome and steps on {same} "
+            f"of {len(starts)})"
         )
         for name, s in one.items():
-            print(f"  {name:<42} {s * 1e3:8.2f} ms a path")
+            print(f"  {name:<42} {s * 1e3:8.2f} ms a path ({best_p[name] * 1e3:.2f})")
 
         # ---- batched, against the pseudo-spectral solve: in rounds (a rollout of each variant, then the solves),
         # the ratio taken within each round, so that the machine's load falls on both sides of it alike
@@ -315,20 +287,20 @@ def main(argv=None) -> None:
             f"(median of {len(solve_starts)} starts a round; rounds {min(solve_s) * 1e3:.1f}-{max(solve_s) * 1e3:.1f})"
         )
 
-        # "shipped": pathrl's code and the README's recipe (the Python loop on onnxruntime)
-        shipped_d = {k: v for k, v in decision.items() if "not shipped" not in k}
-        shipped_p = {k: v for k, v in one.items() if "not shipped" not in k}
-        fastest_decision = min(shipped_d, key=shipped_d.get)
-        fastest_path = min(shipped_p, key=shipped_p.get)
+        # every variant is shipped: pathrl's code and the README's recipe (the Python loop on onnxruntime)
+        fastest_decision = min(decision, key=decision.get)
+        fastest_path = min(one, key=one.get)
+        ort_d = min(v for k, v in decision.items() if "onnxruntime" in k)
         print("\nagainst issue 14's targets")
         print(
-            f"  one decision <= 20 us: {decision[fastest_decision] * 1e6:.1f} us ({fastest_decision}): "
-            f"{'met' if decision[fastest_decision] <= 20e-6 else 'MISSED'} (numpy, not shipped: "
-            f"{decision['numpy forward (not shipped)'] * 1e6:.1f} us)"
+            f"  one decision <= 20 us: {decision[fastest_decision] * 1e6:.1f} us ({fastest_decision}; best round "
+            f"{best_d[fastest_decision] * 1e6:.1f}): {'met' if decision[fastest_decision] <= 20e-6 else 'MISSED'} "
+            f"(onnxruntime {ort_d * 1e6:.1f} us)"
         )
         print(
-            f"  one whole path <= 2 ms, one thread: {one[fastest_path] * 1e3:.2f} ms ({fastest_path}): "
-            f"{'met' if one[fastest_path] <= 2e-3 else 'MISSED'} (numpy, not shipped: {s_np * 1e3:.2f} ms)"
+            f"  one whole path <= 2 ms, one thread: {one[fastest_path] * 1e3:.2f} ms ({fastest_path}; best round "
+            f"{best_p[fastest_path] * 1e3:.2f}): {'met' if one[fastest_path] <= 2e-3 else 'MISSED'} "
+            f"(onnxruntime's loop {s_py * 1e3:.2f} ms)"
         )
         for name, r in ratios.items():
             m = statistics.median(r)

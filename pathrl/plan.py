@@ -411,14 +411,14 @@ class Planner:
             fly_one(world, decide, x, y, phi, step=step, max_turn=turn, max_steps=max_steps)
             for (x, y), phi in zip(xy, h)
         ]
-        steps = torch.tensor([k for _, k, _ in flown], dtype=torch.int64)
-        longest = int(steps.max())
-        paths = torch.empty(longest + 1, len(xy), 2)
+        steps = np.array([k for _, k, _ in flown], dtype=np.int64)
+        paths = np.empty((int(steps.max()) + 1, len(xy), 2), dtype=np.float32)
         for i, (_, k, points) in enumerate(flown):
-            paths[: k + 1, i] = torch.tensor(points)
+            paths[: k + 1, i] = points
             paths[k + 1 :, i] = paths[k, i]  # an ended path stays at its end point
-        codes = torch.tensor([c for c, _, _ in flown], dtype=torch.int64)
-        return codes, steps, torch.tensor(h, dtype=torch.float32), paths, int(steps.sum())
+        codes = torch.from_numpy(np.array([c for c, _, _ in flown], dtype=np.int64))
+        headings = torch.from_numpy(np.array(h, dtype=np.float32))
+        return codes, torch.from_numpy(steps), headings, torch.from_numpy(paths), int(steps.sum())
 
     def optimum(self, starts: torch.Tensor) -> np.ndarray:
         """The exact shortest length from each start to the goal disc (SPEC section 8), ``[N]``."""
