@@ -277,6 +277,8 @@ class Planner:
         self.smart_heading = bool(smart_heading)
         self.initial_heading = initial_heading
         self.heading_inflate = float(heading_inflate)
+        if backend == "numpy" and not callable(getattr(policy, "decide", None)):
+            raise ConfigError("backend numpy needs a policy with decide(x, y, phi, t) (pathrl.scalar.NumpyPolicy)")
         self.backend = backend
         self._outcomes = _Outcomes(scenario, self.max_steps)
         self._graph = None

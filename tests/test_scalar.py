@@ -165,6 +165,8 @@ def test_constant_turn_with_both_loops():
         assert result.outcomes == ["timeout"] and result.steps.tolist() == [24]
         np.testing.assert_allclose(np.linalg.norm(result.paths[0] - center, axis=1), radius, rtol=0, atol=1e-3)
     assert alone.decisions == 24 and alone.backend == "numpy"
+    with pytest.raises(ConfigError, match="^backend numpy needs a policy with decide"):
+        Planner(sc, lambda obs: obs[:, :1], backend="numpy")
 
 
 def test_numpy_backend_matches_the_batched_loop(run):
