@@ -225,6 +225,7 @@ class Checkpointer:
                 "torch_rng": torch.get_rng_state(),
                 "env_rng": env._rng.get_state(),
                 "env_state": {k: getattr(env, k).clone() for k in ("_x", "_y", "_phi", "_t", "_v")},
+                "env_focus": env._focus.clone(),  # training.focus_failures: the last evaluation's failing starts
                 "carrier": None if carrier is None else carrier.clone(),
                 "buffer_chunks": list(self.chunks),
                 "mcap": None if mcap is None else mcap.state_dict(),
@@ -268,6 +269,8 @@ class Checkpointer:
         for k, v in saved["env_state"].items():  # the checkpoint is loaded on the CPU: back to the env's device
             setattr(env, k, v.to(env.device, copy=True))
         env._rng.set_state(saved["env_rng"])
+        if "env_focus" in saved:  # checkpoints before training.focus_failures (2026-12-18) have none: no focus
+            env._focus = saved["env_focus"].clone()
         if saved.get("carrier") is not None and hasattr(collector, "_carrier"):
             carrier, device = saved["carrier"], collector._carrier.device
             collector._carrier = (carrier if device is None else carrier.to(device)).clone()

@@ -122,6 +122,9 @@ class PathPlanningEnv(EnvBase):
         # _v is the reward's potential v(P_t) at the current position (APFReward.potentials).
         for name in ("_x", "_y", "_phi", "_t", "_v"):
             self.register_buffer(name, torch.zeros(*n, device=dev), persistent=False)
+        # starts to draw some resets near (set_focus: the failing grid starts of the last periodic evaluation)
+        self._focus = torch.zeros(0, 2)
+        self.focus_fraction, self.focus_spread = 0.0, 0.0
         # constants of the step's segment tests: (x, y, squared radius) of each zone
         self._zone_xyr2 = [(cx, cy, r * r) for cx, cy, r in scenario.zones]
         self._goal_r2 = scenario.goal_radius**2
@@ -173,10 +176,13 @@ class PathPlanningEnv(EnvBase):
 
         :meth:`Scenario.sample_free_starts` (rejection sampling: each round draws about 1.5x
         the starts still missing, one round is usually enough) over the env's start box, with
-        ``env.start_mix`` of the draws redrawn over ``scenario.start_region``.
+        ``env.start_mix`` of the draws redrawn over ``scenario.start_region``; then, with a focus
+        (:meth:`set_focus`), each start is replaced with probability ``focus_fraction`` by one drawn
+        uniformly within ``focus_spread`` (a square) of a focus point picked uniformly, kept where it lies in
+        the env's start box and outside every zone.
         """
         wide = self.scenario.start is not None and self.start_mix > 0
-        return self.scenario.sample_free_starts(
+        starts = self.scenario.sample_free_starts(
             n,
             self._rng,
             box=self._start_boxes[0],
@@ -184,7 +190,35 @@ class PathPlanningEnv(EnvBase):
             wide_fraction=self.start_mix if wide else 0.0,
             check_world=self._starts_check_world,
             where=self._starts_from,
-        ).to(self.device)
+        )
+        if self._focus.shape[0] and self.focus_fraction > 0:
+            starts = self._near_focus(starts)
+        return starts.to(self.device)
+
+    def set_focus(self, points: torch.Tensor | None, fraction: float, spread: float) -> None:
+        """Draw ``fraction`` of later random starts within ``spread`` of ``points`` (``[K, 2]``; None or
+        empty: uniform starts only): ``training.focus_failures``, the failing starts of a periodic
+        evaluation. Saved in checkpoints with the env's state."""
+        if not 0.0 <= float(fraction) < 1.0:
+            raise ConfigError(f"training.focus_failures must be in [0, 1), got {fraction!r}")
+        if not float(spread) > 0.0:
+            raise ConfigError(f"training.focus_spread must be a number > 0, got {spread!r}")
+        self._focus = torch.zeros(0, 2) if points is None else points.detach().to("cpu", torch.float32).reshape(-1, 2)
+        self.focus_fraction, self.focus_spread = float(fraction), float(spread)
+
+    def _near_focus(self, starts: torch.Tensor) -> torch.Tensor:
+        n, g = starts.shape[0], self._rng
+        pick = (torch.rand(n, generator=g) < self.focus_fraction).nonzero().squeeze(-1)
+        if pick.numel() == 0:
+            return starts
+        k = pick.numel()
+        idx = torch.randint(self._focus.shape[0], (k,), generator=g)
+        cand = self._focus[idx] + (torch.rand(k, 2, generator=g) * 2 - 1) * self.focus_spread
+        low, size = self._start_boxes[0]
+        ok = ((cand >= low) & (cand <= low + size)).all(-1) & ~self.scenario.inside_zone(cand)
+        starts = starts.clone()
+        starts[pick[ok]] = cand[ok]
+        return starts
 
     def initial_headings(self, starts: torch.Tensor) -> torch.Tensor:
         """The heading each start begins with, ``[N]`` rad in ``(-pi, pi]`` (smart or default)."""

@@ -41,7 +41,7 @@ class NumpyPolicy:
     (:meth:`from_file`): ``scaler.*`` (the features: ``absolute``, or ``relative`` with ``scaler.points``),
     ``mlp.<i>.weight`` / ``mlp.<i>.bias`` (Linear, ReLU, ..., Linear) and ``max_turn``. Each layer's bias is
     folded into its weight matrix (a last column, against a constant 1 kept at the end of each input
-    buffer), so a hidden layer is one ``numpy.dot`` and one ``numpy.maximum`` into buffers made once (17 us a
+    buffer), so a hidden layer is one ``numpy.dot`` and one ``numpy.maximum`` into buffers made once (20-29 us a
     decision on the 2-core machine of docs/results.md, against 67-131 us for onnxruntime).
 
     Args:

@@ -88,6 +88,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     mcap_on = bool(cfg.logging.mcap)
     device = resolve_device(cfg)  # the agent, noise and collector follow the env's device
     env = make_env(cfg, scenario, reward, reward_terms=mcap_on, device=device)
+    focus = (float(cfg.training.focus_failures), float(cfg.training.focus_spread))
+    env.set_focus(None, *focus)
     # the reward's terms only where the log writes per-step messages (summaries and paths need none)
     eval_envs = eval_env_factory(
         cfg, scenario, reward, reward_terms=mcap_on and bool(cfg.logging.mcap_eval_steps), device=device
@@ -190,6 +192,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
                 )
             minutes.save_due(elapsed)  # the best of the evaluations before this one
             state.best = keeper.offer(state.best, fs, state.frames, agent.policy.state_dict)
+            if focus[0] > 0:  # training.focus_failures: later starts near this evaluation's failing grid starts
+                env.set_focus(fs.starts[~fs.feasible], *focus)
             log(periodic_metrics(state, fs, elapsed, schedule.stage(state).sigma_deg) | stats.metrics(), state.frames)
             state.elapsed_s = elapsed
             t_loop = time.perf_counter()

@@ -323,6 +323,36 @@ def test_given_start_inside_a_zone_or_outside_the_world_raises(bad):
         given(env, [[400.0, 400.0], bad])
 
 
+def test_focus_draws_a_share_of_the_starts_near_the_failures():
+    """training.focus_failures: with fraction 0.5 and spread 5 round (400, 400), half the starts fall in that 10 x 10
+    square (binomial: 2,000 of 4,000, sd 32; the uniform draws put ~0.5 there), and the others are the uniform draws
+    of the same seed, unchanged; focus points whose square lies inside the zone or outside the start box give none."""
+    plain = make_env("single", "apf_delta", num_envs=1, seed=5).sample_starts(4000)
+    env = make_env("single", "apf_delta", num_envs=1, seed=5)
+    env.set_focus(torch.tensor([[400.0, 400.0]]), 0.5, 5.0)
+    starts = env.sample_starts(4000)
+    near = ((starts - torch.tensor([400.0, 400.0])).abs() <= 5.0).all(-1)
+    assert 1880 <= int(near.sum()) <= 2120
+    assert torch.equal(starts[~near], plain[~near])
+    # inside the zone (the centre, spread 5) every candidate is rejected: the uniform draws, to the bit
+    inside = make_env("single", "apf_delta", num_envs=1, seed=5)
+    inside.set_focus(torch.tensor([[0.0, 0.0]]), 0.5, 5.0)
+    assert torch.equal(inside.sample_starts(4000), plain)
+    # at the start box's corner (500, 500) only the quarter of the square inside the box is kept
+    corner = make_env("single", "apf_delta", num_envs=1, seed=5)
+    corner.set_focus(torch.tensor([[500.0, 500.0]]), 0.5, 20.0)
+    xy = corner.sample_starts(4000)
+    assert (xy.abs() <= 500).all()
+    assert 400 <= int(((xy - 500.0).abs() <= 20.0).all(-1).sum()) <= 600  # ~4000 x 0.5 x 1/4 = 500, sd 21
+    for fraction, spread, key in (
+        (1.0, 5.0, "focus_failures"),
+        (-0.1, 5.0, "focus_failures"),
+        (0.5, 0.0, "focus_spread"),
+    ):
+        with pytest.raises(ConfigError, match=f"^training.{key} must be"):
+            env.set_focus(None, fraction, spread)
+
+
 def test_random_starts_are_in_the_region_and_outside_the_zones():
     env = make_env("triple", "apf_multi", num_envs=4096, seed=1)
     xy = env.reset()["observation"][:, :2]

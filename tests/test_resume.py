@@ -140,6 +140,30 @@ def test_a_killed_run_resumes_to_the_same_result(moment, reference, tmp_path):
         assert frames == theirs, csv.name
 
 
+def test_a_killed_run_with_a_focus_resumes_to_the_same_result(tmp_path):
+    """training.focus_failures: the starts drawn near the last evaluation's failures are part of the saved state
+    (killed after the evaluation at 1,024 frames and the checkpoint at 1,536, before the next evaluation)."""
+    args = [*ARGS, "training.focus_failures=0.5"]
+    reference = tmp_path / "reference"
+    assert train_cli(*args, f"hydra.run.dir={reference}").returncode == 0
+    plain = tmp_path / "plain"
+    assert train_cli(*ARGS, f"hydra.run.dir={plain}").returncode == 0
+    # the focus changed the training (the losses after the first evaluation; the best policy of a smoke run is
+    # that of its first evaluation, before any focus, so its feasible set is the same)
+    losses = sorted((reference / "metrics" / "scalars" / "loss").glob("*.csv"))
+    assert losses and [p.read_text() for p in losses] != [
+        (plain / p.relative_to(reference)).read_text() for p in losses
+    ]
+    run = tmp_path / "run"
+    killed = train_cli(*args, f"hydra.run.dir={run}", kill=("collect", 100))
+    assert killed.returncode == -9, killed.stderr[-2000:]
+    resumed = train_cli(f"resume={run}")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert outcomes_and_steps(run) == outcomes_and_steps(reference)
+    assert torch.equal(actions(run), actions(reference))
+    assert [p.read_text() for p in losses] == [(run / p.relative_to(reference)).read_text() for p in losses]
+
+
 @pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes
 def test_the_resumed_log_reads_as_one(reference, tmp_path):
     from pathrl.mcap import read_log

@@ -12,6 +12,9 @@ stages:
   - {name: retrain, frames: 400000, sigma_deg: 2.0, until_coverage: 100.0}
 until_coverage: 99.5        # the whole training ends at the first periodic evaluation whose coverage reaches this (%),
                             # whatever the stage (null: the stages alone end it); docs/results.md, "Ending at the target"
+focus_failures: 0.0         # the share of the training env's random starts drawn near the failing grid starts of the
+                            # last periodic evaluation (0: uniform only); docs/results.md, "Training near the failures"
+focus_spread: 33.0          # ... uniformly within this of one of them (a square of half-width; ~ the 31 x 31 grid's spacing)
 max_minutes: null           # wall-clock cap on training (evaluation time included), or null
 checkpoint_every_s: 60      # checkpoints/last.pt every this many seconds of training (exact resume: resume=<run dir>)
 checkpoint_every_frames: null  # or every this many frames (then the seconds are not used)
