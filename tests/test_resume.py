@@ -140,6 +140,7 @@ def test_a_killed_run_resumes_to_the_same_result(moment, reference, tmp_path):
         assert frames == theirs, csv.name
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it): four smoke runs, ~100 s
 def test_a_killed_run_with_a_focus_resumes_to_the_same_result(tmp_path):
     """training.focus_failures: the starts drawn near the last evaluation's failures are part of the saved state
     (killed after the evaluation at 1,024 frames and the checkpoint at 1,536, before the next evaluation)."""

@@ -158,7 +158,7 @@ def test_best_yaml_says_when_no_trial_meets_the_constraints(tmp_path):
 
 def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
     """conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 is today's default config, and
-    every searched key exists in the config."""
+    every searched key exists in the config; every trial ends at 99.5 % (the default waits for 100 %)."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
@@ -169,10 +169,11 @@ def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
     assert sweeper.direction == "minimize" and list(sweeper.objectives) == ["time_to_coverage"]
     assert OmegaConf.to_container(sweeper.constraints) == {"median_path_ratio_all": 1.02}
     (trial0,) = OmegaConf.to_container(sweeper.enqueue)
-    assert set(trial0) == set(sweeper.params) - {"training.max_minutes"}
+    assert set(trial0) == set(sweeper.params) - {"training.max_minutes", "training.until_coverage"}
     for key, value in trial0.items():
         have = OmegaConf.select(default, key)
         assert have == value, key
+    assert (sweeper.params["training.until_coverage"], default.training.until_coverage) == (99.5, 100.0)
 
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes

@@ -81,7 +81,7 @@ def test_smoke_agent_beats_a_random_policy(tmp_path):  # MCAP off here: the smok
     from pathrl.feasible_set import evaluate_feasible_set, random_policy
 
     # the default networks and update ratio, for up to 32768 frames (about 2000 updates), ending at the first
-    # evaluation at 90 % on the 11 x 11 grid (training.until_coverage, as the default ends at 99.5 %)
+    # evaluation at 90 % on the 11 x 11 grid (training.until_coverage; the default ends at a full coarse grid)
     cfg = smoke_cfg(
         "training.until_coverage=90",
         "env.num_envs=64",

@@ -19,3 +19,4 @@ training:
   stages:
     - {name: explore, frames: 600000, sigma_deg: 5.852490021561212, until_coverage: 91.14012602475304}
     - {name: retrain, frames: 400000, sigma_deg: 3.100065896431264, until_coverage: 99.75675686043469}
+  until_coverage: 99.5          # as measured: the whole training ends at 99.5 % (the default's stop until 2026-12-18)

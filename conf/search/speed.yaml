@@ -10,7 +10,8 @@
 #   python -m pathrl.train -m hydra/sweeper=optuna search=speed hydra/launcher=joblib hydra.launcher.n_jobs=2
 # Results: docs/results.md, "The speed study" (its 40 trials ran on 2026-12-16 on the default of then,
 # experiment=previous_default: shaping_gamma 1.0 was its plain difference, trial 0 its settings).
-# Every trial also ends at training.until_coverage (99.5 % on the coarse grid, the default since 2026-12-18).
+# Every trial also ends at training.until_coverage=99.5 on the coarse grid (the default's stop from 2026-12-18 until
+# it became 100 the same day, fourth session: pinned here).
 # The second study, on that default (study_name=speed_td3_until, 2026-12-18): docs/results.md, "The speed study on
 # the new default".
 hydra:
@@ -39,6 +40,7 @@ hydra:
       reward.shaping_gamma: choice(0.99, 1.0)   # 0.99: shaping (the default); 1.0: the paper's plain difference
       # the per-trial budget, the same for every trial: one minute of training (evaluations included)
       training.max_minutes: 1
+      training.until_coverage: 99.5   # every trial ends at the target's level (the default waits for a full coarse grid)
     enqueue:                # trial 0: today's default
       - agent.batch_size: 256
         agent.actor_lr: 0.001

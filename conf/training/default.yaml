@@ -10,8 +10,10 @@ buffer_size: 1000000
 stages:
   - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
   - {name: retrain, frames: 400000, sigma_deg: 2.0, until_coverage: 100.0}
-until_coverage: 99.5        # the whole training ends at the first periodic evaluation whose coverage reaches this (%),
-                            # whatever the stage (null: the stages alone end it); docs/results.md, "Ending at the target"
+until_coverage: 100.0       # the whole training ends at the first periodic evaluation whose coverage reaches this (%),
+                            # whatever the stage (null: the stages alone end it); 100 (a full coarse grid) since
+                            # 2026-12-18 for a final coverage of 99.9 % (99.5: sooner, issue 15's level; docs/results.md,
+                            # "Ending at a full coarse grid")
 focus_failures: 0.0         # the share of the training env's random starts drawn near the failing grid starts of the
                             # last periodic evaluation (0: uniform only); docs/results.md, "Training near the failures"
 focus_spread: 33.0          # ... uniformly within this of one of them (a square of half-width; ~ the 31 x 31 grid's spacing)
