@@ -179,7 +179,7 @@ class PathPlanningEnv(EnvBase):
         ``env.start_mix`` of the draws redrawn over ``scenario.start_region``; then, with a focus
         (:meth:`set_focus`), each start is replaced with probability ``focus_fraction`` by one drawn
         uniformly within ``focus_spread`` (a square) of a focus point picked uniformly, kept where it lies in
-        the env's start box and outside every zone.
+        the env's start box, inside the world and outside every zone.
         """
         wide = self.scenario.start is not None and self.start_mix > 0
         starts = self.scenario.sample_free_starts(
@@ -216,6 +216,7 @@ class PathPlanningEnv(EnvBase):
         cand = self._focus[idx] + (torch.rand(k, 2, generator=g) * 2 - 1) * self.focus_spread
         low, size = self._start_boxes[0]
         ok = ((cand >= low) & (cand <= low + size)).all(-1) & ~self.scenario.inside_zone(cand)
+        ok &= self.scenario.inside_world(cand)  # a box round scenario.start may reach outside the world
         starts = starts.clone()
         starts[pick[ok]] = cand[ok]
         return starts

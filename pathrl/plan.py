@@ -30,8 +30,8 @@ they compute the same distance in a different order of float32 operations.
 
 ``backend=numpy`` flies each start alone with the same rules in float64 scalars
 (:func:`pathrl.scalar.fly_one`, the actor as :class:`pathrl.scalar.NumpyPolicy`): no torch call per
-step, so one path costs a millisecond or two instead of tens; its paths agree with the batched loop's to
-rounding (tests/test_plan.py).
+step, so one path costs a few milliseconds instead of a hundred; its paths agree with the batched loop's
+to rounding (tests/test_scalar.py).
 
 The initial heading is the env's (``env.smart_heading``: :func:`pathrl.geometry.smart_heading`,
 else ``env.initial_heading``). Flown lengths end where the last segment enters the goal disc,

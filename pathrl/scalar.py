@@ -15,7 +15,7 @@ numpy on float32 arrays made once (:class:`NumpyPolicy`, read from the run's ``p
 
 The batched loop stays the reference: both compute the same operations, in float32 there and in float64
 here, so a path agrees with the batched loop's to rounding, and its outcome and steps are the same but
-where a path passes within rounding of a zone's or the goal's edge (tests/test_plan.py compares them).
+where a path passes within rounding of a zone's or the goal's edge (tests/test_scalar.py compares them).
 """
 
 from __future__ import annotations
