@@ -25,6 +25,29 @@ def full_cfg(*overrides: str):
     return compose(list(overrides))
 
 
+def finished_smoke_run(path):
+    """Train ``debug=smoke`` (MCAP off) into ``path`` with its config saved where Hydra puts it (a finished run
+    for pathrl.plan): ``(path, cfg, PolicyNet)``, the net built and loaded as train() builds it, with the
+    checkpoint's best actor (the one exported to ``policy.pt2``; read from the checkpoint, not from that file)."""
+    from omegaconf import OmegaConf
+
+    from pathrl.agents import features_of, make_actor
+    from pathrl.build import make_env, make_reward, make_scenario
+    from pathrl.run_dir import RunDir
+    from pathrl.train import train
+
+    cfg = compose(["debug=smoke", "logging.mcap=false"])
+    train(cfg, path)
+    (path / ".hydra").mkdir(exist_ok=True)
+    OmegaConf.save(cfg, path / ".hydra" / "config.yaml")
+    sc = make_scenario(cfg)
+    env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
+    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module
+    net.load_state_dict(RunDir(path).load_checkpoint()["best"]["actor"])
+    net.eval()
+    return path, cfg, net
+
+
 @pytest.fixture(scope="session")
 def smoke_run(tmp_path_factory):
     """``python -m pathrl.train debug=smoke`` (seed 0, MCAP on), trained once: ``(run dir, feasible_area)``."""

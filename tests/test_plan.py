@@ -17,7 +17,6 @@ import textwrap
 import numpy as np
 import pytest
 import torch
-from omegaconf import OmegaConf
 
 from pathrl.build import make_env, make_eval_env, make_reward, make_scenario
 from pathrl.config import compose
@@ -25,6 +24,8 @@ from pathrl.errors import ConfigError
 from pathrl.outcomes import Outcome
 from pathrl.plan import Planner, classify, lengths_to_goal_disc, main, plan
 from pathrl.run_dir import RunDir
+
+from conftest import finished_smoke_run
 
 ort = pytest.importorskip("onnxruntime")
 
@@ -38,21 +39,9 @@ def run(tmp_path_factory):
 
     ``(run dir, cfg, PolicyNet)``; the net is the best actor of the checkpoint, the one exported.
     """
-    from pathrl.agents import features_of, make_actor
     from pathrl.export import export_onnx
-    from pathrl.train import train
 
-    path = tmp_path_factory.mktemp("plan_smoke")
-    cfg = compose(["debug=smoke", "logging.mcap=false"])
-    train(cfg, path)
-    (path / ".hydra").mkdir(exist_ok=True)
-    OmegaConf.save(cfg, path / ".hydra" / "config.yaml")
-    rd = RunDir(path)
-    sc = make_scenario(cfg)
-    env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module  # as train() built it
-    net.load_state_dict(rd.load_checkpoint()["best"]["actor"])
-    net.eval()
+    path, cfg, net = finished_smoke_run(tmp_path_factory.mktemp("plan_smoke"))
     # what the training run's finish does: policy.onnx from the same actor as policy.pt2
     assert export_onnx(net, path / "policy.onnx") == path / "policy.onnx"
     return path, cfg, net

@@ -8,16 +8,16 @@ import math
 import numpy as np
 import pytest
 import torch
-from omegaconf import OmegaConf
 
-from pathrl.build import make_env, make_reward, make_scenario
+from pathrl.build import make_scenario
 from pathrl.config import compose
 from pathrl.errors import ConfigError
 from pathrl.geometry import smart_heading
 from pathrl.outcomes import Outcome
 from pathrl.plan import Planner, main, plan
-from pathrl.run_dir import RunDir
 from pathrl.scalar import NumpyPolicy, World, fly_one, heading0
+
+from conftest import finished_smoke_run
 
 # starts near the goal (-200, -400): the smoke policy (3 % coverage) reaches it from some of them
 NEAR_GOAL = [[-250.0, -350.0], [-200.0, -300.0], [-150.0, -420.0], [-260.0, -440.0], [-120.0, -380.0]]
@@ -25,22 +25,8 @@ NEAR_GOAL = [[-250.0, -350.0], [-200.0, -300.0], [-150.0, -420.0], [-260.0, -440
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """A finished smoke run with its config where Hydra puts it, and the checkpoint's best actor (a ``PolicyNet``
-    built and loaded as train() builds it: the weights from the checkpoint, not from ``policy.pt2``)."""
-    from pathrl.agents import features_of, make_actor
-    from pathrl.train import train
-
-    path = tmp_path_factory.mktemp("scalar_smoke")
-    cfg = compose(["debug=smoke", "logging.mcap=false"])
-    train(cfg, path)
-    (path / ".hydra").mkdir(exist_ok=True)
-    OmegaConf.save(cfg, path / ".hydra" / "config.yaml")
-    sc = make_scenario(cfg)
-    env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module
-    net.load_state_dict(RunDir(path).load_checkpoint()["best"]["actor"])
-    net.eval()
-    return path, cfg, net
+    """A finished smoke run and the checkpoint's best actor (conftest.finished_smoke_run)."""
+    return finished_smoke_run(tmp_path_factory.mktemp("scalar_smoke"))
 
 
 def random_obs(n: int, seed: int) -> np.ndarray:
