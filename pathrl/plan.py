@@ -281,8 +281,12 @@ class Planner:
             raise ConfigError("backend numpy needs a policy with decide(x, y, phi, t) (pathrl.scalar.NumpyPolicy)")
         self.backend = backend
         self._outcomes = _Outcomes(scenario, self.max_steps)
+        self._world = None  # backend numpy: the scenario as Python floats (pathrl.scalar.World)
+        if backend == "numpy":
+            from pathrl.scalar import World
+
+            self._world = World(scenario)
         self._graph = None
-        self._world = None
 
     @classmethod
     def from_run(cls, run, *, max_steps: int | None = None, backend: str = "torch", threads: int | None = 1):
@@ -397,10 +401,8 @@ class Planner:
         initial heading :func:`pathrl.scalar.heading0`), the policy's ``decide`` (a
         :class:`~pathrl.scalar.NumpyPolicy`) deciding each step: the same returns, ``decisions`` the policy
         calls of all the paths."""
-        from pathrl.scalar import World, fly_one, heading0
+        from pathrl.scalar import fly_one, heading0
 
-        if self._world is None:
-            self._world = World(self.scenario)
         world, decide = self._world, self.policy.decide
         xy = starts.double().tolist()
         if headings0 is None:

@@ -40,7 +40,15 @@ from omegaconf import DictConfig, OmegaConf
 
 from pathrl.errors import ConfigError, RunFault, check_writable, one_line
 
-__all__ = ["RunDir", "atomic_write", "check_writable", "load_policy", "register_resolvers", "CHECKPOINT_FORMAT"]
+__all__ = [
+    "RunDir",
+    "atomic_write",
+    "check_writable",
+    "load_policy",
+    "load_program",
+    "register_resolvers",
+    "CHECKPOINT_FORMAT",
+]
 
 CHECKPOINT_FORMAT = "pathrl-checkpoint-1"
 
@@ -281,6 +289,12 @@ def register_resolvers() -> None:
 def load_policy(path: str | os.PathLike) -> torch.nn.Module:
     """An exported ``policy.pt2`` as a module (any path); a missing, truncated or foreign file is a one-line
     :class:`ConfigError` (torch's own warning and traceback of the failed read are silenced)."""
+    return load_program(path).module()
+
+
+def load_program(path: str | os.PathLike) -> torch.export.ExportedProgram:
+    """An exported ``policy.pt2`` as torch.export's ``ExportedProgram`` (its weights: ``.state_dict``), with
+    :func:`load_policy`'s one-line errors."""
     import logging
     import warnings
 
@@ -290,7 +304,7 @@ def load_policy(path: str | os.PathLike) -> torch.nn.Module:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return torch.export.load(str(path)).module()
+            return torch.export.load(str(path))
     except Exception as err:
         kind = "a truncated or damaged file" if Path(path).is_file() else "no such file"
         raise ConfigError(f"{path}: cannot load the exported policy ({kind}: {type(err).__name__})") from None

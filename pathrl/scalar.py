@@ -84,14 +84,11 @@ class NumpyPolicy:
 
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> NumpyPolicy:
-        """The actor of an exported ``policy.pt2`` (its weights and buffers; :func:`pathrl.run_dir.load_policy`'s
-        errors for a missing or damaged file)."""
-        import torch
+        """The actor of an exported ``policy.pt2`` (its weights and buffers, read once by
+        :func:`pathrl.run_dir.load_program`, with its errors for a missing or damaged file)."""
+        from pathrl.run_dir import load_program
 
-        from pathrl.run_dir import load_policy
-
-        load_policy(path)  # a missing or damaged file: its one-line error
-        program = torch.export.load(str(path))
+        program = load_program(path)  # a missing or damaged file: its one-line error
         try:
             return cls(program.state_dict)
         except ConfigError as err:
