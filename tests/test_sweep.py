@@ -86,11 +86,28 @@ def run_failing(sweep_dir: Path, *overrides: str, timeout: float = 240) -> tuple
     return proc.stderr.strip().splitlines(), out
 
 
-def kill_when(proc: subprocess.Popen, ready, timeout: float = 240, poll: float = 0.3) -> None:
-    """SIGKILL ``proc`` as soon as ``ready()`` is true; fail when it exits or stalls first."""
-    killed = False
+def popen_sweep(sweep_dir: Path, *overrides: str) -> subprocess.Popen:
+    """A sweep in the background, its output in ``<sweep_dir>/sweep_output.log`` (shown by :func:`kill_when`)."""
+    with open(sweep_dir / "sweep_output.log", "wb") as out:
+        proc = subprocess.Popen(
+            sweep_cmd(sweep_dir, *overrides), cwd=ROOT, env=_env(), stdout=out, stderr=subprocess.STDOUT
+        )
+    proc.log = sweep_dir / "sweep_output.log"
+    return proc
+
+
+def kill_when(
+    proc: subprocess.Popen, ready, timeout: float = 600, poll: float = 0.3, seen=lambda: "no poll details"
+) -> None:
+    """SIGKILL ``proc`` as soon as ``ready()`` is true; fail when it exits or stalls first.
+
+    ``timeout`` is generous: a loaded 2-core CI machine runs these beside another slow test (the
+    mid-trial kill takes ~40 s alone here, ~130 s beside three busy processes). The failure
+    names how the sweep ended, ``seen()`` (what the poll saw) and the sweep's last output.
+    """
+    killed, start = False, time.time()
     try:
-        deadline = time.time() + timeout
+        deadline = start + timeout
         while time.time() < deadline and proc.poll() is None:
             time.sleep(poll)
             if ready():
@@ -101,7 +118,11 @@ def kill_when(proc: subprocess.Popen, ready, timeout: float = 240, poll: float =
         if proc.poll() is None and not killed:
             proc.kill()
         proc.wait()
-    assert killed, "the sweep finished or stalled before it could be killed"
+    how = "stalled" if proc.returncode == -signal.SIGKILL else f"ended (exit {proc.returncode})"
+    assert killed, (
+        f"the sweep {how} after {time.time() - start:.0f} s, before it could be killed; {seen()}; its output ends:\n"
+        + proc.log.read_text(errors="replace")[-3000:]
+    )
 
 
 def load(sweep_dir: Path, storage: str | None = None) -> optuna.Study:
@@ -231,36 +252,27 @@ def test_sigkill_mid_trial_then_resume(tmp_path):
     db = tmp_path / STUDY / "study.db"
     # longer trials than smoke's (8k frames): the kill lands inside one
     longer = ["training.stages.0.frames=6144", "training.stages.1.frames=2048", "hydra.sweeper.plots=false"]
-    proc = subprocess.Popen(
-        sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *longer),
-        cwd=ROOT,
-        env=_env(),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    killed = None
-    try:
-        deadline = time.time() + 240
-        while time.time() < deadline and proc.poll() is None:
-            time.sleep(0.3)
-            if not db.is_file():
-                continue
-            try:
-                trials = load(tmp_path).get_trials()
-            except Exception:  # the study is being created
-                continue
-            done = [t for t in trials if t.state == TrialState.COMPLETE]
-            # worker_host is the last claim attribute stored; polling may land between two of them
-            running = [t for t in trials if t.state == TrialState.RUNNING and "worker_host" in t.user_attrs]
-            if done and running and (Path(running[0].user_attrs["run_dir"]) / ".hydra").is_dir():
-                proc.send_signal(signal.SIGKILL)
-                killed = running[0].number
-                break
-    finally:
-        if proc.poll() is None and killed is None:
-            proc.kill()
-        proc.wait()
-    assert killed is not None, "the sweep finished or stalled before a trial could be killed"
+    proc = popen_sweep(tmp_path, "hydra.sweeper.n_trials=2", *longer)
+    seen, killed = [], []
+
+    def one_done_one_running() -> bool:
+        if not db.is_file():
+            return False
+        try:
+            trials = load(tmp_path).get_trials()
+        except Exception:  # the study is being created
+            return False
+        seen[:] = [(t.number, t.state.name) for t in trials]
+        done = [t for t in trials if t.state == TrialState.COMPLETE]
+        # worker_host is the last claim attribute stored; polling may land between two of them
+        running = [t for t in trials if t.state == TrialState.RUNNING and "worker_host" in t.user_attrs]
+        if done and running and (Path(running[0].user_attrs["run_dir"]) / ".hydra").is_dir():
+            killed.append(running[0].number)
+            return True
+        return False
+
+    kill_when(proc, one_done_one_running, seen=lambda: f"trials seen {seen}")
+    killed = killed[0]
     before = {t.number: t.value for t in load(tmp_path).get_trials() if t.state == TrialState.COMPLETE}
     assert load(tmp_path).get_trials()[killed].state == TrialState.RUNNING
 
@@ -302,13 +314,7 @@ def test_failing_trials_do_not_stop_the_sweep(tmp_path):
 def test_sigkill_in_the_enqueued_baseline_enqueues_it_again(tmp_path):
     """The paper's weights (enqueued trial 0) killed mid-training: on resume it is enqueued and run again."""
     run0 = tmp_path / STUDY / "trials" / "0"
-    proc = subprocess.Popen(
-        sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY),
-        cwd=ROOT,
-        env=_env(),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    proc = popen_sweep(tmp_path, "hydra.sweeper.n_trials=2", *TINY)
     kill_when(proc, lambda: (run0 / ".hydra").is_dir(), poll=0.1)  # trial 0 has started, long before its result
     assert not (run0 / "feasible_set.json").exists()
     (trial,) = load(tmp_path).get_trials()
@@ -331,13 +337,7 @@ def test_sigkill_in_the_enqueued_baseline_enqueues_it_again(tmp_path):
 def test_sigkill_after_the_result_is_written_completes_the_trial_from_its_run_dir(tmp_path):
     """Killed between writing feasible_set.json and telling the study: the trial is completed with that value."""
     run0 = tmp_path / STUDY / "trials" / "0"
-    proc = subprocess.Popen(
-        sweep_cmd(tmp_path, "hydra.sweeper.n_trials=2", *TINY),
-        cwd=ROOT,
-        env=_env(),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    proc = popen_sweep(tmp_path, "hydra.sweeper.n_trials=2", *TINY)
 
     def written() -> bool:  # the whole file: it is not written atomically
         try:
