@@ -10,13 +10,15 @@ published figures use a default run (``python -m pathrl.train seed=600``). The r
   best round, one thread): the eager actor (the checkpoint's best ``PolicyNet``), ``policy.pt2``, ``policy.onnx`` with
   ``InferenceSession.run``, the same session with an I/O binding made once (``run_with_iobinding``), and
   ``backend=numpy``'s :meth:`pathrl.scalar.NumpyPolicy.decide` (the features in ``math`` scalars, the layers
-  as float32 ``numpy.dot`` into buffers); every variant's action is checked against the actor's to 1e-5;
+  as float32 ``numpy.dot`` into buffers) and ``backend=c``'s :meth:`pathrl.native.NativePolicy.decide` (the
+  same in C, through ctypes); every variant's action is checked against the actor's to 1e-5;
 * **one whole path** (ms a path, median over ``paths`` random starts and (400, 400), planned one at a time,
   one thread; the median of ``repeats`` rounds and the best): :class:`pathrl.plan.Planner`'s rollout with
-  ``policy.pt2``, with ``policy.onnx`` (torch tensors, batched) and with ``backend=numpy`` (the path flown
-  alone in Python scalars, the initial heading included), and a plain Python loop (``math``; the env's step
-  and outcome rules) deciding with the bound onnxruntime session (the README's "Plan with onnxruntime
-  alone"); the four must give the same outcome and steps (printed);
+  ``policy.pt2``, with ``policy.onnx`` (torch tensors, batched), with ``backend=numpy`` (the path flown
+  alone in Python scalars, the initial heading included) and ``backend=c`` (the flight in C, the initial
+  heading in Python), and a plain Python loop (``math``; the env's step and outcome rules) deciding with the
+  bound onnxruntime session (the README's "Plan with onnxruntime alone"); the five must give the same
+  outcome and steps (printed);
 * **batched** (``batch`` random starts in one :meth:`~pathrl.plan.Planner.rollout`, µs a path, one and two
   threads, ``policy.pt2`` and ``policy.onnx``) against **pseudo-spectral**
   (:class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`, its NLP built once as ``pathrl.compare``
@@ -186,6 +188,8 @@ def main(argv=None) -> None:
         onnx_planner = Planner.from_run(onnx_run, backend="onnx", threads=1)
         numpy_planner = Planner.from_run(rd, backend="numpy")
         numpy_policy = numpy_planner.policy
+        c_planner = Planner.from_run(rd, backend="c")  # compiles pathrl/native/plan.c on first use (cached)
+        c_policy = c_planner.policy
         print(
             f"python {platform.python_version()}, torch {torch.__version__}, "
             f"onnxruntime {importlib.metadata.version('onnxruntime')}, {platform.machine()}; run {run} "
@@ -205,6 +209,7 @@ def main(argv=None) -> None:
                 "onnxruntime run": lambda: float(session.run([OUTPUT_NAME], {INPUT_NAME: obs})[0][0, 0]),
                 "onnxruntime, bound I/O": lambda: bound(obs),
                 "NumpyPolicy.decide (numpy)": lambda: numpy_policy.decide(400.0, 400.0, -2.6, 0.0),
+                "NativePolicy.decide (c)": lambda: c_policy.decide(400.0, 400.0, -2.6, 0.0),
             }
             decision, best_d = {}, {}
             for name, fn in checks.items():
@@ -224,9 +229,10 @@ def main(argv=None) -> None:
             lambda s: python_path(bound, torch_planner, s.tolist(), max_steps), list(starts), reps
         )
         s_np, r_np, b_np = median_time(lambda s: numpy_planner.rollout(s.reshape(1, 2)), list(starts), reps)
+        s_c, r_c, b_c = median_time(lambda s: c_planner.rollout(s.reshape(1, 2)), list(starts), reps)
         same = sum(
-            (int(c), int(k)) == (int(c2), int(k2)) == (int(c3), int(k3)) == (int(c4), int(k4))
-            for (c, k, *_), (c2, k2, *_), (c3, k3), (c4, k4, *_) in zip(r_torch, r_onnx, r_py, r_np)
+            (int(c), int(k)) == (int(c2), int(k2)) == (int(c3), int(k3)) == (int(c4), int(k4)) == (int(c5), int(k5))
+            for (c, k, *_), (c2, k2, *_), (c3, k3), (c4, k4, *_), (c5, k5, *_) in zip(r_torch, r_onnx, r_py, r_np, r_c)
         )
         steps = [int(r[1]) for r in r_torch]
         one = {
@@ -234,11 +240,12 @@ def main(argv=None) -> None:
             "Planner, policy.onnx": s_onnx,
             "Python loop, bound onnxruntime": s_py,
             "Planner, backend=numpy (scalars)": s_np,
+            "Planner, backend=c": s_c,
         }
-        best_p = dict(zip(one, (b_torch, b_onnx, b_py, b_np)))
+        best_p = dict(zip(one, (b_torch, b_onnx, b_py, b_np, b_c)))
         print(
             f"\none whole path (median over {len(starts)} starts, {statistics.median(steps):.0f} steps median; "
-            f"median of {reps} rounds, the best round; the four loops give the same outcome and steps on {same} "
+            f"median of {reps} rounds, the best round; the five loops give the same outcome and steps on {same} "
             f"of {len(starts)})"
         )
         for name, s in one.items():

@@ -9,7 +9,8 @@ run directory), ``start`` (one ``[x, y]``) or ``starts`` (``[[x, y], ...]``), ``
 (default the run's ``env.max_steps``), ``plot`` (``FILE.png``: the paths over the zones),
 ``json`` (``FILE``: the result), ``backend`` (``torch``: the run's ``policy.pt2``; ``onnx``: its
 ``policy.onnx`` with onnxruntime, :mod:`pathrl.export`; ``numpy``: ``policy.pt2``'s weights in numpy and
-each path flown alone in Python scalars, :mod:`pathrl.scalar`: the fastest for one or a few starts).
+each path flown alone in Python scalars, :mod:`pathrl.scalar`; ``c``: the same rules in C, compiled on
+first use with the system's C compiler, :mod:`pathrl.native`: the fastest for one or a few starts).
 
 Prints each path's outcome, steps, flown length and its ratio to the exact optimum.
 
@@ -31,7 +32,8 @@ they compute the same distance in a different order of float32 operations.
 ``backend=numpy`` flies each start alone with the same rules in float64 scalars
 (:func:`pathrl.scalar.fly_one`, the actor as :class:`pathrl.scalar.NumpyPolicy`): no torch call per
 step, so one path costs a few milliseconds instead of a hundred; its paths agree with the batched loop's
-to rounding (tests/test_scalar.py).
+to rounding (tests/test_scalar.py). ``backend=c`` flies them with the same rules in C
+(:class:`pathrl.native.NativePolicy`, tests/test_native.py): a fraction of a millisecond a path.
 
 The initial heading is the env's (``env.smart_heading``: :func:`pathrl.geometry.smart_heading`,
 else ``env.initial_heading``). Flown lengths end where the last segment enters the goal disc,
@@ -61,7 +63,8 @@ from pathrl.outcomes import Outcome
 
 __all__ = ["Plan", "Planner", "plan", "classify", "lengths_to_goal_disc", "plot_plan", "main", "BACKENDS"]
 
-BACKENDS = ("torch", "onnx", "numpy")
+BACKENDS = ("torch", "onnx", "numpy", "c")
+_ONE_BY_ONE = ("numpy", "c")  # each start flown alone (Planner.rollout_one_by_one)
 
 
 # ----------------------------------------------------------------------------- the result
@@ -78,9 +81,9 @@ class Plan:
         optimum: ``[N]`` the exact shortest length to the goal disc (``inf``: no path; NaN: not computed).
         ratio: ``lengths / optimum``, NaN unless ``success`` (1 for a start already in the goal disc).
         paths: ``N`` arrays ``[steps + 1, 2]``, from the start to the last point flown.
-        backend: ``torch``, ``onnx`` or ``numpy``. max_steps: the episode limit used.
-        decisions: policy calls of the batched loop (its time steps; ``numpy``: of all the paths, each flown
-            alone). seconds: the loop's wall time.
+        backend: ``torch``, ``onnx``, ``numpy`` or ``c``. max_steps: the episode limit used.
+        decisions: policy calls of the batched loop (its time steps; ``numpy``, ``c``: of all the paths, each
+            flown alone). seconds: the loop's wall time.
     """
 
     starts: np.ndarray
@@ -242,11 +245,12 @@ class Planner:
     Args:
         scenario: the world (:class:`~pathrl.scenario.Scenario`).
         policy: raw observation ``[N, 4]`` float32 -> heading change ``[N, 1]`` rad (a tensor); for
-            ``backend="numpy"`` a :class:`~pathrl.scalar.NumpyPolicy` (its ``decide`` flies each path alone).
+            ``backend="numpy"`` a :class:`~pathrl.scalar.NumpyPolicy` (its ``decide`` flies each path alone),
+            for ``backend="c"`` a :class:`~pathrl.native.NativePolicy` (its ``fly`` flies each path in C).
         speed, dt, max_turn_deg, max_steps, smart_heading, initial_heading, heading_inflate:
             the ``env`` keys (SPEC section 9), as the env reads them.
-        backend: ``torch`` or ``onnx`` (a label for the result: the batched loop), or ``numpy`` (each path
-            flown alone in Python scalars, :mod:`pathrl.scalar`).
+        backend: ``torch`` or ``onnx`` (a label for the result: the batched loop), ``numpy`` (each path
+            flown alone in Python scalars, :mod:`pathrl.scalar`) or ``c`` (the same in C, :mod:`pathrl.native`).
     """
 
     def __init__(
@@ -279,10 +283,12 @@ class Planner:
         self.heading_inflate = float(heading_inflate)
         if backend == "numpy" and not callable(getattr(policy, "decide", None)):
             raise ConfigError("backend numpy needs a policy with decide(x, y, phi, t) (pathrl.scalar.NumpyPolicy)")
+        if backend == "c" and not callable(getattr(policy, "fly", None)):
+            raise ConfigError("backend c needs a policy with fly(world, x, y, phi, ...) (pathrl.native.NativePolicy)")
         self.backend = backend
         self._outcomes = _Outcomes(scenario, self.max_steps)
-        self._world = None  # backend numpy: the scenario as Python floats (pathrl.scalar.World)
-        if backend == "numpy":
+        self._world = None  # backends numpy and c: the scenario as Python floats (pathrl.scalar.World)
+        if backend in _ONE_BY_ONE:
             from pathrl.scalar import World
 
             self._world = World(scenario)
@@ -294,7 +300,8 @@ class Planner:
 
         ``backend="torch"``: ``policy.pt2``; ``"onnx"``: ``policy.onnx`` with onnxruntime
         (``threads`` intra-op threads); ``"numpy"``: ``policy.pt2``'s weights in numpy
-        (:class:`~pathrl.scalar.NumpyPolicy`). ``max_steps`` overrides ``env.max_steps``.
+        (:class:`~pathrl.scalar.NumpyPolicy`); ``"c"``: in C (:class:`~pathrl.native.NativePolicy`).
+        ``max_steps`` overrides ``env.max_steps``.
         """
         from pathrl.build import make_scenario
         from pathrl.run_dir import RunDir
@@ -311,6 +318,10 @@ class Planner:
             from pathrl.scalar import NumpyPolicy
 
             policy = NumpyPolicy.from_file(rd.policy_path)
+        elif backend == "c":
+            from pathrl.native import NativePolicy
+
+            policy = NativePolicy.from_file(rd.policy_path)
         else:
             from pathrl.export import ONNX_NAME, load_onnx
 
@@ -353,9 +364,9 @@ class Planner:
             ``(codes [N], steps [N], headings0 [N], paths [T+1, N, 2], decisions)``: tensors;
             ``paths`` stays at the end point after a path ends (as in :func:`pathrl.feasible_set.fly`).
 
-        ``backend="numpy"``: :meth:`rollout_one_by_one`.
+        ``backend="numpy"`` or ``"c"``: :meth:`rollout_one_by_one`.
         """
-        if self.backend == "numpy":
+        if self.backend in _ONE_BY_ONE:
             return self.rollout_one_by_one(starts, headings0)
         n = starts.shape[0]
         p = starts.to(torch.float32).clone()
@@ -411,10 +422,14 @@ class Planner:
         else:
             h = torch.as_tensor(headings0).double().expand(len(xy)).tolist()
         step, turn, max_steps = self.step_length, self.max_turn, self.max_steps
-        flown = [
-            fly_one(world, decide, x, y, phi, step=step, max_turn=turn, max_steps=max_steps)
-            for (x, y), phi in zip(xy, h)
-        ]
+        if self.backend == "c":  # the flight in C (pathrl.native.NativePolicy.fly: fly_one's rules)
+            fly = self.policy.fly
+            flown = [fly(world, x, y, phi, step=step, max_turn=turn, max_steps=max_steps) for (x, y), phi in zip(xy, h)]
+        else:
+            flown = [
+                fly_one(world, decide, x, y, phi, step=step, max_turn=turn, max_steps=max_steps)
+                for (x, y), phi in zip(xy, h)
+            ]
         steps = np.array([k for _, k, _ in flown], dtype=np.int64)
         paths = np.empty((int(steps.max()) + 1, len(xy), 2), dtype=np.float32)
         for i, (_, k, points) in enumerate(flown):
@@ -507,8 +522,9 @@ def plan(
             ``policy.pt2`` (and ``policy.onnx`` for ``backend="onnx"``).
         starts: ``[x, y]`` or ``[[x, y], ...]`` (a list, array or tensor).
         max_steps: the episode limit (default the run's ``env.max_steps``).
-        backend: ``torch`` (``policy.pt2``), ``onnx`` (``policy.onnx`` with onnxruntime) or ``numpy``
-            (``policy.pt2``'s weights in numpy, each path flown alone: the fastest for a few starts).
+        backend: ``torch`` (``policy.pt2``), ``onnx`` (``policy.onnx`` with onnxruntime), ``numpy``
+            (``policy.pt2``'s weights in numpy, each path flown alone) or ``c`` (the same in C, compiled
+            on first use: the fastest for a few starts; needs a C compiler, :mod:`pathrl.native`).
         headings0: initial headings, rad (default the run's).
         key: the name a bad start's error gives it.
         reference: compute the exact optimum (the tangent graph) and the ratio.
@@ -597,7 +613,7 @@ def _is_number(v) -> bool:
 
 
 def _backend(text: str) -> str:
-    """torch, onnx or numpy"""
+    """torch, onnx, numpy or c"""
     if text not in BACKENDS:
         raise ValueError("")
     return text
@@ -614,7 +630,8 @@ ARGS = (
         "backend",
         _backend,
         "torch",
-        help="torch (policy.pt2), onnx (policy.onnx, onnxruntime) or numpy (one path at a time, fastest for a few)",
+        help="torch (policy.pt2), onnx (policy.onnx, onnxruntime), numpy (one path at a time) or c (the same in C, "
+        "compiled on first use: fastest for a few)",
     ),
 )
 
@@ -646,7 +663,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     result = planner(args[key], key=key)
     print(result.table())
     ok = int(result.success.sum())
-    loop = "flown one at a time" if args["backend"] == "numpy" else "of the batched loop"
+    loop = "flown one at a time" if args["backend"] in _ONE_BY_ONE else "of the batched loop"
     print(
         f"{ok}/{len(result)} success; {result.decisions} decisions {loop} in "
         f"{result.seconds * 1e3:.1f} ms ({args['backend']})"

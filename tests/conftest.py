@@ -6,6 +6,9 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import pytest
 import torch
 
@@ -13,6 +16,16 @@ from pathrl.config import compose
 
 # The tests use small batches; one thread is faster than two on the shared 2-core machine.
 torch.set_num_threads(1)
+
+
+# starts near the goal (-200, -400): the smoke policy (3 % coverage) reaches it from some of them
+NEAR_GOAL = [[-250.0, -350.0], [-200.0, -300.0], [-150.0, -420.0], [-260.0, -440.0], [-120.0, -380.0]]
+
+
+def random_obs(n: int, seed: int) -> np.ndarray:
+    """``n`` raw observations ``[x, y, phi, t]`` across the world, headings and times, float32."""
+    g = np.random.default_rng(seed)
+    return g.uniform([-750, -750, -math.pi, 0], [750, 750, math.pi, 300], (n, 4)).astype(np.float32)
 
 
 def smoke_cfg(*overrides: str):

@@ -17,21 +17,13 @@ from pathrl.outcomes import Outcome
 from pathrl.plan import Planner, main, plan
 from pathrl.scalar import NumpyPolicy, World, fly_one, heading0
 
-from conftest import finished_smoke_run
-
-# starts near the goal (-200, -400): the smoke policy (3 % coverage) reaches it from some of them
-NEAR_GOAL = [[-250.0, -350.0], [-200.0, -300.0], [-150.0, -420.0], [-260.0, -440.0], [-120.0, -380.0]]
+from conftest import NEAR_GOAL, finished_smoke_run, random_obs
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """A finished smoke run and the checkpoint's best actor (conftest.finished_smoke_run)."""
     return finished_smoke_run(tmp_path_factory.mktemp("scalar_smoke"))
-
-
-def random_obs(n: int, seed: int) -> np.ndarray:
-    g = np.random.default_rng(seed)
-    return g.uniform([-750, -750, -math.pi, 0], [750, 750, math.pi, 300], (n, 4)).astype(np.float32)
 
 
 class Constant:
