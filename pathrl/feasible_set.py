@@ -23,7 +23,15 @@ from pathrl.outcomes import OUTCOMES as _OUTCOMES
 from pathrl.outcomes import PALETTE as _PALETTE
 from pathrl.rewards import Outcome
 
-__all__ = ["grid_starts", "fly", "FeasibleSet", "evaluate_feasible_set", "evaluate_policy", "random_policy"]
+__all__ = [
+    "grid_starts",
+    "fly",
+    "FeasibleSet",
+    "evaluate_feasible_set",
+    "evaluate_policy",
+    "random_policy",
+    "GridPathRatio",
+]
 
 
 def grid_starts(scenario, n: int) -> tuple[torch.Tensor, dict]:
@@ -282,3 +290,45 @@ def plot_feasible_set(fs: FeasibleSet, scenario, path: str | Path, title: str = 
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
+
+
+class GridPathRatio:
+    """The median, over a feasible-set evaluation's starts, of the length flown to the goal disc over the
+    exact shortest one (:class:`~pathrl.baselines.tangent_graph.TangentGraph`, SPEC section 8); a start
+    not reached counts as an infinitely long path, so below 50 % coverage the median is ``inf``.
+
+    The periodic evaluations' ``eval/path_ratio`` and ``training.until_path_ratio``. The optimum of each
+    grid start is computed once (the grid does not change between evaluations).
+    """
+
+    def __init__(self, scenario) -> None:
+        self.scenario = scenario
+        self._starts: torch.Tensor | None = None
+        self._optimum = None
+
+    def optimum(self, starts: torch.Tensor):
+        import numpy as np
+
+        from pathrl.baselines.tangent_graph import TangentGraph
+
+        if self._starts is None or self._starts.shape != starts.shape or not torch.equal(self._starts, starts):
+            graph = TangentGraph(self.scenario)
+            self._optimum = np.array([graph.query(s).length_to_goal_disc for s in starts.double().tolist()])
+            self._starts = starts.clone()
+        return self._optimum
+
+    def __call__(self, fs: FeasibleSet) -> float:
+        import numpy as np
+
+        from pathrl.plan import lengths_to_goal_disc
+
+        if fs.paths is None or len(fs.starts) == 0:
+            raise ValueError("GridPathRatio needs an evaluation with its paths (keep_paths=True)")
+        sc = self.scenario
+        flown = lengths_to_goal_disc(
+            fs.paths.cpu().numpy(), fs.steps.cpu().numpy(), fs.outcomes.cpu().numpy(), sc.goal, sc.goal_radius
+        )
+        best = self.optimum(fs.starts.cpu())
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(np.isnan(flown), np.inf, np.where(best > 0, flown / np.where(best > 0, best, 1.0), 1.0))
+        return float(np.median(ratio))

@@ -117,12 +117,19 @@ class TrainState:
 class Schedule:
     """The stages and the evaluation cadence (``training.stages``, ``evaluation.every_frames``)."""
 
-    def __init__(self, stages: list[Stage], every_frames: int, until_coverage: float | None = None) -> None:
+    def __init__(
+        self,
+        stages: list[Stage],
+        every_frames: int,
+        until_coverage: float | None = None,
+        until_path_ratio: float | None = None,
+    ) -> None:
         if not stages:
             raise ConfigError("training.stages must list at least one stage {name, frames, sigma_deg}")
         self.stages = list(stages)
         self.every_frames = int(every_frames)
         self.until_coverage = None if until_coverage is None else float(until_coverage)
+        self.until_path_ratio = None if until_path_ratio is None else float(until_path_ratio)
 
     @classmethod
     def from_config(cls, cfg) -> Schedule:
@@ -140,8 +147,13 @@ class Schedule:
             )
             for s in raw
         ]
-        # training.until_coverage: a run saved before the key existed (2026-12-18) had none
-        return cls(stages, int(cfg.evaluation.every_frames), cfg.training.get("until_coverage"))
+        # training.until_coverage, until_path_ratio: a run saved before the keys existed (2026-12-18) had none
+        return cls(
+            stages,
+            int(cfg.evaluation.every_frames),
+            cfg.training.get("until_coverage"),
+            cfg.training.get("until_path_ratio"),
+        )
 
     def stage(self, state: TrainState) -> Stage:
         return self.stages[state.stage]
@@ -170,16 +182,23 @@ class Schedule:
         """A periodic evaluation after this batch: its cadence, or the end of the stage's budget."""
         return state.frames >= state.next_eval or self.stage_spent(state)
 
-    def after_evaluation(self, state: TrainState, coverage: float) -> str | None:
-        """Advance after a periodic evaluation of ``coverage`` %: the next evaluation, and the hand-over
-        to the next stage (or ``state.done`` after the last, or at ``training.until_coverage``). Returns the
-        hand-over's message, or None."""
+    def after_evaluation(self, state: TrainState, coverage: float, path_ratio: float | None = None) -> str | None:
+        """Advance after a periodic evaluation of ``coverage`` % (and the median ``path_ratio`` of its
+        starts, :class:`pathrl.feasible_set.GridPathRatio`): the next evaluation, and the hand-over to the
+        next stage (or ``state.done`` after the last, or at ``training.until_coverage``, with
+        ``training.until_path_ratio`` too when it is set). Returns the hand-over's message, or None."""
         state.next_eval = self._next_eval(state.frames)
-        if self.until_coverage is not None and coverage >= self.until_coverage:
+        short = self.until_path_ratio is None or (path_ratio is not None and path_ratio <= self.until_path_ratio)
+        if self.until_coverage is not None and coverage >= self.until_coverage and short:
             state.done = True
+            paths = (
+                ""
+                if self.until_path_ratio is None
+                else (f", median path {path_ratio:.4f} <= training.until_path_ratio {self.until_path_ratio:g}")
+            )
             return (
                 f"training ends at frame {state.frames}: periodic coverage {coverage:.1f}% "
-                f">= training.until_coverage {self.until_coverage:g}"
+                f">= training.until_coverage {self.until_coverage:g}{paths}"
             )
         st = self.stage(state)
         if self.stage_spent(state):

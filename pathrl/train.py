@@ -64,7 +64,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     from tensordict.nn import TensorDictSequential
     from tqdm import tqdm
 
-    from pathrl.feasible_set import evaluate_policy
+    from pathrl.feasible_set import GridPathRatio, evaluate_policy
 
     t_start = time.perf_counter()
     run = RunDir(run_dir)
@@ -98,6 +98,7 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         cfg, scenario, reward, reward_terms=mcap_on and bool(cfg.logging.mcap_grid_steps), device=device
     )
     agent = make_agent(cfg.agent, env)
+    grid_ratio = GridPathRatio(scenario)  # eval/path_ratio and training.until_path_ratio
     noise = make_noise(env, schedule.stages[0].sigma_deg)
     explore_policy = TensorDictSequential(agent.actor, noise)
     state = TrainState(best=BestKeeper.initial(agent.policy.state_dict()))
@@ -194,10 +195,12 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
             state.best = keeper.offer(state.best, fs, state.frames, agent.policy.state_dict)
             if focus[0] > 0:  # training.focus_failures: later starts near this evaluation's failing grid starts
                 env.set_focus(fs.starts[~fs.feasible], *focus)
-            log(periodic_metrics(state, fs, elapsed, schedule.stage(state).sigma_deg) | stats.metrics(), state.frames)
+            ratio = grid_ratio(fs)
+            metrics = periodic_metrics(state, fs, elapsed, schedule.stage(state).sigma_deg) | stats.metrics()
+            log(metrics | {"eval/path_ratio": ratio}, state.frames)
             state.elapsed_s = elapsed
             t_loop = time.perf_counter()
-            message = schedule.after_evaluation(state, fs.coverage)
+            message = schedule.after_evaluation(state, fs.coverage, ratio)
             if message:
                 bar.write(message)
                 set_sigma(noise, schedule.stage(state).sigma_deg)

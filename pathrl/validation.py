@@ -216,6 +216,7 @@ SCHEMA: dict[str, Key] = {
     "training.buffer_size": Int(1, says="a positive integer"),
     "training.stages": Key("owned", says="a non-empty list of {name, frames, sigma_deg[, until_coverage]}"),
     "training.until_coverage": Num(0, 100, null=True),
+    "training.until_path_ratio": Num(1, null=True),
     "training.focus_failures": Num(0, 1, high_open=True),
     "training.focus_spread": POSITIVE,
     "training.max_minutes": Num(0, low_open=True, null=True),

@@ -223,6 +223,7 @@ CASES = [
         needle="training.stages[0].until_coverage",
     ),
     T("run_until_coverage_above_100", "training.until_coverage=101", needle="training.until_coverage"),
+    T("until_path_ratio_below_1", "training.until_path_ratio=0.9", needle="training.until_path_ratio"),
     T("agent_name_unknown", "agent.name=sac", needle="agent.name"),
     T("agent_name_td3_without_its_keys", "agent=ddpg", "agent.name=td3", needle="agent.policy_noise_deg is missing"),
     T("policy_delay_zero", "agent=td3", "agent.policy_delay=0", needle="agent.policy_delay"),

@@ -200,3 +200,63 @@ def test_training_until_coverage_ends_the_run_at_its_first_evaluation_that_reach
     assert (tmp_path / "metrics" / "scalars" / "train" / "updates.csv").read_text().split() == ["1024,12.0"]
     saved = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)
     assert (saved["counters"]["frames"], saved["counters"]["stage"], saved["state"]["done"]) == (1024, 0, True)
+
+
+def test_until_path_ratio_waits_for_the_grid_paths_too(tmp_path):
+    """With training.until_path_ratio the coverage stop also needs the grid's median path: the smoke policy's
+    coverage (a few %) makes that median infinite, so a stop that until_coverage=0 alone takes at the first
+    evaluation (the test above) is not taken, and every evaluation logs eval/path_ratio."""
+    train(smoke_cfg("training.until_coverage=0", "training.until_path_ratio=1.5", "logging.mcap=false"), tmp_path)
+    scalars = tmp_path / "metrics" / "scalars" / "eval"
+    rows = [r.split(",") for r in (scalars / "path_ratio.csv").read_text().split()]
+    assert [r[0] for r in rows] == ["1024", "2048", "3072"]  # the stages' whole 3072 frames
+    coverage = [float(r.split(",")[1]) for r in (scalars / "coverage.csv").read_text().split()]
+    assert all(c < 50 for c in coverage) and all(float(r[1]) == float("inf") for r in rows)
+
+
+def test_schedule_until_path_ratio():
+    from pathrl.schedule import Schedule, Stage, TrainState
+
+    s = Schedule([Stage("explore", 10_000, 5.0)], 1024, until_coverage=99.5, until_path_ratio=1.02)
+    state = TrainState(frames=1024)
+    assert s.after_evaluation(state, coverage=100.0, path_ratio=1.05) is None and not state.done
+    assert s.after_evaluation(state, coverage=99.0, path_ratio=1.01) is None and not state.done
+    assert s.after_evaluation(state, coverage=100.0) is None and not state.done  # no ratio given: not met
+    message = s.after_evaluation(state, coverage=99.6, path_ratio=1.02)
+    assert state.done and message == (
+        "training ends at frame 1024: periodic coverage 99.6% >= training.until_coverage 99.5, "
+        "median path 1.0200 <= training.until_path_ratio 1.02"
+    )
+
+
+def test_grid_path_ratio_by_hand():
+    """Three paths from (100, -400), 300 east of the goal (-200, -400) r 20 in line of sight (the optimum 280):
+    straight west (28 steps of 10: ratio 1), 100 north then straight to (-180, -400) on the disc's edge
+    (100 + sqrt(280^2 + 100^2) = 397.32: ratio 1.4190), and one that collides (inf)."""
+    import math
+
+    from pathrl.build import make_scenario
+    from pathrl.config import compose
+    from pathrl.feasible_set import FeasibleSet, GridPathRatio
+    from pathrl.outcomes import Outcome
+
+    sc = make_scenario(compose([]))
+    paths = torch.empty(29, 3, 2)
+    paths[:, 0] = torch.stack((100.0 - 10.0 * torch.arange(29.0), torch.full((29,), -400.0)), 1)
+    paths[0, 1] = torch.tensor([100.0, -400.0])
+    paths[1, 1] = torch.tensor([100.0, -300.0])
+    paths[2:, 1] = torch.tensor([-180.0, -400.0])  # an ended path stays at its end point
+    paths[0, 2] = torch.tensor([100.0, -400.0])
+    paths[1:, 2] = torch.tensor([90.0, -400.0])
+    starts = torch.tensor([[100.0, -400.0]] * 3)
+    outcomes = torch.tensor([Outcome.SUCCESS, Outcome.SUCCESS, Outcome.COLLISION])
+    steps = torch.tensor([28, 2, 1])
+
+    def fs(n):
+        return FeasibleSet(starts[:n], torch.zeros(n), outcomes[:n], steps[:n], {}, 1.0, paths=paths[:, :n])
+
+    ratio = GridPathRatio(sc)
+    detour = (100.0 + math.hypot(280.0, 100.0)) / 280.0
+    assert ratio(fs(3)) == pytest.approx(detour, rel=1e-6)  # the median of 1, 1.419, inf
+    assert ratio(fs(2)) == pytest.approx((1.0 + detour) / 2, rel=1e-6)  # a new grid: its optimum again
+    assert GridPathRatio(sc)(fs(1)) == pytest.approx(1.0, rel=1e-6)
