@@ -185,8 +185,10 @@ class Schedule:
     def after_evaluation(self, state: TrainState, coverage: float, path_ratio: float | None = None) -> str | None:
         """Advance after a periodic evaluation of ``coverage`` % (and the median ``path_ratio`` of its
         starts, :class:`pathrl.feasible_set.GridPathRatio`): the next evaluation, and the hand-over to the
-        next stage (or ``state.done`` after the last, or at ``training.until_coverage``, with
-        ``training.until_path_ratio`` too when it is set). Returns the hand-over's message, or None."""
+        next stage (or ``state.done`` after the last, or at ``training.until_coverage``). With
+        ``training.until_path_ratio`` set, a coverage that would end the training (``training.until_coverage``,
+        or the last stage's ``until_coverage``) ends it only with ``path_ratio`` at most that too.
+        Returns the hand-over's message, or None."""
         state.next_eval = self._next_eval(state.frames)
         short = self.until_path_ratio is None or (path_ratio is not None and path_ratio <= self.until_path_ratio)
         if self.until_coverage is not None and coverage >= self.until_coverage and short:
@@ -203,7 +205,11 @@ class Schedule:
         st = self.stage(state)
         if self.stage_spent(state):
             reason = f"its budget of {st.frames} frames is spent"
-        elif st.until_coverage is not None and coverage >= st.until_coverage:
+        elif (
+            st.until_coverage is not None
+            and coverage >= st.until_coverage
+            and (short or state.stage + 1 < len(self.stages))  # the last stage's end waits for the paths too
+        ):
             reason = f"periodic coverage {coverage:.1f}% >= until_coverage {st.until_coverage}"
         else:
             return None

@@ -222,6 +222,13 @@ def test_schedule_until_path_ratio():
     assert s.after_evaluation(state, coverage=100.0, path_ratio=1.05) is None and not state.done
     assert s.after_evaluation(state, coverage=99.0, path_ratio=1.01) is None and not state.done
     assert s.after_evaluation(state, coverage=100.0) is None and not state.done  # no ratio given: not met
+    # a last stage's until_coverage waits for the paths too; an earlier stage's does not
+    staged = Schedule([Stage("explore", 10_000, 5.0, 98.0), Stage("retrain", 10_000, 2.0, 100.0)], 1024, None, 1.02)
+    other = TrainState(frames=1024)
+    assert staged.after_evaluation(other, coverage=99.0, path_ratio=1.5).startswith("stage explore ends")
+    assert staged.after_evaluation(other, coverage=100.0, path_ratio=1.03) is None and not other.done
+    assert staged.after_evaluation(other, coverage=100.0, path_ratio=1.01).startswith("stage retrain ends")
+    assert other.done
     message = s.after_evaluation(state, coverage=99.6, path_ratio=1.02)
     assert state.done and message == (
         "training ends at frame 1024: periodic coverage 99.6% >= training.until_coverage 99.5, "

@@ -82,40 +82,19 @@ def library() -> ctypes.CDLL:
         except OSError as err:
             raise ConfigError(f"backend c: cannot write {so} ({err.strerror or err}); set PATHRL_NATIVE_DIR") from None
     lib = ctypes.CDLL(str(so))
+    d3 = [_c_double] * 3
+    # pathrl_net_new(n_layers, sizes, params, inv_length, time_scale, inv_edge, max_out, n_points, points)
     lib.pathrl_net_new.restype = _c_void_p
-    lib.pathrl_net_new.argtypes = [
-        _c_int,
-        ctypes.POINTER(_c_int),
-        ctypes.POINTER(ctypes.c_float),
-        _c_double,
-        _c_double,
-        _c_double,
-        _c_double,
-        _c_int,
-        _double_p,
-    ]
+    net_args = [_c_int, ctypes.POINTER(_c_int), ctypes.POINTER(ctypes.c_float), *d3, _c_double]
+    lib.pathrl_net_new.argtypes = [*net_args, _c_int, _double_p]
     lib.pathrl_net_free.restype = None
     lib.pathrl_net_free.argtypes = [_c_void_p]
     lib.pathrl_decide.restype = _c_double
-    lib.pathrl_decide.argtypes = [_c_void_p, _c_double, _c_double, _c_double, _c_double]
+    lib.pathrl_decide.argtypes = [_c_void_p, *d3, _c_double]
+    # pathrl_fly(net, n_zones, zones, gx, gy, r_goal, world, x, y, phi, step, max_turn, max_steps, points, steps)
     lib.pathrl_fly.restype = _c_int
-    lib.pathrl_fly.argtypes = [
-        _c_void_p,
-        _c_int,
-        _double_p,
-        _c_double,
-        _c_double,
-        _c_double,
-        _double_p,
-        _c_double,
-        _c_double,
-        _c_double,
-        _c_double,
-        _c_double,
-        _c_int,
-        _double_p,
-        ctypes.POINTER(_c_int),
-    ]
+    fly_args = [_c_void_p, _c_int, _double_p, *d3, _double_p, *d3, _c_double, _c_double, _c_int]
+    lib.pathrl_fly.argtypes = [*fly_args, _double_p, ctypes.POINTER(_c_int)]
     _LIB = lib
     return lib
 

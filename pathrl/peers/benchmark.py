@@ -83,6 +83,7 @@ def bench_cfg(method: str, seed: int, overrides=(), quick: bool = False):
     stages[-1]["frames"] = LONG_STAGE
     cfg.training.stages = stages
     cfg.training.until_coverage = None  # the minutes measure a learning curve: no early end at the run's target
+    cfg.training.until_path_ratio = None  # nor a path condition on the stages' ends (the peers give no path ratio)
     return cfg
 
 
