@@ -208,7 +208,7 @@ def test_cli_spellings_json_and_plot(run, tmp_path, capsys):
         (["start=[1,2,3]"], "pathrl.plan: start must be a point [x, y], got '[1,2,3]'"),
         (["start=[400,400]", "starts=[[400,400]]"], "give start=[x,y] or starts=[[x,y],...] (one of them)"),
         ([], "give start=[x,y] or starts=[[x,y],...] (one of them)"),
-        (["start=[400,400]", "backend=jax"], "pathrl.plan: backend must be torch, onnx or numpy, got 'jax'"),
+        (["start=[400,400]", "backend=jax"], "pathrl.plan: backend must be torch, onnx, numpy or c, got 'jax'"),
         (["start=[400,400]", "max_steps=0"], "pathrl.plan: max_steps must be a positive integer, got '0'"),
     ],
 )
