@@ -44,7 +44,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Stage", "Schedule", "BestKeeper", "CheckpointMinutes", "EpisodeStats", "TrainState", "KEEP_BEST"]
 
-KEEP_BEST = ("coverage", "coverage_then_steps", "start")
+KEEP_BEST = ("coverage", "coverage_then_steps", "coverage_then_path", "start")
 
 
 @dataclass(frozen=True)
@@ -229,6 +229,10 @@ class BestKeeper:
     ``coverage`` (the default): the coarse grid's coverage. ``coverage_then_steps``: coverage
     minus the mean steps of the successful starts over ``env.max_steps`` (worth less than 1 % of
     coverage: it decides between policies of about the same coverage, for the shorter paths).
+    ``coverage_then_path``: coverage minus a thousandth of the grid's median path ratio above 1
+    (:class:`pathrl.feasible_set.GridPathRatio`, capped at 1: worth less than one start's share of a grid
+    of up to 100,000 starts), so that between policies of the same coverage the one with the shorter median path wins
+    (without a ratio, e.g. in ``pathrl.bench peers``, coverage alone).
     ``start`` (the specialised agent): the path from the grid point nearest ``scenario.start``
     first (success, then fewer steps: the shorter path, e.g. through the passage rather than
     around a zone), then coverage.
@@ -237,7 +241,7 @@ class BestKeeper:
     def __init__(self, mode: str, max_steps: int, start=None) -> None:
         if mode not in KEEP_BEST or (mode == "start" and start is None):
             raise ConfigError(
-                "evaluation.keep_best must be 'coverage', 'coverage_then_steps' or 'start' "
+                "evaluation.keep_best must be 'coverage', 'coverage_then_steps', 'coverage_then_path' or 'start' "
                 f"(with scenario.start set), got {mode!r}"
             )
         self.mode = mode
@@ -248,9 +252,11 @@ class BestKeeper:
     def from_config(cls, cfg, scenario) -> BestKeeper:
         return cls(cfg.evaluation.keep_best, int(cfg.env.max_steps), scenario.start)
 
-    def score(self, fs: FeasibleSet) -> float:
-        if self.mode == "coverage":
+    def score(self, fs: FeasibleSet, path_ratio: float | None = None) -> float:
+        if self.mode == "coverage" or (self.mode == "coverage_then_path" and path_ratio is None):
             return fs.coverage
+        if self.mode == "coverage_then_path":
+            return fs.coverage - 0.001 * min(max(path_ratio - 1.0, 0.0), 1.0)
         if self.mode == "coverage_then_steps":
             ok = fs.feasible
             mean_steps = float(fs.steps[ok].float().mean()) if bool(ok.any()) else float(self.max_steps)
@@ -265,9 +271,17 @@ class BestKeeper:
         """The best before any evaluation: the initial actor, beaten by every evaluation."""
         return {"coverage": -1.0, "score": -math.inf, "frames": 0, "actor": copy.deepcopy(actor_state)}
 
-    def offer(self, best: dict[str, Any], fs: FeasibleSet, frames: int, actor_state: Callable[[], dict]) -> dict:
-        """The new best after an evaluation ``fs`` at ``frames`` (``actor_state()`` is copied only if it wins)."""
-        score = self.score(fs)
+    def offer(
+        self,
+        best: dict[str, Any],
+        fs: FeasibleSet,
+        frames: int,
+        actor_state: Callable[[], dict],
+        path_ratio: float | None = None,
+    ) -> dict:
+        """The new best after an evaluation ``fs`` at ``frames`` (``actor_state()`` is copied only if it wins);
+        ``path_ratio``: its grid's median path ratio (``coverage_then_path``)."""
+        score = self.score(fs, path_ratio)
         if score >= best["score"]:
             return {"coverage": fs.coverage, "score": score, "frames": frames, "actor": copy.deepcopy(actor_state())}
         return best

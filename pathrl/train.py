@@ -192,10 +192,10 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
                     fs.rollout, "eval", info={"frames": state.frames}, steps=bool(cfg.logging.mcap_eval_steps)
                 )
             minutes.save_due(elapsed)  # the best of the evaluations before this one
-            state.best = keeper.offer(state.best, fs, state.frames, agent.policy.state_dict)
+            ratio = grid_ratio(fs)
+            state.best = keeper.offer(state.best, fs, state.frames, agent.policy.state_dict, ratio)
             if focus[0] > 0:  # training.focus_failures: later starts near this evaluation's failing grid starts
                 env.set_focus(fs.starts[~fs.feasible], *focus)
-            ratio = grid_ratio(fs)
             metrics = periodic_metrics(state, fs, elapsed, schedule.stage(state).sigma_deg) | stats.metrics()
             log(metrics | {"eval/path_ratio": ratio}, state.frames)
             state.elapsed_s = elapsed

@@ -30,7 +30,12 @@ from pathrl.errors import ConfigError
 __all__ = ["SCHEMA", "Key", "TOOL_GROUPS", "groups_of", "validate_cfg", "schema_table"]
 
 FLOAT32_MAX = 3.4028234663852886e38
-KEEP_BEST = ("coverage", "coverage_then_steps", "start")  # pathrl.schedule.KEEP_BEST (no torch import here)
+KEEP_BEST = (
+    "coverage",
+    "coverage_then_steps",
+    "coverage_then_path",
+    "start",
+)  # pathrl.schedule.KEEP_BEST (no torch import here)
 STAGE_KEYS = ("name", "frames", "sigma_deg", "until_coverage")
 # the groups a tool that flies a saved policy reads (evaluate reads more when given overrides: all)
 TOOL_GROUPS = ("seed", "threads", "scenario", "reward", "env", "evaluation")

@@ -180,6 +180,34 @@ def test_keep_best_coverage_then_steps_prefers_shorter_paths_only_at_equal_cover
     assert score["long99"] < score["short99"] < score["long100"] < score["short100"]
 
 
+def test_keep_best_coverage_then_path_prefers_the_shorter_median_path_only_at_equal_coverage():
+    """evaluation.keep_best=coverage_then_path: coverage - 0.001 x (median path ratio - 1, capped at 1); the
+    newer policy wins a tie; without a ratio (the peers benchmark) coverage alone."""
+    from pathrl.build import make_scenario
+    from pathrl.feasible_set import FeasibleSet
+    from pathrl.rewards import Outcome
+    from pathrl.schedule import BestKeeper
+
+    cfg = full_cfg("evaluation.keep_best=coverage_then_path")
+    keeper = BestKeeper.from_config(cfg, make_scenario(cfg))
+
+    def fs(n_success):
+        outcomes = torch.tensor([Outcome.SUCCESS] * n_success + [Outcome.COLLISION] * (800 - n_success))
+        return FeasibleSet(torch.zeros(800, 2), torch.zeros(800), outcomes, torch.full((800,), 90), {}, 1.0)
+
+    full, one_short = fs(800), fs(799)  # 100 % and 99.875 % (one start of 800)
+    assert keeper.score(full, 1.03) == pytest.approx(100 - 0.001 * 0.03)
+    assert keeper.score(full, float("inf")) == pytest.approx(100 - 0.001)
+    assert keeper.score(one_short, 1.0) < keeper.score(full, float("inf"))  # coverage first
+    assert keeper.score(full, 1.012) > keeper.score(full, 1.015) and keeper.score(full) == 100.0
+    best = BestKeeper.initial({"w": torch.zeros(1)})
+    best = keeper.offer(best, full, 1024, lambda: {"w": torch.ones(1)}, 1.015)
+    best = keeper.offer(best, full, 2048, lambda: {"w": torch.full((1,), 2.0)}, 1.028)  # longer: kept 1024's
+    assert best["frames"] == 1024
+    best = keeper.offer(best, full, 3072, lambda: {"w": torch.full((1,), 3.0)}, 1.012)
+    assert best["frames"] == 3072 and float(best["actor"]["w"]) == 3.0
+
+
 def test_short_paths_overlay_composes_and_its_smoke_run_completes(tmp_path):
     cfg = full_cfg("experiment=short_paths")
     smoke = smoke_cfg("experiment=short_paths", "logging.mcap=false")
