@@ -307,28 +307,24 @@ class GridPathRatio:
         self._optimum = None
 
     def optimum(self, starts: torch.Tensor):
-        import numpy as np
-
+        """The grid's exact shortest lengths to the goal disc (computed again only for another grid)."""
         from pathrl.baselines.tangent_graph import TangentGraph
+        from pathrl.plan import optimum_lengths
 
         if self._starts is None or self._starts.shape != starts.shape or not torch.equal(self._starts, starts):
-            graph = TangentGraph(self.scenario)
-            self._optimum = np.array([graph.query(s).length_to_goal_disc for s in starts.double().tolist()])
+            self._optimum = optimum_lengths(TangentGraph(self.scenario), starts)
             self._starts = starts.clone()
         return self._optimum
 
     def __call__(self, fs: FeasibleSet) -> float:
         import numpy as np
 
-        from pathrl.plan import lengths_to_goal_disc
+        from pathrl.plan import lengths_to_goal_disc, path_ratios
 
         if fs.paths is None or len(fs.starts) == 0:
             raise ValueError("GridPathRatio needs an evaluation with its paths (keep_paths=True)")
         sc = self.scenario
-        flown = lengths_to_goal_disc(
-            fs.paths.cpu().numpy(), fs.steps.cpu().numpy(), fs.outcomes.cpu().numpy(), sc.goal, sc.goal_radius
-        )
-        best = self.optimum(fs.starts.cpu())
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.where(np.isnan(flown), np.inf, np.where(best > 0, flown / np.where(best > 0, best, 1.0), 1.0))
-        return float(np.median(ratio))
+        codes = fs.outcomes.cpu().numpy()
+        flown = lengths_to_goal_disc(fs.paths.cpu().numpy(), fs.steps.cpu().numpy(), codes, sc.goal, sc.goal_radius)
+        ratio = path_ratios(flown, self.optimum(fs.starts.cpu()), codes)
+        return float(np.median(np.where(np.isnan(ratio), np.inf, ratio)))  # a start not reached: infinitely long

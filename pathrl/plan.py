@@ -61,7 +61,18 @@ from pathrl.errors import ConfigError, one_line_errors
 from pathrl.geometry import segment_circle_distance, smart_heading, wrap_angle
 from pathrl.outcomes import Outcome
 
-__all__ = ["Plan", "Planner", "plan", "classify", "lengths_to_goal_disc", "plot_plan", "main", "BACKENDS"]
+__all__ = [
+    "Plan",
+    "Planner",
+    "plan",
+    "classify",
+    "lengths_to_goal_disc",
+    "optimum_lengths",
+    "path_ratios",
+    "plot_plan",
+    "main",
+    "BACKENDS",
+]
 
 BACKENDS = ("torch", "onnx", "numpy", "c")
 _ONE_BY_ONE = ("numpy", "c")  # each start flown alone (Planner.rollout_one_by_one)
@@ -222,6 +233,19 @@ def lengths_to_goal_disc(
 
 
 # ----------------------------------------------------------------------------- the planner
+def optimum_lengths(graph, starts: torch.Tensor) -> np.ndarray:
+    """The exact shortest length from each start ``[N, 2]`` to the goal disc (SPEC section 8), ``[N]``, with a
+    :class:`~pathrl.baselines.tangent_graph.TangentGraph` (``inf``: no path)."""
+    return np.array([graph.query(s).length_to_goal_disc for s in starts.double().tolist()])
+
+
+def path_ratios(lengths: np.ndarray, optimum: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    """``lengths / optimum``: NaN unless the path succeeded; 1 for a start already in the goal disc."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(optimum > 0, lengths / optimum, np.where(lengths == 0.0, 1.0, np.nan))
+    return np.where(np.asarray(codes) == Outcome.SUCCESS, ratio, np.nan)
+
+
 def _check_starts(starts: Any, scenario, key: str) -> torch.Tensor:
     """``starts`` as a float32 ``[N, 2]`` tensor; :class:`ConfigError` naming ``key`` when it is not one,
     lies inside a zone or outside the world."""
@@ -424,12 +448,12 @@ class Planner:
         step, turn, max_steps = self.step_length, self.max_turn, self.max_steps
         if self.backend == "c":  # the flight in C (pathrl.native.NativePolicy.fly: fly_one's rules)
             fly = self.policy.fly
-            flown = [fly(world, x, y, phi, step=step, max_turn=turn, max_steps=max_steps) for (x, y), phi in zip(xy, h)]
         else:
-            flown = [
-                fly_one(world, decide, x, y, phi, step=step, max_turn=turn, max_steps=max_steps)
-                for (x, y), phi in zip(xy, h)
-            ]
+
+            def fly(world, x, y, phi, **kw):
+                return fly_one(world, decide, x, y, phi, **kw)
+
+        flown = [fly(world, x, y, phi, step=step, max_turn=turn, max_steps=max_steps) for (x, y), phi in zip(xy, h)]
         steps = np.array([k for _, k, _ in flown], dtype=np.int64)
         paths = np.empty((int(steps.max()) + 1, len(xy), 2), dtype=np.float32)
         for i, (_, k, points) in enumerate(flown):
@@ -445,7 +469,7 @@ class Planner:
 
         if self._graph is None:
             self._graph = TangentGraph(self.scenario)
-        return np.array([self._graph.query(s).length_to_goal_disc for s in starts.double().tolist()])
+        return optimum_lengths(self._graph, starts)
 
     def __call__(self, starts: Any, *, headings0: Any = None, key: str = "start", reference: bool = True) -> Plan:
         """Plan from ``starts`` (``[x, y]`` or ``[[x, y], ...]``).
@@ -475,9 +499,7 @@ class Planner:
         sc = self.scenario
         lengths = lengths_to_goal_disc(paths_np, steps_np, codes_np, sc.goal, sc.goal_radius)
         optimum = self.optimum(s) if reference else np.full(s.shape[0], np.nan)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.where(optimum > 0, lengths / optimum, np.where(lengths == 0.0, 1.0, np.nan))
-        ratio = np.where(codes_np == Outcome.SUCCESS, ratio, np.nan)
+        ratio = path_ratios(lengths, optimum, codes_np)
         return Plan(
             starts=s.double().numpy(),
             headings0=h0.double().numpy(),

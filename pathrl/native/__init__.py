@@ -135,7 +135,7 @@ class NativePolicy:
             raise MemoryError("pathrl_net_new")
         self._lib = lib
         self._decide = lib.pathrl_decide
-        self._worlds: dict[int, tuple] = {}
+        self._world_arrays: tuple | None = None  # the last world's zones and box as C arrays
         self._points = np.empty((0, 2))
         self._steps = _c_int(0)
 
@@ -165,13 +165,12 @@ class NativePolicy:
         return self._decide(self._net, x, y, phi, t)
 
     def _world(self, world) -> tuple:
-        key = id(world)
-        held = self._worlds.get(key)
+        held = self._world_arrays
         if held is None or held[0] is not world:
             zones = np.array(world.zones, np.float64).reshape(-1)
             box = np.array((world.x0, world.x1, world.y0, world.y1), np.float64)
             held = (world, zones, box, zones.ctypes.data_as(_double_p), box.ctypes.data_as(_double_p))
-            self._worlds[key] = held
+            self._world_arrays = held
         return held
 
     def fly(
