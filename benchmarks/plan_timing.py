@@ -51,13 +51,13 @@ def smoke_run(where: Path) -> Path:
 
 def best_actor(run: Path) -> torch.nn.Module:
     """The ``PolicyNet`` of ``run``'s checkpoint's best policy (what ``policy.pt2`` holds), in eval mode."""
-    from pathrl.agents import features_of, make_actor
+    from pathrl.agents import feature_kwargs, make_actor
 
     rd = RunDir(run)
     cfg = rd.load_config()
     sc = make_scenario(cfg)
     env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module  # as train() built it
+    net = make_actor(env, list(cfg.agent.hidden), **feature_kwargs(cfg.agent)).module  # as train() built it
     net.load_state_dict(rd.load_checkpoint()["best"]["actor"])
     return net.eval()
 

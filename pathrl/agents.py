@@ -27,6 +27,7 @@ __all__ = [
     "ObservationScaler",
     "PolicyNet",
     "QNet",
+    "feature_kwargs",
     "make_actor",
     "make_critic",
     "FastSoftUpdate",
@@ -137,21 +138,32 @@ class RelativeFeatures(nn.Module):
     ``sin = h x u`` (positive: to the left). Computed from the raw observation with products and one
     square root per point (no ``atan2``), so the exported policy takes the same ``[N, 4]`` input.
 
+    With ``near_scale = s > 0`` (``agent.near_scale``) each point adds a fourth input, ``exp(-e / s)`` of its
+    distance ``e`` (to a zone's edge, to the goal): 1 at the edge, falling off within a few ``s``. The linear
+    ``e / L`` changes by 0.02 over ten units, this by ~0.2 near the edge: a policy that follows a zone's edge
+    (as the shortest paths do) or enters the goal disc sees where it is at the scale it must steer at.
+    ``[..., 5 + 4 (1 + Z)]``; the buffer ``near_scale`` is in the state dict only then (older runs have none).
+
     Args:
         length_scale: ``L``. max_steps: ``T``.
-        goal: ``[x, y]``. zones: ``[[cx, cy, r], ...]``.
+        goal: ``[x, y]``. zones: ``[[cx, cy, r], ...]``. near_scale: ``s`` (0: no such input).
     """
 
-    def __init__(self, length_scale: float, max_steps: int, goal: Sequence[float], zones) -> None:
+    def __init__(
+        self, length_scale: float, max_steps: int, goal: Sequence[float], zones, near_scale: float = 0.0
+    ) -> None:
         super().__init__()
         self.base = ObservationScaler(length_scale, max_steps)
         pts = [[float(goal[0]), float(goal[1]), 0.0]] + [[float(a) for a in z] for z in zones]
         self.register_buffer("points", torch.tensor(pts, dtype=torch.float32))  # [1 + Z, 3]: x, y, radius
         self.register_buffer("inv_length", torch.tensor(1.0 / float(length_scale)))
+        self.near = float(near_scale) > 0
+        if self.near:
+            self.register_buffer("near_scale", torch.tensor(float(near_scale)))
 
     @property
     def n_out(self) -> int:
-        return 5 + 3 * int(self.points.shape[0])
+        return 5 + (4 if self.near else 3) * int(self.points.shape[0])
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         base = self.base(obs)
@@ -161,7 +173,10 @@ class RelativeFeatures(nn.Module):
         dist = torch.sqrt(dx * dx + dy * dy + 1e-6)
         cos_rel = (c * dx + s * dy) / dist
         sin_rel = (c * dy - s * dx) / dist
-        edge = (dist - self.points[:, 2]) * self.inv_length
+        gap = dist - self.points[:, 2]
+        edge = gap * self.inv_length
+        if self.near:
+            return torch.cat((base, cos_rel, sin_rel, edge, torch.exp(-gap / self.near_scale)), -1)
         return torch.cat((base, cos_rel, sin_rel, edge), -1)
 
 
@@ -170,15 +185,24 @@ def features_of(agent_cfg) -> str:
     return agent_cfg.get("features", "absolute")
 
 
-def make_features(length_scale: float, max_steps: int, features: str = "absolute", goal=None, zones=()):
+def feature_kwargs(agent_cfg) -> dict:
+    """``features`` and ``near_scale`` of a config, for :func:`make_actor` / :func:`make_critic`; a run saved
+    before ``agent.near_scale`` existed (the sixth session, 2026-12-18) had none (0)."""
+    return {"features": features_of(agent_cfg), "near_scale": float(agent_cfg.get("near_scale", 0) or 0)}
+
+
+def make_features(
+    length_scale: float, max_steps: int, features: str = "absolute", goal=None, zones=(), near_scale: float = 0.0
+):
     """``agent.features``: ``absolute`` (:class:`ObservationScaler`, 5 inputs) or ``relative``
-    (:class:`RelativeFeatures`: also the goal's and each zone's bearing and distance)."""
-    if features == "absolute":
+    (:class:`RelativeFeatures`: also the goal's and each zone's bearing and distance, and with
+    ``near_scale`` (``agent.near_scale``) the nearness to each)."""
+    if features == "absolute":  # near_scale applies to the relative inputs only
         return ObservationScaler(length_scale, max_steps), 5
     if features == "relative":
         if goal is None:
             raise ConfigError("agent.features=relative needs the scenario's goal and zones")
-        f = RelativeFeatures(length_scale, max_steps, goal, zones)
+        f = RelativeFeatures(length_scale, max_steps, goal, zones, near_scale)
         return f, f.n_out
     raise ConfigError(f"agent.features must be absolute or relative, got {features!r}")
 
@@ -213,9 +237,10 @@ class PolicyNet(nn.Module):
         features: str = "absolute",
         goal=None,
         zones=(),
+        near_scale: float = 0.0,
     ) -> None:
         super().__init__()
-        self.scaler, n_in = make_features(length_scale, max_steps, features, goal, zones)
+        self.scaler, n_in = make_features(length_scale, max_steps, features, goal, zones, near_scale)
         self.mlp = _mlp(n_in, hidden, 1)
         self.register_buffer("max_turn", torch.tensor(float(max_turn)))
 
@@ -235,9 +260,10 @@ class QNet(nn.Module):
         features: str = "absolute",
         goal=None,
         zones=(),
+        near_scale: float = 0.0,
     ) -> None:
         super().__init__()
-        self.scaler, n_in = make_features(length_scale, max_steps, features, goal, zones)
+        self.scaler, n_in = make_features(length_scale, max_steps, features, goal, zones, near_scale)
         self.mlp = _mlp(n_in + 1, hidden, 1)
         self.register_buffer("inv_turn", torch.tensor(1.0 / float(max_turn)))
 
@@ -259,15 +285,20 @@ def landmarks(env) -> dict:
     return {"goal": [float(v) for v in sc.goal_tensor.reshape(-1).tolist()], "zones": zones}
 
 
-def make_actor(env, hidden: Sequence[int] = (128, 128), features: str = "absolute") -> TensorDictModule:
-    """The actor as a TensorDictModule reading ``observation`` and writing ``action``."""
+def make_actor(
+    env, hidden: Sequence[int] = (128, 128), features: str = "absolute", near_scale: float = 0.0
+) -> TensorDictModule:
+    """The actor as a TensorDictModule reading ``observation`` and writing ``action`` (inputs:
+    :func:`make_features`; :func:`feature_kwargs` gives a config's)."""
     length, steps, turn = network_scales(env)
-    net = PolicyNet(length, steps, turn, hidden, features, **landmarks(env))
+    net = PolicyNet(length, steps, turn, hidden, features, near_scale=near_scale, **landmarks(env))
     return DirectTensorDictModule(net, in_keys=["observation"], out_keys=["action"])
 
 
-def make_critic(env, hidden: Sequence[int] = (128, 128), features: str = "absolute") -> TensorDictModule:
+def make_critic(
+    env, hidden: Sequence[int] = (128, 128), features: str = "absolute", near_scale: float = 0.0
+) -> TensorDictModule:
     """The critic reading ``observation``, ``action`` and writing ``state_action_value``."""
     length, steps, turn = network_scales(env)
-    net = QNet(length, steps, turn, hidden, features, **landmarks(env))
+    net = QNet(length, steps, turn, hidden, features, near_scale=near_scale, **landmarks(env))
     return DirectTensorDictModule(net, in_keys=["observation", "action"], out_keys=["state_action_value"])

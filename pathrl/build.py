@@ -320,13 +320,13 @@ def make_agent(agent_cfg, env) -> Agent:
     rule (with ``agent.compile``: on the loss compiled by :func:`compile_loss`)."""
     from torchrl.objectives import DDPGLoss, ValueEstimators
 
-    from pathrl.agents import FastSoftUpdate, FirstCriticTD3Loss, features_of, make_actor, make_critic
+    from pathrl.agents import FastSoftUpdate, FirstCriticTD3Loss, feature_kwargs, make_actor, make_critic
 
     compiled = compile_options(agent_cfg)
     hidden = list(agent_cfg.hidden)
-    features = features_of(agent_cfg)
-    actor = make_actor(env, hidden, features).to(env.device)
-    critic = make_critic(env, hidden, features).to(env.device)
+    features = feature_kwargs(agent_cfg)
+    actor = make_actor(env, hidden, **features).to(env.device)
+    critic = make_critic(env, hidden, **features).to(env.device)
     name = agent_cfg.name
     if name == "ddpg":
         loss = DDPGLoss(actor, critic, loss_function=agent_cfg.loss_function, delay_actor=True, delay_value=True)

@@ -214,7 +214,9 @@ class Checkpointer:
                 "config": OmegaConf.to_container(cfg, resolve=True),
                 **agent.state_dict(),
                 "counters": state.counters(),
-                "state": {k: getattr(state, k) for k in ("next_eval", "done", "init_random", "loss")},
+                "state": {
+                    k: getattr(state, k) for k in ("next_eval", "done", "init_random", "loss", "paths_wait_from")
+                },
                 "best": state.best,
                 "stats": {
                     "running_return": stats.running_return.clone(),

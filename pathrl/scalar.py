@@ -63,12 +63,13 @@ class NumpyPolicy:
             self.time_scale = float(sd[base + "time_scale"])
             self.points = [tuple(float(v) for v in p) for p in sd["scaler.points"].tolist()] if self.relative else []
             self.inv_edge = float(sd["scaler.inv_length"]) if self.relative else 0.0
+            self.near_scale = float(sd["scaler.near_scale"]) if "scaler.near_scale" in sd else 0.0  # agent.near_scale
             self.max_turn = float(sd["max_turn"])
             idx = sorted({int(k.split(".")[1]) for k in sd if k.startswith("mlp.")})
             weights = [(sd[f"mlp.{i}.weight"], sd[f"mlp.{i}.bias"]) for i in idx]
         except (KeyError, ValueError, IndexError, TypeError):
             raise ConfigError("not a PolicyNet state dict (scaler.*, mlp.<i>.weight/bias, max_turn)") from None
-        self.n_in = 5 + 3 * len(self.points)
+        self.n_in = 5 + (4 if self.near_scale else 3) * len(self.points)
         if not weights or weights[0][0].shape[1] != self.n_in or weights[-1][0].shape[0] != 1:
             raise ConfigError(f"not a PolicyNet state dict (first layer takes {self.n_in} inputs, one output)")
         self.weights = weights  # for the batched forward
@@ -111,11 +112,10 @@ class NumpyPolicy:
             pts = np.array(self.points, np.float32)
             dx, dy = pts[:, 0] - x, pts[:, 1] - y
             dist = np.sqrt(dx * dx + dy * dy + np.float32(1e-6))
-            parts += [
-                (c * dx + s * dy) / dist,
-                (c * dy - s * dx) / dist,
-                (dist - pts[:, 2]) * np.float32(self.inv_edge),
-            ]
+            gap = dist - pts[:, 2]
+            parts += [(c * dx + s * dy) / dist, (c * dy - s * dx) / dist, gap * np.float32(self.inv_edge)]
+            if self.near_scale:
+                parts.append(np.exp(-gap / np.float32(self.near_scale)))
         return np.concatenate(parts, 1)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
@@ -131,14 +131,16 @@ class NumpyPolicy:
         c, s = math.cos(phi), math.sin(phi)
         f = [x * self.inv_length, y * self.inv_length, c, s, t * self.time_scale - 1.0]
         if self.relative:
-            cr, sr, ed = [], [], []
+            cr, sr, ed, nr = [], [], [], []
             for px, py, r in self.points:
                 dx, dy = px - x, py - y
                 d = math.sqrt(dx * dx + dy * dy + 1e-6)
                 cr.append((c * dx + s * dy) / d)
                 sr.append((c * dy - s * dx) / d)
                 ed.append((d - r) * self.inv_edge)
-            f += cr + sr + ed
+                if self.near_scale:
+                    nr.append(math.exp(-(d - r) / self.near_scale))
+            f += cr + sr + ed + nr
         h = self._x
         h[: self.n_in] = f
         dot, relu = np.dot, np.maximum

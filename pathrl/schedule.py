@@ -107,6 +107,7 @@ class TrainState:
     next_eval: int = 0  # frames at which the next periodic evaluation is due (0: set by the schedule)
     done: bool = False  # training is over (the last stage ended, or a time limit)
     init_random: int = 0  # frames of uniform random actions at the start of the run
+    paths_wait_from: int = -1  # frames of the first evaluation whose coverage would end training but paths did not
     best: dict[str, Any] = field(default_factory=dict)  # the keeper's best: coverage, score, frames, actor
     loss: dict[str, float] = field(default_factory=lambda: {"loss/actor": math.nan, "loss/value": math.nan})
 
@@ -123,6 +124,7 @@ class Schedule:
         every_frames: int,
         until_coverage: float | None = None,
         until_path_ratio: float | None = None,
+        path_wait_frames: int | None = None,
     ) -> None:
         if not stages:
             raise ConfigError("training.stages must list at least one stage {name, frames, sigma_deg}")
@@ -130,6 +132,7 @@ class Schedule:
         self.every_frames = int(every_frames)
         self.until_coverage = None if until_coverage is None else float(until_coverage)
         self.until_path_ratio = None if until_path_ratio is None else float(until_path_ratio)
+        self.path_wait_frames = None if path_wait_frames is None else int(path_wait_frames)
 
     @classmethod
     def from_config(cls, cfg) -> Schedule:
@@ -147,12 +150,13 @@ class Schedule:
             )
             for s in raw
         ]
-        # training.until_coverage, until_path_ratio: a run saved before the keys existed (2026-12-18) had none
+        # training.until_coverage, until_path_ratio, path_wait_frames: a run saved before the keys existed had none
         return cls(
             stages,
             int(cfg.evaluation.every_frames),
             cfg.training.get("until_coverage"),
             cfg.training.get("until_path_ratio"),
+            cfg.training.get("path_wait_frames"),
         )
 
     def stage(self, state: TrainState) -> Stage:
@@ -187,30 +191,48 @@ class Schedule:
         starts, :class:`pathrl.feasible_set.GridPathRatio`): the next evaluation, and the hand-over to the
         next stage (or ``state.done`` after the last, or at ``training.until_coverage``). With
         ``training.until_path_ratio`` set, a coverage that would end the training (``training.until_coverage``,
-        or the last stage's ``until_coverage``) ends it only with ``path_ratio`` at most that too.
+        or the last stage's ``until_coverage``) ends it only with ``path_ratio`` at most that too, or, with
+        ``training.path_wait_frames``, at the first such coverage that many frames or more after the first
+        evaluation that had the coverage but not the paths (the keeper then has the best of those evaluated).
         Returns the hand-over's message, or None."""
         state.next_eval = self._next_eval(state.frames)
         short = self.until_path_ratio is None or (path_ratio is not None and path_ratio <= self.until_path_ratio)
+        st = self.stage(state)
+        last = state.stage + 1 >= len(self.stages)
+        covered = (self.until_coverage is not None and coverage >= self.until_coverage) or (
+            last and st.until_coverage is not None and coverage >= st.until_coverage
+        )
+        waited = ""
+        if covered and not short:
+            if state.paths_wait_from < 0:
+                state.paths_wait_from = state.frames
+            if self.path_wait_frames is not None and state.frames - state.paths_wait_from >= self.path_wait_frames:
+                short = True
+                ratio = "(none)" if path_ratio is None else f"{path_ratio:.4f}"
+                waited = (
+                    f"; the median path {ratio} > training.until_path_ratio {self.until_path_ratio:g} after "
+                    f"training.path_wait_frames {self.path_wait_frames} (from frame {state.paths_wait_from})"
+                )
         if self.until_coverage is not None and coverage >= self.until_coverage and short:
             state.done = True
-            paths = (
-                ""
-                if self.until_path_ratio is None
-                else (f", median path {path_ratio:.4f} <= training.until_path_ratio {self.until_path_ratio:g}")
-            )
+            if waited:
+                paths = waited
+            elif self.until_path_ratio is None:
+                paths = ""
+            else:
+                paths = f", median path {path_ratio:.4f} <= training.until_path_ratio {self.until_path_ratio:g}"
             return (
                 f"training ends at frame {state.frames}: periodic coverage {coverage:.1f}% "
                 f">= training.until_coverage {self.until_coverage:g}{paths}"
             )
-        st = self.stage(state)
         if self.stage_spent(state):
             reason = f"its budget of {st.frames} frames is spent"
         elif (
             st.until_coverage is not None
             and coverage >= st.until_coverage
-            and (short or state.stage + 1 < len(self.stages))  # the last stage's end waits for the paths too
+            and (short or not last)  # the last stage's end waits for the paths too
         ):
-            reason = f"periodic coverage {coverage:.1f}% >= until_coverage {st.until_coverage}"
+            reason = f"periodic coverage {coverage:.1f}% >= until_coverage {st.until_coverage}{waited}"
         else:
             return None
         message = f"stage {st.name} ends at frame {state.frames}: {reason}"

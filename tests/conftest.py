@@ -44,7 +44,7 @@ def finished_smoke_run(path):
     checkpoint's best actor (the one exported to ``policy.pt2``; read from the checkpoint, not from that file)."""
     from omegaconf import OmegaConf
 
-    from pathrl.agents import features_of, make_actor
+    from pathrl.agents import feature_kwargs, make_actor
     from pathrl.build import make_env, make_reward, make_scenario
     from pathrl.run_dir import RunDir
     from pathrl.train import train
@@ -55,7 +55,7 @@ def finished_smoke_run(path):
     OmegaConf.save(cfg, path / ".hydra" / "config.yaml")
     sc = make_scenario(cfg)
     env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module
+    net = make_actor(env, list(cfg.agent.hidden), **feature_kwargs(cfg.agent)).module
     net.load_state_dict(RunDir(path).load_checkpoint()["best"]["actor"])
     net.eval()
     return path, cfg, net

@@ -37,6 +37,22 @@ def test_relative_features_by_hand():
     torch.testing.assert_close(out, torch.tensor(expected), atol=2e-6, rtol=0)
 
 
+def test_nearness_inputs_by_hand():
+    # agent.near_scale = 50: the same 11 inputs, then exp(-e / 50) of the goal's and the zone's distance e
+    f = RelativeFeatures(500.0, 300, GOAL, ZONES, near_scale=50.0)
+    plain = RelativeFeatures(500.0, 300, GOAL, ZONES)
+    # (-200, -300): the goal 100 away, the zone's edge 120.56 away; (0, 250): the goal 680.07, the edge 10
+    obs = torch.tensor([[-200.0, -300.0, -math.pi / 2, 0.0], [0.0, 250.0, 0.0, 150.0]])
+    out = f(obs)
+    assert out.shape == (2, 13) and f.n_out == 13
+    torch.testing.assert_close(out[:, :11], plain(obs), atol=0, rtol=0)
+    d, g = math.hypot(200, 300), math.hypot(200, 650)
+    expected = [[math.exp(-2.0), math.exp(-(d - 240) / 50)], [math.exp(-g / 50), math.exp(-0.2)]]
+    torch.testing.assert_close(out[:, 11:], torch.tensor(expected), atol=1e-6, rtol=1e-5)
+    # in the state dict (the numpy and C planners read it there); without it, the older runs' 11 inputs
+    assert float(f.state_dict()["near_scale"]) == 50.0 and "near_scale" not in plain.state_dict()
+
+
 def test_relative_policy_takes_the_raw_observation_and_its_bound():
     net = PolicyNet(500.0, 300, math.radians(15), hidden=(16,), features="relative", goal=GOAL, zones=ZONES)
     a = net(torch.tensor([[400.0, 400.0, 0.0, 0.0], [-210.0, -390.0, 1.0, 3.0]]))
@@ -60,7 +76,17 @@ def test_a_relative_smoke_run_exports_policies_that_match_its_actor(tmp_path):
     cfg = smoke_cfg("agent.features=relative", "logging.mcap=false", f"logging.onnx={str(onnx_available()).lower()}")
     train(cfg, tmp_path)
     state = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)
-    net = PolicyNet(500.0, int(cfg.env.max_steps), math.radians(15), list(cfg.agent.hidden), "relative", GOAL, ZONES)
+    net = PolicyNet(
+        500.0,
+        int(cfg.env.max_steps),
+        math.radians(15),
+        list(cfg.agent.hidden),
+        "relative",
+        GOAL,
+        ZONES,
+        near_scale=float(cfg.agent.near_scale),
+    )
+    assert net.mlp[0].in_features == 13  # the default's nearness inputs
     net.load_state_dict(state["best"]["actor"])
     obs = torch.tensor([[400.0, 400.0, 0.3, 0.0], [-300.0, 100.0, -2.0, 17.0], [0.0, -450.0, 3.1, 119.0]])
     with torch.no_grad():

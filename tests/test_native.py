@@ -55,7 +55,11 @@ def test_decide_matches_the_pytorch_actor(run):
     torch.manual_seed(1)
     other = PolicyNet(500.0, 300, math.radians(15), hidden=(64, 50, 33)).eval()
     other_c = NativePolicy(NumpyPolicy(other.state_dict()))
-    for torch_net, c_net in ((net, policy), (other, other_c)):
+    # a third: relative inputs without the nearness (the runs saved before agent.near_scale; the run's have it)
+    older = PolicyNet(500.0, 300, math.radians(15), (24,), "relative", (-200, -400), [[0, 0, 240]]).eval()
+    older_c = NativePolicy(NumpyPolicy(older.state_dict()))
+    assert policy.policy.near_scale == 50.0 and older_c.policy.near_scale == 0
+    for torch_net, c_net in ((net, policy), (other, other_c), (older, older_c)):
         obs = random_obs(500, 2)
         with torch.no_grad():
             want = torch_net(torch.from_numpy(obs)).numpy()[:, 0]

@@ -45,15 +45,20 @@ def test_numpy_policy_matches_the_pytorch_actor(run):
 
     path, _, net = run
     policy = NumpyPolicy.from_file(path / "policy.pt2")
-    assert policy.relative and policy.n_in == 11  # the default's relative inputs: 5 + 3 x (goal + 1 zone)
+    # the default's relative inputs with their nearness: 5 + 4 x (goal + 1 zone)
+    assert policy.relative and policy.near_scale == 50.0 and policy.n_in == 13
     # a second net: absolute inputs, three hidden layers of other widths, other weights
     torch.manual_seed(1)
     other = PolicyNet(500.0, 300, math.radians(15), hidden=(64, 48, 32)).eval()
     other_np = NumpyPolicy(other.state_dict())
     assert not other_np.relative and len(other_np.weights) == 4
+    # a third: relative inputs without the nearness (the runs saved before agent.near_scale)
+    older = PolicyNet(500.0, 300, math.radians(15), (24,), "relative", (-200, -400), [[0, 0, 240]]).eval()
+    older_np = NumpyPolicy(older.state_dict())
+    assert older_np.relative and older_np.near_scale == 0 and older_np.n_in == 11
     for n, seed in ((1, 0), (7, 1), (500, 2)):
         obs = random_obs(n, seed)
-        for torch_net, np_net in ((net, policy), (other, other_np)):
+        for torch_net, np_net in ((net, policy), (other, other_np), (older, older_np)):
             with torch.no_grad():
                 want = torch_net(torch.from_numpy(obs)).numpy()
             got = np_net(obs)
@@ -69,8 +74,8 @@ def test_numpy_policy_bad_inputs(run, tmp_path):
     with pytest.raises(ConfigError, match="^not a PolicyNet state dict"):
         NumpyPolicy({"mlp.0.weight": np.zeros((4, 5))})
     sd = dict(net.state_dict())
-    sd["mlp.0.weight"] = sd["mlp.0.weight"][:, :5]  # 5 inputs where the relative features give 11
-    with pytest.raises(ConfigError, match="first layer takes 11 inputs"):
+    sd["mlp.0.weight"] = sd["mlp.0.weight"][:, :5]  # 5 inputs where the relative features give 13
+    with pytest.raises(ConfigError, match="first layer takes 13 inputs"):
         NumpyPolicy(sd)
     bad = tmp_path / "policy.pt2"
     bad.write_bytes((path / "policy.pt2").read_bytes()[:1000])

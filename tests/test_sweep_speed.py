@@ -157,8 +157,9 @@ def test_best_yaml_says_when_no_trial_meets_the_constraints(tmp_path):
 
 
 def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
-    """conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 is today's default config, and
-    every searched key exists in the config; every trial ends at 99.5 % (the default waits for 100 %)."""
+    """conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 is the default config of the studies
+    (today's, less the sixth session's nearness inputs, path rule and keeper, which every trial pins off), and every
+    searched key exists in the config; every trial ends at 99.5 % (the default waits for 100 %)."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
@@ -169,11 +170,15 @@ def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
     assert sweeper.direction == "minimize" and list(sweeper.objectives) == ["time_to_coverage"]
     assert OmegaConf.to_container(sweeper.constraints) == {"median_path_ratio_all": 1.02}
     (trial0,) = OmegaConf.to_container(sweeper.enqueue)
-    assert set(trial0) == set(sweeper.params) - {"training.max_minutes", "training.until_coverage"}
+    pinned = {"agent.near_scale": 0, "training.until_path_ratio": None, "evaluation.keep_best": "coverage_then_steps"}
+    fixed = {"training.max_minutes", "training.until_coverage", *pinned}
+    assert set(trial0) == set(sweeper.params) - fixed
     for key, value in trial0.items():
         have = OmegaConf.select(default, key)
         assert have == value, key
     assert (sweeper.params["training.until_coverage"], default.training.until_coverage) == (99.5, 100.0)
+    for key, value in pinned.items():
+        assert sweeper.params[key] == value and OmegaConf.select(default, key) != value, key
 
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes

@@ -51,10 +51,11 @@ def test_exported_policy_matches_the_actor_without_pathrl(smoke_run, tmp_path):
     state = torch.load(run / "checkpoints" / "last.pt", weights_only=False)
     from pathrl.agents import PolicyNet
 
-    # the default network inputs: relative (the goal's and the zone's bearing and distance, computed inside)
+    # the default network inputs: relative (the goal's and the zone's bearing, distance and nearness, inside)
     net = PolicyNet(
-        500.0, 120, torch.deg2rad(torch.tensor(15.0)).item(), (32, 32), "relative", [-200.0, -400.0], [[0, 0, 240.0]]
-    )
+        500.0, 120, torch.deg2rad(torch.tensor(15.0)).item(), (32, 32), "relative", [-200.0, -400.0], [[0, 0, 240.0]],
+        near_scale=50.0,
+    )  # fmt: skip
     net.load_state_dict(state["best"]["actor"])
     obs = torch.tensor([[400.0, 400.0, 0.3, 0.0], [-300.0, 100.0, -2.0, 17.0], [0.0, -450.0, 3.1, 119.0]])
     # a fresh interpreter that never imports pathrl
@@ -222,7 +223,8 @@ def test_training_until_coverage_ends_the_run_at_its_first_evaluation_that_reach
     # debug=smoke: 256-frame batches, 256 random frames first, 4 updates a batch, an evaluation every 1024
     # frames, stages of 2048 + 1024 frames. Any coverage reaches 0 %: the run ends at the first evaluation,
     # frame 1024, after the batches at 512, 768 and 1024 updated (3 x 4 = 12 updates), in the explore stage.
-    train(smoke_cfg("training.until_coverage=0", "logging.mcap=false"), tmp_path)
+    # (The coverage alone: the default's training.until_path_ratio would also wait for the paths, the test below.)
+    train(smoke_cfg("training.until_coverage=0", "training.until_path_ratio=null", "logging.mcap=false"), tmp_path)
     rows = (tmp_path / "metrics" / "scalars" / "eval" / "coverage.csv").read_text().split()
     assert [r.split(",")[0] for r in rows] == ["1024"]
     assert (tmp_path / "metrics" / "scalars" / "train" / "updates.csv").read_text().split() == ["1024,12.0"]
@@ -262,6 +264,43 @@ def test_schedule_until_path_ratio():
         "training ends at frame 1024: periodic coverage 99.6% >= training.until_coverage 99.5, "
         "median path 1.0200 <= training.until_path_ratio 1.02"
     )
+
+
+def test_schedule_path_wait_frames():
+    """training.path_wait_frames: the coverage stop without the paths waits at most this many frames, counted from
+    the first evaluation that had the coverage and not the paths; an evaluation below the coverage does not stop."""
+    from pathrl.schedule import Schedule, Stage, TrainState
+
+    s = Schedule(
+        [Stage("explore", 100_000, 5.0)], 1024, until_coverage=100.0, until_path_ratio=1.02, path_wait_frames=3072
+    )
+    state = TrainState(frames=1024)
+    assert s.after_evaluation(state, coverage=99.0, path_ratio=1.05) is None and state.paths_wait_from == -1
+    for frames in (2048, 3072, 4096):  # covered, paths long: the wait starts at 2048
+        state.frames = frames
+        assert s.after_evaluation(state, coverage=100.0, path_ratio=1.05) is None and not state.done
+    assert state.paths_wait_from == 2048
+    state.frames = 5120  # 3072 after 2048, but below the coverage: no stop
+    assert s.after_evaluation(state, coverage=99.0, path_ratio=1.01) is None and not state.done
+    state.frames = 6144
+    message = s.after_evaluation(state, coverage=100.0, path_ratio=1.04)
+    assert state.done and message == (
+        "training ends at frame 6144: periodic coverage 100.0% >= training.until_coverage 100; the median path "
+        "1.0400 > training.until_path_ratio 1.02 after training.path_wait_frames 3072 (from frame 2048)"
+    )
+    # short paths end it at once, whatever the wait; without path_wait_frames the wait has no limit
+    quick = TrainState(frames=2048, paths_wait_from=1024)
+    assert s.after_evaluation(quick, coverage=100.0, path_ratio=1.01).endswith("<= training.until_path_ratio 1.02")
+    endless = Schedule([Stage("explore", 100_000, 5.0)], 1024, until_coverage=100.0, until_path_ratio=1.02)
+    late = TrainState(frames=90_000, paths_wait_from=1024)
+    assert endless.after_evaluation(late, coverage=100.0, path_ratio=1.05) is None and not late.done
+    # the last stage's until_coverage waits the same way
+    staged = Schedule([Stage("retrain", 100_000, 2.0, 100.0)], 1024, None, 1.02, path_wait_frames=1024)
+    other = TrainState(frames=1024)
+    assert staged.after_evaluation(other, coverage=100.0, path_ratio=1.03) is None
+    other.frames = 2048
+    assert staged.after_evaluation(other, coverage=100.0, path_ratio=1.03).startswith("stage retrain ends")
+    assert other.done
 
 
 def test_grid_path_ratio_by_hand():

@@ -4,6 +4,7 @@ hidden: [128, 128]          # both MLPs; they scale the raw observation inside (
 features: relative          # the networks' inputs: relative adds to (x, y, heading, time) the goal's and each zone's
                             # bearing from the heading and distance (pathrl/agents.py RelativeFeatures); absolute: not
                             # (the default before 2026-12-18); measured: docs/results.md, "Near-optimal by default"
+near_scale: 0               # with relative: the nearness inputs of agent=td3 (agent.near_scale), off here: not measured with DDPG
 actor_lr: 1.0e-3
 critic_lr: 1.0e-3
 gamma: 0.99

@@ -10,6 +10,8 @@ hidden: [128, 128]          # both MLPs (twin critics: two copies of the critic)
 features: relative          # the networks' inputs: relative adds to (x, y, heading, time) the goal's and each zone's
                             # bearing from the heading and distance (pathrl/agents.py RelativeFeatures); absolute: not
                             # (the default before 2026-12-18); measured: docs/results.md, "Near-optimal by default"
+near_scale: 50              # with relative: each point's nearness exp(-e / 50) too (e: distance to a zone's edge or the
+                            # goal), the scale the edge-following shortest paths steer at; 0: off (pathrl/agents.py)
 actor_lr: 1.0e-3
 critic_lr: 1.0e-3
 gamma: 0.99

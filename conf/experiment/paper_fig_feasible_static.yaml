@@ -23,3 +23,4 @@ evaluation:
   keep_best: coverage
 training:
   until_coverage: null       # as measured: the stages alone end the run (before 2026-12-18)
+  until_path_ratio: null    # as measured: the coverage stop alone (before the sixth session, 2026-12-18)

@@ -20,6 +20,7 @@ agent:
   features: absolute
 training:
   until_coverage: null       # as measured: the stages alone end the run (before 2026-12-18)
+  until_path_ratio: null    # as measured: the coverage stop alone (before the sixth session, 2026-12-18)
   stages:                    # longer than the default, and a third stage with little noise
     - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
     - {name: retrain, frames: 600000, sigma_deg: 2.0}    # its whole budget: no until_coverage stop

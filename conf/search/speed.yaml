@@ -41,6 +41,10 @@ hydra:
       # the per-trial budget, the same for every trial: one minute of training (evaluations included)
       training.max_minutes: 1
       training.until_coverage: 99.5   # every trial ends at the target's level (the default waits for a full coarse grid)
+      # as the two studies ran (the default before the sixth session, 2026-12-18: no nearness inputs, no path rule)
+      agent.near_scale: 0
+      training.until_path_ratio: null
+      evaluation.keep_best: coverage_then_steps
     enqueue:                # trial 0: today's default
       - agent.batch_size: 256
         agent.actor_lr: 0.001

@@ -14,9 +14,11 @@ until_coverage: 100.0       # the whole training ends at the first periodic eval
                             # whatever the stage (null: the stages alone end it); 100 (a full coarse grid) since
                             # 2026-12-18 for a final coverage of 99.9 % (99.5: sooner, issue 15's level; docs/results.md,
                             # "Ending at a full coarse grid")
-until_path_ratio: null      # with until_coverage: the training ends only where the periodic grid's median path is also at
-                            # most this x the exact optimum (eval/path_ratio; null: coverage alone); 1.015: docs/results.md,
-                            # "Five more fresh seeds"
+until_path_ratio: 1.018     # with until_coverage: the training ends only where the periodic grid's median path is also at
+                            # most this x the exact optimum (eval/path_ratio; null: coverage alone); since the sixth
+                            # session (2026-12-18; docs/results.md, "Nearness inputs")
+path_wait_frames: 98304     # ... but waits for the paths at most this many frames after the first evaluation with the
+                            # coverage (null: no limit); the keeper (evaluation.keep_best) has the best evaluated policy
 focus_failures: 0.0         # the share of the training env's random starts drawn near the failing grid starts of the
                             # last periodic evaluation (0: uniform only); docs/results.md, "Training near the failures"
 focus_spread: 33.0          # ... uniformly within this of one of them (a square of half-width; ~ the 31 x 31 grid's spacing)

@@ -83,9 +83,9 @@ def library() -> ctypes.CDLL:
             raise ConfigError(f"backend c: cannot write {so} ({err.strerror or err}); set PATHRL_NATIVE_DIR") from None
     lib = ctypes.CDLL(str(so))
     d3 = [_c_double] * 3
-    # pathrl_net_new(n_layers, sizes, params, inv_length, time_scale, inv_edge, max_out, n_points, points)
+    # pathrl_net_new(n_layers, sizes, params, inv_length, time_scale, inv_edge, near_scale, max_out, n_points, points)
     lib.pathrl_net_new.restype = _c_void_p
-    net_args = [_c_int, ctypes.POINTER(_c_int), ctypes.POINTER(ctypes.c_float), *d3, _c_double]
+    net_args = [_c_int, ctypes.POINTER(_c_int), ctypes.POINTER(ctypes.c_float), *d3, _c_double, _c_double]
     lib.pathrl_net_new.argtypes = [*net_args, _c_int, _double_p]
     lib.pathrl_net_free.restype = None
     lib.pathrl_net_free.argtypes = [_c_void_p]
@@ -127,6 +127,7 @@ class NativePolicy:
             policy.inv_length,
             policy.time_scale,
             policy.inv_edge,
+            policy.near_scale,
             policy.max_turn,
             len(policy.points),
             points.ctypes.data_as(_double_p) if points.size else None,

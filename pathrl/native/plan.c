@@ -20,7 +20,7 @@ typedef struct {
     int *sizes;           /* n_layers + 1: inputs, hidden widths..., 1 */
     float *params;        /* per layer: weights input-major [in][out], then the bias [out] */
     float *a, *b;         /* two buffers of the widest layer */
-    double inv_length, time_scale, inv_edge, max_out;
+    double inv_length, time_scale, inv_edge, near_scale, max_out; /* near_scale 0: no nearness input */
     int n_points;         /* relative features: the goal and the zones, (x, y, r) each */
     double *points;
 } pathrl_net;
@@ -37,7 +37,8 @@ void pathrl_net_free(pathrl_net *net) {
 
 /* A copy of the actor: sizes [n_layers + 1], params as described above (all layers, in order). */
 pathrl_net *pathrl_net_new(int n_layers, const int *sizes, const float *params, double inv_length,
-                           double time_scale, double inv_edge, double max_out, int n_points, const double *points) {
+                           double time_scale, double inv_edge, double near_scale, double max_out, int n_points,
+                           const double *points) {
     pathrl_net *net = calloc(1, sizeof(pathrl_net));
     if (!net) return NULL;
     long n_params = 0;
@@ -63,6 +64,7 @@ pathrl_net *pathrl_net_new(int n_layers, const int *sizes, const float *params, 
     net->inv_length = inv_length;
     net->time_scale = time_scale;
     net->inv_edge = inv_edge;
+    net->near_scale = near_scale;
     net->max_out = max_out;
     net->n_points = n_points;
     return net;
@@ -85,6 +87,7 @@ double pathrl_decide(const pathrl_net *net, double x, double y, double phi, doub
         in[5 + k] = (float)((c * dx + s * dy) / d);
         in[5 + n + k] = (float)((c * dy - s * dx) / d);
         in[5 + 2 * n + k] = (float)((d - p[2]) * net->inv_edge);
+        if (net->near_scale > 0.0) in[5 + 3 * n + k] = (float)exp(-(d - p[2]) / net->near_scale);
     }
     const float *w = net->params;
     for (int l = 0; l < net->n_layers; l++) {

@@ -114,7 +114,7 @@ def _evaluate(cfg, policy, grid: int):
 def _run_pathrl(cfg, run_dir: Path, minutes: list[float]) -> dict:
     from omegaconf import open_dict
 
-    from pathrl.agents import features_of, make_actor
+    from pathrl.agents import feature_kwargs, make_actor
     from pathrl.build import make_env, make_reward, make_scenario
     from pathrl.run_dir import RunDir
     from pathrl.train import train
@@ -127,7 +127,7 @@ def _run_pathrl(cfg, run_dir: Path, minutes: list[float]) -> dict:
     scenario = make_scenario(cfg)
     env = make_env(cfg, scenario, make_reward(cfg, scenario), num_envs=1)
     # the PolicyNet that train() built
-    net = make_actor(env, list(cfg.agent.hidden), features_of(cfg.agent)).module.eval()
+    net = make_actor(env, list(cfg.agent.hidden), **feature_kwargs(cfg.agent)).module.eval()
     checkpoints = []
     for m in minutes:
         st = run.load_best_at(m)
@@ -186,7 +186,7 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
     from stable_baselines3 import DDPG, TD3
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from pathrl.agents import features_of
+    from pathrl.agents import feature_kwargs
     from pathrl.build import make_env, make_reward, make_scenario
     from pathrl.peers.sb3_env import PathPlanningVecEnv, sb3_policy_kwargs
     from pathrl.schedule import BestKeeper, CheckpointMinutes, Schedule, TrainState
@@ -215,7 +215,7 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
         train_freq=(int(t.frames_per_batch) // n, "step"),
         gradient_steps=int(t.updates_per_batch),
         action_noise=noise,
-        policy_kwargs=sb3_policy_kwargs(env, list(a.hidden), features_of(a)),
+        policy_kwargs=sb3_policy_kwargs(env, list(a.hidden), **feature_kwargs(a)),
         seed=int(cfg.seed),
         device="cpu",
     )

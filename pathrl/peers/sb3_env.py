@@ -124,7 +124,7 @@ class ScaledObservation(BaseFeaturesExtractor):
     Args:
         observation_space: the raw observation box.
         length_scale: ``L``, half the start square's width. max_steps: ``T``.
-        features, goal, zones: as :func:`~pathrl.agents.make_features`.
+        features, goal, zones, near_scale: as :func:`~pathrl.agents.make_features`.
     """
 
     def __init__(
@@ -135,8 +135,9 @@ class ScaledObservation(BaseFeaturesExtractor):
         features: str = "absolute",
         goal=None,
         zones=(),
+        near_scale: float = 0.0,
     ) -> None:
-        scaler, n_out = make_features(length_scale, max_steps, features, goal, zones)
+        scaler, n_out = make_features(length_scale, max_steps, features, goal, zones, near_scale)
         super().__init__(observation_space, features_dim=n_out)
         self.scaler = scaler
 
@@ -144,8 +145,11 @@ class ScaledObservation(BaseFeaturesExtractor):
         return self.scaler(observations)
 
 
-def sb3_policy_kwargs(env: PathPlanningEnv, hidden: Sequence[int], features: str = "absolute") -> dict:
-    """``policy_kwargs`` for SB3's DDPG/TD3: pathrl's MLP sizes on pathrl's network inputs (``agent.features``)."""
+def sb3_policy_kwargs(
+    env: PathPlanningEnv, hidden: Sequence[int], features: str = "absolute", near_scale: float = 0.0
+) -> dict:
+    """``policy_kwargs`` for SB3's DDPG/TD3: pathrl's MLP sizes on pathrl's network inputs (``agent.features``,
+    ``agent.near_scale``)."""
     length_scale, max_steps, _ = network_scales(env)  # the scales of pathrl's own networks
     return {
         "net_arch": list(hidden),
@@ -154,6 +158,7 @@ def sb3_policy_kwargs(env: PathPlanningEnv, hidden: Sequence[int], features: str
             "length_scale": length_scale,
             "max_steps": max_steps,
             "features": features,
+            "near_scale": near_scale,
             **landmarks(env),
         },
     }
