@@ -7,7 +7,8 @@ and scale it inside (SPEC section 10)::
 
 so that an exported policy needs no pre-processing. With ``agent.features=relative`` (the default since
 2026-12-18) the networks also compute, from the same raw observation, the goal's and each zone's bearing
-from the heading and distance (:class:`RelativeFeatures`). The actor's last layer is
+from the heading and distance (:class:`RelativeFeatures`), and with ``agent.near_scale`` (50 with TD3, the
+default since the sixth session) their nearness ``exp(-distance / 50)``. The actor's last layer is
 ``max_turn * tanh``: its output is always within the action bound.
 """
 
