@@ -248,13 +248,13 @@ class BestKeeper:
     """Keeps the best evaluated policy by ``evaluation.keep_best``; a higher score wins, ties go to the
     newer policy.
 
-    ``coverage`` (the default): the coarse grid's coverage. ``coverage_then_steps``: coverage
+    ``coverage``: the coarse grid's coverage. ``coverage_then_steps``: coverage
     minus the mean steps of the successful starts over ``env.max_steps`` (worth less than 1 % of
     coverage: it decides between policies of about the same coverage, for the shorter paths).
     ``coverage_then_path``: coverage minus a thousandth of the grid's median path ratio above 1
     (:class:`pathrl.feasible_set.GridPathRatio`, capped at 1: worth less than one start's share of a grid
     of up to 100,000 starts), so that between policies of the same coverage the one with the shorter median path wins
-    (without a ratio, e.g. in ``pathrl.bench peers``, coverage alone).
+    (without a ratio, e.g. in ``pathrl.bench peers``, coverage alone); the default (``evaluation.keep_best``).
     ``start`` (the specialised agent): the path from the grid point nearest ``scenario.start``
     first (success, then fewer steps: the shorter path, e.g. through the passage rather than
     around a zone), then coverage.

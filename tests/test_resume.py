@@ -140,6 +140,33 @@ def test_a_killed_run_resumes_to_the_same_result(moment, reference, tmp_path):
         assert frames == theirs, csv.name
 
 
+@pytest.mark.slow  # make test-slow (.ci/run runs it): two smoke runs and a resume
+def test_a_killed_run_waiting_for_the_paths_resumes_the_wait(tmp_path):
+    """training.path_wait_frames: the wait's start is part of the saved state. Every evaluation has the coverage
+    (until_coverage 0) but not the paths (ratio 1.0: the smoke policy's grid median is infinite), so the wait starts
+    at the evaluation at 1,024 frames and ends the run at the one at 2,048; killed at ~1,600 frames (after the
+    checkpoint at 1,536), the resumed run must stop there too (it would wait from 2,048 and run its whole 3,072
+    frames if the start were lost)."""
+    args = [*ARGS, "training.until_coverage=0", "training.until_path_ratio=1.0", "training.path_wait_frames=1024"]
+    reference = tmp_path / "reference"
+    out = train_cli(*args, f"hydra.run.dir={reference}")
+    assert out.returncode == 0, out.stderr[-2000:]
+
+    def evaluated(run):
+        return [r.split(",")[0] for r in (run / "metrics" / "scalars" / "eval" / "coverage.csv").read_text().split()]
+
+    assert evaluated(reference) == ["1024", "2048"]
+    assert "after training.path_wait_frames 1024 (from frame 1024)" in out.stdout + out.stderr
+    run = tmp_path / "run"
+    killed = train_cli(*args, f"hydra.run.dir={run}", kill=("collect", 100))
+    assert killed.returncode == -9, killed.stderr[-2000:]
+    resumed = train_cli(f"resume={run}")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert evaluated(run) == ["1024", "2048"]
+    assert outcomes_and_steps(run) == outcomes_and_steps(reference)
+    assert torch.equal(actions(run), actions(reference))
+
+
 @pytest.mark.slow  # make test-slow (.ci/run runs it): four smoke runs, ~100 s
 def test_a_killed_run_with_a_focus_resumes_to_the_same_result(tmp_path):
     """training.focus_failures: the starts drawn near the last evaluation's failures are part of the saved state
