@@ -52,7 +52,9 @@ def test_compiled_updates_match_eager(name, monkeypatch):
     for key, value in eager.items():
         torch.testing.assert_close(compiled[key], value, rtol=1e-5, atol=1e-5, msg=lambda m, k=key: f"{k}: {m}")
     moved = [k for k, v in eager.items() if not torch.equal(v, initial[k])]
-    assert len(moved) > len(eager) // 2  # the updates changed the networks: not a comparison of untouched ones
+    layers = [k for k in eager if ".mlp." in k]  # the Linear weights and biases (the rest: the features' buffers)
+    # the updates changed the networks (not a comparison of untouched ones), and only their layers
+    assert len(moved) > len(layers) // 2 and set(moved) <= set(layers)
 
 
 def test_compile_cache_is_the_inductor_cache_unless_set(tmp_path, monkeypatch):
