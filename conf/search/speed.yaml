@@ -45,7 +45,7 @@ hydra:
       agent.near_scale: 0
       training.until_path_ratio: null
       evaluation.keep_best: coverage_then_steps
-    enqueue:                # trial 0: today's default
+    enqueue:                # trial 0: the studies' default (today's, less the three settings pinned above)
       - agent.batch_size: 256
         agent.actor_lr: 0.001
         agent.critic_lr: 0.001
