@@ -199,11 +199,10 @@ class Schedule:
         short = self.until_path_ratio is None or (path_ratio is not None and path_ratio <= self.until_path_ratio)
         st = self.stage(state)
         last = state.stage + 1 >= len(self.stages)
-        covered = (self.until_coverage is not None and coverage >= self.until_coverage) or (
-            last and st.until_coverage is not None and coverage >= st.until_coverage
-        )
+        run_stop = self.until_coverage is not None and coverage >= self.until_coverage
+        stage_stop = st.until_coverage is not None and coverage >= st.until_coverage
         waited = ""
-        if covered and not short:
+        if (run_stop or (last and stage_stop)) and not short:
             if state.paths_wait_from < 0:
                 state.paths_wait_from = state.frames
             if self.path_wait_frames is not None and state.frames - state.paths_wait_from >= self.path_wait_frames:
@@ -213,7 +212,7 @@ class Schedule:
                     f"; the median path {ratio} > training.until_path_ratio {self.until_path_ratio:g} after "
                     f"training.path_wait_frames {self.path_wait_frames} (from frame {state.paths_wait_from})"
                 )
-        if self.until_coverage is not None and coverage >= self.until_coverage and short:
+        if run_stop and short:
             state.done = True
             if waited:
                 paths = waited
@@ -227,16 +226,12 @@ class Schedule:
             )
         if self.stage_spent(state):
             reason = f"its budget of {st.frames} frames is spent"
-        elif (
-            st.until_coverage is not None
-            and coverage >= st.until_coverage
-            and (short or not last)  # the last stage's end waits for the paths too
-        ):
+        elif stage_stop and (short or not last):  # the last stage's end waits for the paths too
             reason = f"periodic coverage {coverage:.1f}% >= until_coverage {st.until_coverage}{waited}"
         else:
             return None
         message = f"stage {st.name} ends at frame {state.frames}: {reason}"
-        if state.stage + 1 >= len(self.stages):
+        if last:
             state.done = True
         else:
             state.stage += 1
