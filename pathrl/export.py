@@ -10,10 +10,14 @@ Needs the optional extra ``onnx`` (``pip install -e ".[onnx]"``: onnx, onnxrunti
 onnxscript, which ``torch.onnx.export`` uses). Exported with the ``torch.export``-based
 exporter (``dynamo=True``, opset 20); the weights are stored inside the file.
 
-Usage (what the training run's finish calls)::
+Usage::
 
     from pathrl.export import export_onnx
     export_onnx(agent.policy, run.path / "policy.onnx", missing_ok=True)
+
+A training run's finish exports from its ``policy.pt2`` program in a second process instead
+(:func:`start_export_onnx`, ``python -m pathrl.export PROGRAM OUT``), while it evaluates the full grid:
+the exporter's imports and translation take ~5 s of one core (docs/results.md, "The finish").
 """
 
 from __future__ import annotations
@@ -24,14 +28,25 @@ import importlib.util
 import io
 import logging
 import os
+import sys
 import warnings
 from pathlib import Path
 
 import torch
 
-from pathrl.errors import ConfigError
+from pathrl.errors import ConfigError, RunFault, one_line
 
-__all__ = ["ONNX_NAME", "INPUT_NAME", "OUTPUT_NAME", "onnx_available", "export_onnx", "load_onnx"]
+__all__ = [
+    "ONNX_NAME",
+    "INPUT_NAME",
+    "OUTPUT_NAME",
+    "onnx_available",
+    "export_onnx",
+    "export_program_onnx",
+    "start_export_onnx",
+    "OnnxExport",
+    "load_onnx",
+]
 
 ONNX_NAME = "policy.onnx"
 INPUT_NAME = "obs"
@@ -69,9 +84,25 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
             return None
         raise ConfigError(f'{path}: exporting ONNX needs the onnx extra (pip install -e ".[onnx]")')
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     net = copy.deepcopy(policy_net).cpu().eval()
-    batch = torch.export.Dim("batch", min=1)
+    _write(net, path, ({0: torch.export.Dim("batch", min=1)},))
+    return path
+
+
+def export_program_onnx(program_path: str | os.PathLike, path: str | os.PathLike) -> Path:
+    """``policy.onnx`` from an exported ``policy.pt2`` program (its dynamic batch dimension kept): the same
+    file as :func:`export_onnx` of the actor it was exported from. What ``python -m pathrl.export`` runs."""
+    if not onnx_available():
+        raise ConfigError(f'{path}: exporting ONNX needs the onnx extra (pip install -e ".[onnx]")')
+    path = Path(path)
+    _write(torch.export.load(str(program_path)), path, None)
+    return path
+
+
+def _write(model, path: Path, dynamic_shapes) -> None:
+    """``torch.onnx.export`` of a module (with ``dynamic_shapes``) or an ``ExportedProgram`` (None: its own)
+    to ``path``, through a temporary file renamed at the end, the exporter's output silenced."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.onnx")
     # the exporter prints its progress on stdout and logs the operators it skips (torchvision's) as
     # warnings, and its optimiser (onnxscript, onnx_ir) logs each pass at INFO (50 lines in a run's
@@ -85,12 +116,12 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
             # torch's own deprecation inside the exporter (a pytree LeafSpec check), not pathrl's to fix
             warnings.filterwarnings("ignore", message=".*LeafSpec.*", category=FutureWarning)
             torch.onnx.export(
-                net,
+                model,
                 (torch.zeros(2, 4),),
                 str(tmp),
                 input_names=[INPUT_NAME],
                 output_names=[OUTPUT_NAME],
-                dynamic_shapes=({0: batch},),
+                dynamic_shapes=dynamic_shapes,
                 dynamo=True,
                 external_data=False,
                 verbose=False,
@@ -102,7 +133,89 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
         for log, level in zip(logs, levels):
             log.setLevel(level)
     tmp.replace(path)
-    return path
+
+
+class OnnxExport:
+    """:func:`export_program_onnx`'s work started now, its result at :meth:`wait` (:func:`start_export_onnx`).
+
+    On Linux, in a forked child process, which inherits the training process's imports (torch.export, Dynamo:
+    the exporter's own imports and translation then take ~5 s of the other core) and runs while the
+    finish evaluates the full grid; elsewhere, or with ``inline=True``, the export runs in :meth:`wait`.
+    :meth:`wait` returns the output path or raises a :class:`RunFault` naming it, with the child's error in
+    one line; :meth:`cancel` stops the child (a finish that fails leaves no export running). The child
+    ends with ``os._exit``: the parent's exit handlers (the MCAP log's close) never run in it.
+    """
+
+    def __init__(self, program, path: Path, inline: bool = False) -> None:
+        import multiprocessing as mp
+
+        self.path = Path(path)
+        self._program = program
+        self._proc = self._conn = None
+        if inline or "fork" not in mp.get_all_start_methods() or sys.platform == "darwin":
+            return
+        ctx = mp.get_context("fork")
+        self._conn, child_end = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_export_child, args=(program, self.path, child_end), daemon=True)
+        self._proc.start()
+        child_end.close()
+        self._program = None
+
+    def wait(self) -> Path:
+        if self._proc is None:
+            if self._program is not None:
+                _write(self._program, self.path, None)
+                self._program = None
+            return self.path
+        try:
+            error = self._conn.recv() if self._conn.poll(None) else "no answer"
+        except EOFError:
+            error = None
+        finally:
+            self._proc.join()
+        code = self._proc.exitcode
+        self._close()
+        if error is None and code != 0:
+            error = f"the export process ended with status {code}"
+        if error is not None:
+            raise RunFault(f"{self.path}: cannot write it ({str(error)[:300]})")
+        return self.path
+
+    def cancel(self) -> None:
+        if self._proc is not None and self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
+        self._close()
+        self._program = None
+
+    def _close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        self._proc = None
+
+
+def _export_child(program, path: Path, conn) -> None:
+    """The forked child of :class:`OnnxExport`: the export, then its error (or None, on success) to the parent."""
+    error = None
+    try:
+        torch.set_num_threads(1)
+        _write(program, path, None)
+    except BaseException as err:  # noqa: BLE001 (one line for the parent's RunFault)
+        error = one_line(err) or type(err).__name__
+    try:
+        if error is not None:
+            conn.send(error)
+    finally:
+        conn.close()
+
+
+def start_export_onnx(program, path: str | os.PathLike, inline: bool = False) -> OnnxExport | None:
+    """The ONNX file of ``program`` (an ``ExportedProgram``, e.g. :meth:`pathrl.run_dir.RunDir.stage_policy`'s)
+    written to ``path``, started now (:class:`OnnxExport`); None without the onnx extra (no file)."""
+    if not onnx_available():
+        return None
+    return OnnxExport(program, Path(path), inline=inline)
 
 
 def load_onnx(path: str | os.PathLike, threads: int | None = 1):
@@ -136,3 +249,21 @@ def load_onnx(path: str | os.PathLike, threads: int | None = 1):
     if names != ([INPUT_NAME], [OUTPUT_NAME]):
         raise ConfigError(f"{path}: not a pathrl policy (inputs, outputs {names}; expected obs, action)")
     return session
+
+
+def _main(argv: list[str]) -> int:
+    """``python -m pathrl.export PROGRAM OUT``: ``OUT`` (ONNX) from the ``policy.pt2`` program ``PROGRAM``."""
+    if len(argv) != 2:
+        print("usage: python -m pathrl.export PROGRAM.pt2 OUT.onnx", file=sys.stderr)
+        return 2
+    torch.set_num_threads(1)  # beside the training process's finish, on the other core
+    try:
+        export_program_onnx(argv[0], argv[1])
+    except Exception as err:  # noqa: BLE001 (one line for the parent's RunFault)
+        print(f"error: {one_line(err)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_main(sys.argv[1:]))

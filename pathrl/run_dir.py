@@ -247,15 +247,32 @@ class RunDir:
 
         Loadable with ``torch.export.load(path).module()`` without pathrl; maps a float32
         ``[N, 4]`` raw observation to a ``[N, 1]`` heading change in rad within the bound.
+        :meth:`stage_policy` then :meth:`commit_policy`.
         """
+        self.stage_policy(policy_net)
+        return self.commit_policy()
+
+    @property
+    def staged_policy_path(self) -> Path:
+        """Where :meth:`stage_policy` writes the program before :meth:`commit_policy` names it ``policy.pt2``."""
+        return self.policy_path.with_name(".policy.tmp.pt2")
+
+    def stage_policy(self, policy_net: torch.nn.Module):
+        """The program of ``policy.pt2`` (returned: an ``ExportedProgram``) written to :attr:`staged_policy_path`
+        (hidden; the run is not finished by it): the finish exports ``policy.onnx`` from it while it evaluates
+        the full grid."""
         net = copy.deepcopy(policy_net).eval()
         example = torch.zeros(2, 4)
         batch = torch.export.Dim("batch", min=1)
         program = torch.export.export(net, (example,), dynamic_shapes={"obs": {0: batch}})
-        tmp = self.policy_path.with_name(".policy.tmp.pt2")
+        tmp = self.staged_policy_path
         with _write_faults(self.policy_path, tmp):
             torch.export.save(program, str(tmp))
-        tmp.replace(self.policy_path)
+        return program
+
+    def commit_policy(self) -> Path:
+        """The staged program renamed ``policy.pt2`` (atomic): last, a run with ``policy.pt2`` is finished."""
+        self.staged_policy_path.replace(self.policy_path)
         return self.policy_path
 
 

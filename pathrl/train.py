@@ -225,32 +225,41 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     minutes.save_rest(state.elapsed_s)
 
     # --- finish: the feasible set of the best evaluated policy, on the full grid; policy.pt2 last
-    agent.policy.load_state_dict(state.best["actor"])
-    fs = evaluate_policy(agent.policy, grid_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
-    if mcap is not None:
-        mcap.log_rollout(fs.rollout, "grid", info={"frames": state.frames, "best_from_frame": state.best["frames"]})
-        mcap.close()
-    run.save_feasible_set(fs)
-    heading = "on" if cfg.env.smart_heading else "off"
-    run.plot_feasible_set(
-        fs,
-        scenario,
-        examples=int(cfg.evaluation.examples),
-        title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%",
-    )
-    total_s = time.perf_counter() - t_start
-    log(
-        {"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
-        state.frames,
-    )
     from copy import deepcopy
 
+    agent.policy.load_state_dict(state.best["actor"])
     cpu_policy = deepcopy(agent.policy).cpu()  # the exported programs run on the CPU, whatever cfg.device
-    if cfg.logging.onnx:  # policy.onnx beside policy.pt2 (the onnx extra; skipped without it)
-        from pathrl.export import export_onnx
+    program = run.stage_policy(cpu_policy)  # policy.pt2's program, not yet under its name
+    onnx_job = None
+    if cfg.logging.onnx:  # policy.onnx beside policy.pt2 (the onnx extra; skipped without it), in a forked
+        from pathrl.export import start_export_onnx  # process while this one evaluates the full grid
 
-        export_onnx(cpu_policy, run.path / "policy.onnx", missing_ok=True)
-    run.export_policy(cpu_policy)  # last: a run with policy.pt2 is finished
+        onnx_job = start_export_onnx(program, run.path / "policy.onnx", inline=device.type != "cpu")
+    try:
+        fs = evaluate_policy(agent.policy, grid_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
+        if mcap is not None:
+            mcap.log_rollout(fs.rollout, "grid", info={"frames": state.frames, "best_from_frame": state.best["frames"]})
+            mcap.close()
+        run.save_feasible_set(fs)
+        heading = "on" if cfg.env.smart_heading else "off"
+        run.plot_feasible_set(
+            fs,
+            scenario,
+            examples=int(cfg.evaluation.examples),
+            title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%",
+        )
+        total_s = time.perf_counter() - t_start
+        log(
+            {"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
+            state.frames,
+        )
+        if onnx_job is not None:
+            onnx_job.wait()  # its RunFault names policy.onnx
+            onnx_job = None
+    finally:
+        if onnx_job is not None:  # the finish failed or was interrupted: no export left running
+            onnx_job.cancel()
+    run.commit_policy()  # last: a run with policy.pt2 is finished
     print(
         f"feasible set: coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f}; "
         f"best policy from frame {state.best['frames']}; {state.updates} updates; {total_s:.0f} s; "

@@ -1061,3 +1061,21 @@ def test_step_messages_are_the_bytes_json_dumps_would_write():
         assert data == json.dumps(want, separators=(",", ":")).encode()
     ep["reward"][1] = np.nan  # not JSON's business, but it must not break the log
     assert math.isnan(json.loads(_step_messages(7, "eval", 0.25, ep)[1])["reward"])
+
+
+def test_path_scene_is_the_bytes_json_dumps_would_write():
+    from pathrl.mcap.scene import path_update, path_update_bytes
+
+    rng = np.random.default_rng(1)
+    summary = {"episode": 12, "stage": "grid", "start": [-0.0, 250.5], "outcome": "success", "steps": 3, "return": 1.5}
+    paths = [
+        rng.normal(size=(40, 2)).astype(np.float32) * 300,  # what the writer passes: float32, start included
+        np.array([[-0.0, 250.5], [0.004, -0.004], [1e-7, 1234.5678]]),  # float64: -0.0 and roundings to 0
+        [[1.0, 2.0]],  # a list, one point
+    ]
+    for xy in paths:
+        want = json.dumps(path_update(5, 9, summary, xy, 1), separators=(",", ":")).encode()
+        assert path_update_bytes(5, 9, summary, xy, 1) == want
+    bad = np.array([[1.0, 2.0], [np.nan, np.inf]])  # not finite: json.dumps's NaN and Infinity, as before
+    want = json.dumps(path_update(5, 9, summary, bad, 3), separators=(",", ":")).encode()
+    assert path_update_bytes(5, 9, summary, bad, 3) == want and b"NaN" in want

@@ -268,6 +268,35 @@ def test_onnx_matches_the_pytorch_actor(run, tmp_path):
     assert (out.name, out.shape[1], out.type) == ("action", 1, "tensor(float)")
 
 
+def test_the_finish_exports_onnx_from_the_program_in_a_forked_process(run, tmp_path):
+    # what the training run's finish does: policy.onnx from policy.pt2's program, in a child process while the
+    # parent evaluates the grid (or inline); the same actions as the actor; an export that fails is a RunFault
+    # naming the file, and nothing is left behind
+    from pathrl.errors import RunFault
+    from pathrl.export import OnnxExport, load_onnx, start_export_onnx
+
+    path, cfg, net = run
+    program = torch.export.load(path / "policy.pt2")
+    obs = random_obs(257, 4, int(cfg.env.max_steps))
+    with torch.no_grad():
+        want = net(obs).numpy()
+    for inline in (False, True):
+        job = start_export_onnx(program, tmp_path / f"inline_{inline}" / "policy.onnx", inline=inline)
+        assert isinstance(job, OnnxExport) and (job._proc is None) == inline
+        out = job.wait()
+        session = load_onnx(out)
+        np.testing.assert_allclose(session.run(["action"], {"obs": obs.numpy()})[0], want, rtol=0, atol=1e-5)
+    blocked = tmp_path / "blocked"
+    blocked.write_text("a file where the export's directory would be")
+    job = start_export_onnx(program, blocked / "policy.onnx")
+    with pytest.raises(RunFault, match=r"blocked/policy.onnx: cannot write it \("):
+        job.wait()
+    assert job._proc is None and sorted(p.name for p in tmp_path.iterdir()) == ["blocked", "inline_False", "inline_True"]
+    job = start_export_onnx(program, tmp_path / "cancelled" / "policy.onnx")
+    job.cancel()  # a finish that failed: the child is stopped
+    assert job._proc is None
+
+
 def test_plan_with_the_onnx_backend(run):
     path, cfg, _ = run
     starts = torch.cat((random_starts(cfg, 20, seed=5), torch.tensor(NEAR_GOAL)))

@@ -18,15 +18,16 @@ Examples:
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from pathrl.mcap.schema import NS
+from pathrl.mcap.schema import JSON, NS
 from pathrl.outcomes import NAMES, rgba
 
-__all__ = ["OUTCOME_RGBA", "color", "path_update", "world_update"]
+__all__ = ["OUTCOME_RGBA", "color", "path_update", "path_update_bytes", "world_update"]
 
 #: ``(r, g, b, a)`` by outcome code (running, success, collision, out_of_bounds, timeout), from PALETTE
 OUTCOME_RGBA = {code: rgba(name) for code, name in enumerate(NAMES)}
@@ -132,7 +133,85 @@ def path_update(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int) -
         f"{summary['stage']}/{summary['episode']}",
         lifetime_ns,
         meta,
-        lines=[_line(np.round(xy, 2).tolist(), rgba_)],
+        lines=[_line(np.round(np.asarray(xy, dtype=np.float64), 2).tolist(), rgba_)],  # to 0.01, in float64
         spheres=[start],
     )
     return {"deletions": [], "entities": [ent]}
+
+
+_POINT = '{"x":%r,"y":%r,"z":0.0}'
+# sentinels for the template of path_update's message: digits that no colour or constant of it contains
+_SENTINELS = {
+    "sec": ('"sec":192837465564,"nsec":837465529', '"sec":%(sec)d,"nsec":%(nsec)d'),
+    "life": ('"sec":293847561782,"nsec":746352918', '"sec":%(lsec)d,"nsec":%(lnsec)d'),
+    "episode": ("918273645546", "%(episode)d"),
+    "steps": ("564738291019", "%(steps)d"),
+    "return": ("7261539.125", "%(ret).3f"),
+    "sx": ("8162534.5", "%(sx)r"),
+    "sy": ("3748596.25", "%(sy)r"),
+    "points": ('"points":[]', '"points":[%(points)s]'),
+}
+_TEMPLATES: dict[tuple, str | None] = {}
+
+
+def _path_template(stage: str, outcome_name: str, outcome: int) -> str | None:
+    """path_update's compact JSON for one (stage, outcome) with %-placeholders for what varies between episodes;
+    None where a sentinel does not occur as expected (then the message is written by json.dumps)."""
+    key = (stage, outcome_name, int(outcome))
+    if key not in _TEMPLATES:
+        summary = {
+            "episode": 918273645546,
+            "stage": stage,
+            "start": [8162534.5, 3748596.25],
+            "outcome": outcome_name,
+            "steps": 564738291019,
+            "return": 7261539.125,
+        }
+        text = json.dumps(
+            path_update(
+                192837465564 * NS + 837465529, 293847561782 * NS + 746352918, summary, np.zeros((0, 2)), outcome
+            ),
+            **JSON,
+        ).replace("%", "%%")
+        expected = {"episode": 2}  # the entity's id and its metadata
+        for name, (mark, placeholder) in _SENTINELS.items():
+            if text.count(mark) != expected.get(name, 1):
+                text = None
+                break
+            text = text.replace(mark, placeholder)
+        _TEMPLATES[key] = text
+    return _TEMPLATES[key]
+
+
+def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int) -> bytes:
+    """``json.dumps(path_update(...))`` as the log writes it (compact): the same bytes, about three times faster.
+
+    One template per stage and outcome (:func:`path_update`'s own message, with placeholders), the path's
+    points formatted in one operation (``float.__repr__`` is what ``json`` writes for a finite float). A
+    message with a NaN or infinite coordinate, or fields of other types, goes through ``json.dumps`` whole.
+    The final grid's ~8,400 paths took ~6.7 s of a run's finish through ``json.dumps`` of a dict per point
+    (docs/results.md, "The finish").
+    """
+    pts = np.asarray(xy)
+    sx, sy = summary["start"]
+    fields = (summary["episode"], summary["steps"], summary["return"], sx, sy, ns, lifetime_ns)
+    typed = all(isinstance(v, int) for v in (fields[0], fields[1], ns, lifetime_ns)) and isinstance(fields[2], float)
+    tmpl = _path_template(summary["stage"], summary["outcome"], outcome) if typed else None
+    finite = tmpl is not None and pts.ndim == 2 and pts.shape[-1] == 2 and bool(np.isfinite(pts).all())
+    if not (finite and math.isfinite(float(sx)) and math.isfinite(float(sy))):
+        return json.dumps(path_update(ns, lifetime_ns, summary, xy, outcome), **JSON).encode()
+    pts = np.round(pts.astype(np.float64), 2)
+    points = ",".join([_POINT] * len(pts)) % tuple(pts.ravel().tolist()) if len(pts) else ""
+    values = {
+        "sec": ns // NS,
+        "nsec": ns % NS,
+        "lsec": lifetime_ns // NS,
+        "lnsec": lifetime_ns % NS,
+        "episode": summary["episode"],
+        "steps": summary["steps"],
+        "ret": summary["return"],
+        "sx": float(sx),
+        "sy": float(sy),
+        "points": points,
+    }
+    return (tmpl % values).encode()

@@ -43,7 +43,7 @@ import numpy as np
 
 from pathrl.errors import ConfigError
 from pathrl.mcap._fastscan import MAGIC
-from pathrl.mcap.scene import path_update, world_update
+from pathrl.mcap.scene import path_update_bytes, world_update
 from pathrl.mcap.schema import (
     EPISODE_SCHEMA,
     FORMAT_VERSION,
@@ -595,8 +595,7 @@ class EpisodeLogger:
         if lifetime is None:  # a window of its own: the world, then the path for the episode's duration
             self._world(window)
             lifetime = t_end + dt_ns - window
-        scene = path_update(window, lifetime, summary, xy, outcome)
-        w.add_message(self._ch["scene"], window, json.dumps(scene, **JSON).encode(), window)
+        w.add_message(self._ch["scene"], window, path_update_bytes(window, lifetime, summary, xy, outcome), window)
         if with_steps:
             ch = self._ch["step"]
             act = ep["action"]
