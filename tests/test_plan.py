@@ -291,7 +291,8 @@ def test_the_finish_exports_onnx_from_the_program_in_a_forked_process(run, tmp_p
     job = start_export_onnx(program, blocked / "policy.onnx")
     with pytest.raises(RunFault, match=r"blocked/policy.onnx: cannot write it \("):
         job.wait()
-    assert job._proc is None and sorted(p.name for p in tmp_path.iterdir()) == ["blocked", "inline_False", "inline_True"]
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert job._proc is None and left == ["blocked", "inline_False", "inline_True"]
     job = start_export_onnx(program, tmp_path / "cancelled" / "policy.onnx")
     job.cancel()  # a finish that failed: the child is stopped
     assert job._proc is None
