@@ -155,6 +155,9 @@ class OnnxExport:
         if inline or "fork" not in mp.get_all_start_methods() or sys.platform == "darwin":
             return
         ctx = mp.get_context("fork")
+        for stream in (sys.stdout, sys.stderr):  # the child flushes them at its end: nothing buffered to repeat
+            if stream is not None:
+                stream.flush()
         self._conn, child_end = ctx.Pipe(duplex=False)
         self._proc = ctx.Process(target=_export_child, args=(program, self.path, child_end), daemon=True)
         self._proc.start()

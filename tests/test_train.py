@@ -137,6 +137,25 @@ def test_bad_input_is_a_one_line_error(args, needle, tmp_path):
     assert "Traceback" not in out.stderr
 
 
+def test_the_cli_run_with_onnx_prints_each_line_once_and_leaves_no_temporary_file(tmp_path):
+    # the finish forks the ONNX export: output buffered before the fork is not written twice, the child's end
+    # runs none of the parent's exit handlers (the MCAP log stays readable), and only the run's files remain
+    from pathrl.export import onnx_available
+    from pathrl.mcap import read_log
+
+    if not onnx_available():
+        pytest.skip("the onnx extra is not installed")
+    out = run_cli("pathrl.train", "debug=smoke", "logging.onnx=true", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr
+    lines = [ln for ln in out.stdout.splitlines() if ln.strip()]
+    assert len(lines) == len(set(lines)) and sum(ln.startswith("feasible set:") for ln in lines) == 1, out.stdout
+    assert {p.name for p in tmp_path.iterdir() if p.is_file()} == {
+        "episodes.mcap", "feasible_set.json", "feasible_set.png", "policy.onnx", "policy.pt2", "train.log",
+    }  # fmt: skip
+    log = read_log(tmp_path / "episodes.mcap", steps=False)
+    assert not log.recovered and sum(e["stage"] == "grid" for e in log.episodes) > 0
+
+
 def test_evaluate_reevaluates_a_saved_run_on_another_scenario(smoke_run, tmp_path):
     run, _ = smoke_run
     (run / ".hydra").mkdir(exist_ok=True)

@@ -1,0 +1,152 @@
+"""What a training run's finish costs after its last evaluation, as of the sixth session and now.
+
+    python benchmarks/finish_cost.py run=<a finished run> [--rounds 3]
+
+The finish (pathrl/train.py, after the loop): the best policy's feasible set on the full grid, its paths in
+the MCAP log, ``feasible_set.json`` and ``.png``, ``policy.onnx`` and ``policy.pt2``. Each variant runs in a
+fresh process (as a run's finish does: the ONNX exporter's imports are paid once a process), the two
+alternating for ``--rounds`` rounds, into a temporary directory (the run is only read):
+
+* ``before`` (the sixth session's finish): the grid, the log's path messages through ``json.dumps`` of a dict
+  per point (the float32 values rounded to 0.01, as then), the figure, ``export_onnx`` of the actor in the
+  process, then ``policy.pt2``;
+* ``now``: ``policy.pt2``'s program first, ``policy.onnx`` exported from it in a forked process
+  (``pathrl.export.start_export_onnx``) while this one evaluates the grid, logs its paths (one template a
+  stage and outcome: ``pathrl.mcap.scene.path_update_bytes``) and draws the figure, then waits for it.
+
+Prints each part's seconds (median over rounds) and the finish's wall time per variant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _old_scene_bytes(ns, lifetime_ns, summary, xy, outcome) -> bytes:
+    """The sixth session's ``/scene`` message: ``path_update`` as it was, through ``json.dumps``."""
+    import numpy as np
+
+    from pathrl.mcap import scene
+    from pathrl.mcap.schema import JSON
+
+    rgba_ = scene.OUTCOME_RGBA.get(int(outcome), scene.OUTCOME_RGBA[0])
+    sx, sy = summary["start"]
+    start = {
+        "pose": scene._pose(float(sx), float(sy)),
+        "size": {"x": 12.0, "y": 12.0, "z": 12.0},
+        "color": scene.color(rgba_),
+    }
+    meta = {
+        "episode": str(summary["episode"]),
+        "stage": summary["stage"],
+        "outcome": summary["outcome"],
+        "steps": str(summary["steps"]),
+        "return": f"{summary['return']:.3f}",
+    }
+    ent = scene._entity(
+        ns,
+        f"{summary['stage']}/{summary['episode']}",
+        lifetime_ns,
+        meta,
+        lines=[scene._line(np.round(xy, 2).tolist(), rgba_)],
+        spheres=[start],
+    )
+    return json.dumps({"deletions": [], "entities": [ent]}, **JSON).encode()
+
+
+def one_finish(run: str, variant: str) -> dict[str, float]:
+    """One finish of ``run``'s policy into a temporary directory; seconds by part."""
+    import torch
+
+    torch.set_num_threads(1)
+    from copy import deepcopy
+
+    from pathrl.build import eval_env_factory, make_agent, make_env, make_mcap_logger, make_reward, make_scenario
+    from pathrl.feasible_set import evaluate_policy
+    from pathrl.mcap import writer
+    from pathrl.run_dir import RunDir
+
+    src = RunDir(run)
+    cfg = src.load_config()
+    scenario = make_scenario(cfg)
+    reward = make_reward(cfg, scenario)
+    env = make_env(cfg, scenario, reward)
+    agent = make_agent(cfg.agent, env)
+    agent.policy.load_state_dict(torch.export.load(str(src.policy_path)).state_dict)
+    grid_envs = eval_env_factory(cfg, scenario, reward, reward_terms=False)
+    times: dict[str, float] = {}
+
+    def part(name, fn, *args, **kwargs):
+        t = time.perf_counter()
+        out = fn(*args, **kwargs)
+        times[name] = times.get(name, 0.0) + time.perf_counter() - t
+        return out
+
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = RunDir(Path(tmp))
+        mcap = make_mcap_logger(cfg, run_dir.mcap_path, scenario, env)
+        if variant == "before":
+            writer.path_update_bytes = _old_scene_bytes
+        t0 = time.perf_counter()
+        job = None
+        cpu_policy = deepcopy(agent.policy).cpu()
+        if variant == "now":
+            from pathrl.export import start_export_onnx
+
+            program = part("policy.pt2 program", run_dir.stage_policy, cpu_policy)
+            job = part("start the ONNX process", start_export_onnx, program, run_dir.path / "policy.onnx")
+        fs = part("grid evaluation", evaluate_policy, agent.policy, grid_envs, int(cfg.evaluation.grid), True)
+        part("MCAP grid paths", mcap.log_rollout, fs.rollout, "grid", info={"frames": 0})
+        mcap.close()
+        part("feasible_set.json", run_dir.save_feasible_set, fs)
+        part("feasible_set.png", run_dir.plot_feasible_set, fs, scenario, "finish_cost", int(cfg.evaluation.examples))
+        if variant == "before":
+            from pathrl.export import export_onnx
+
+            part("policy.onnx", export_onnx, cpu_policy, run_dir.path / "policy.onnx")
+            part("policy.pt2 program", run_dir.stage_policy, cpu_policy)
+        else:
+            part("policy.onnx (wait)", job.wait)
+        run_dir.commit_policy()
+        times["finish (wall)"] = time.perf_counter() - t0
+        assert (run_dir.path / "policy.onnx").is_file() and run_dir.policy_path.is_file()
+    return times
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("run", help="run=<a finished run directory>")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--variant", choices=("before", "now"), help="one finish in this process (what the rounds run)")
+    args = ap.parse_args()
+    run = args.run.removeprefix("run=")
+    if args.variant:
+        print(json.dumps(one_finish(run, args.variant)))
+        return
+    results: dict[str, list[dict]] = {"before": [], "now": []}
+    for r in range(args.rounds):
+        for variant in ("before", "now"):
+            out = subprocess.run(
+                [sys.executable, __file__, f"run={run}", "--variant", variant],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            results[variant].append(json.loads(out.stdout.strip().splitlines()[-1]))
+            print(f"round {r + 1} {variant}: finish {results[variant][-1]['finish (wall)']:.2f} s", flush=True)
+    names = list(dict.fromkeys(k for v in results.values() for t in v for k in t))
+    print(f"\n| part (median of {args.rounds}, s) | before | now |\n|---|---:|---:|")
+    for k in names:
+        cells = [f"{statistics.median(t[k] for t in results[v]):.2f}" if k in results[v][0] else "" for v in results]
+        print(f"| {k} | {cells[0]} | {cells[1]} |")
+
+
+if __name__ == "__main__":
+    main()
