@@ -73,11 +73,15 @@ def smoke_run(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def td3_run(tmp_path_factory):
-    """``agent=td3 debug=smoke`` on the inputs, reward and model selection of ``experiment=previous_default`` (its
-    stored fingerprint was recorded with them), with a wall-clock checkpoint early in the run and one after its end."""
+    """``agent=td3 debug=smoke`` on the inputs, reward and model selection of ``experiment=previous_default`` and
+    TD3's learning settings of then (its stored fingerprint was recorded with them), with a wall-clock checkpoint
+    early in the run and one after its end."""
     from pathrl.train import train
 
     run = tmp_path_factory.mktemp("td3")
-    cfg = smoke_cfg("experiment=previous_default", "agent=td3", "evaluation.checkpoint_minutes=[0.001,100]")
+    # agent=td3's learning rates and tau as they were when the fingerprint was stored (the seventh session's default
+    # changed them: experiment=previous_td3)
+    td3_then = ("agent.actor_lr=1e-3", "agent.critic_lr=1e-3", "agent.tau=0.005")
+    cfg = smoke_cfg("experiment=previous_default", "agent=td3", *td3_then, "evaluation.checkpoint_minutes=[0.001,100]")
     area = train(cfg, run)
     return run, area

@@ -157,15 +157,15 @@ def test_best_yaml_says_when_no_trial_meets_the_constraints(tmp_path):
 
 
 def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
-    """conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 is the default config of the studies
-    (today's, less the sixth session's nearness inputs, path rule and keeper, which every trial pins off), and every
-    searched key exists in the config; every trial ends at 99.5 % (the default waits for 100 %)."""
+    """conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 is the default config of the studies'
+    day (experiment=previous_td3, less the sixth session's nearness inputs, path rule and keeper, which every trial
+    pins off), and every searched key exists in the config; every trial ends at 99.5 % (the default waits for 100 %)."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
     with initialize_config_dir(config_dir=str(ROOT / "conf")):
         cfg = compose("config", overrides=["hydra/sweeper=optuna", "search=speed"], return_hydra_config=True)
-        default = compose("config")
+        default = compose("config", overrides=["experiment=previous_td3"])
     sweeper = cfg.hydra.sweeper
     assert sweeper.direction == "minimize" and list(sweeper.objectives) == ["time_to_coverage"]
     assert OmegaConf.to_container(sweeper.constraints) == {"median_path_ratio_all": 1.02}

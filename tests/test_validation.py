@@ -138,7 +138,7 @@ def test_docs_errors_holds_the_schema_table():
         ("training.max_minutes=-1", "training.max_minutes must be a number > 0 or null, got -1"),
         ("evaluation.grid=1", "evaluation.grid must be an integer >= 2, got 1"),
         ("logging.mcap_train_every=0", "logging.mcap_train_every must be an integer >= 1, got 0"),
-        ("training.buffer_size=100", "training.buffer_size (100) must be >= agent.batch_size (256)"),
+        ("training.buffer_size=100", "training.buffer_size (100) must be >= agent.batch_size (128)"),
         ("reward.S1=[[1e-300,0],[0,1e-300]]", "reward.S1 is degenerate"),
         ("reward.w1=inf", "reward.w1 must be finite, got inf"),
         ("env.smart_heading=no_way", "env.smart_heading must be true or false, got 'no_way'"),

@@ -12,11 +12,11 @@ features: relative          # the networks' inputs: relative adds to (x, y, head
                             # (the default before 2026-12-18); measured: docs/results.md, "Near-optimal by default"
 near_scale: 50              # with relative: each point's nearness exp(-e / 50) too (e: distance to a zone's edge or the
                             # goal), the scale the edge-following shortest paths steer at; 0: off (pathrl/agents.py)
-actor_lr: 1.0e-3
-critic_lr: 1.0e-3
+actor_lr: 1.8107994059438685e-3   # lr, tau and batch: the third speed study's trial 38 (seventh session, 2026-12-18;
+critic_lr: 2.155130372250493e-3   # docs/results.md, "The third speed study"); before: 1e-3, 1e-3, 0.005, 256
 gamma: 0.99
-tau: 0.005                  # soft update of the targets after every actor step
-batch_size: 256
+tau: 0.010375512868429117   # soft update of the targets after every actor step
+batch_size: 128
 loss_function: l2
 compile: false              # torch.compile TorchRL's loss (fullgraph) in every update: the same results to rounding;
                             # the first updates compile it (~50 s cold on the 2-core CPU, 15-25 s with a warm cache),

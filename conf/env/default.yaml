@@ -1,5 +1,5 @@
 # Vehicle and batched env (SPEC section 1).
-num_envs: 64               # agents in the one batched env
+num_envs: 128              # agents in the one batched env (64 before the seventh session, 2026-12-18)
 speed: 40                  # units per second (10 units a step)
 dt: 0.25                   # seconds per step (the paper's Ts)
 max_turn_deg: 15           # |heading change| per step, degrees (turn radius 38.2)

@@ -6,7 +6,9 @@
 # (1400-1404, 1500-1509; docs/results.md, "Nearness inputs") training median 30 s (6-57 s), coverage >= 99.5 % on
 # 15 and >= 99.9 % on 12, median path <= 1.02 on 14 (the default: 99.9 % and 1.02 on all its fresh seeds, median
 # 61 s); one at a time on 1600-1604: training 17-43 s (median 28), the command 43-74 s. Faster, less sure of the
-# last 0.4 % of coverage: not the default. As measured before the sixth session
+# last 0.4 % of coverage: not the default. Since the seventh session the default itself is faster (the third speed
+# study's trial 38: training median 18 s on fresh 1900-1904, docs/results.md, "The third speed study"); this
+# overlay is kept as measured. As measured before the sixth session
 # (8 fresh seeds, training median 41 s): add agent.near_scale=0 training.until_path_ratio=null
 # evaluation.keep_best=coverage_then_steps.
 #   python -m pathrl.train experiment=fast

@@ -1,7 +1,8 @@
 # @package _global_
 # Large batches for an accelerator: 4096 agents in the one batched env, 16384 frames per collector batch
-# (4 steps of every agent), 4096 transitions per gradient step. The replay ratio is the default's: 64
-# updates x 4096 samples per 16384 frames = 16 samples per collected frame (default: 64 x 256 / 1024).
+# (4 steps of every agent), 4096 transitions per gradient step: 64 updates x 4096 samples per 16384 frames = 16
+# samples per collected frame, the replay ratio of the default before the seventh session (64 x 256 / 1024; the
+# default now: 8 x 128 / 512 = 2). The learning rates, tau and the stages are the default's.
 #   python -m pathrl.train experiment=gpu                      # device=auto: the GPU when CUDA is available
 #   python -m pathrl.train experiment=gpu device=cuda:1 agent.compile=true
 # UNTESTED ON A GPU: no accelerator was available when it was written, so neither its speed nor its time

@@ -19,6 +19,8 @@ reward:
 agent:
   features: absolute
 training:
+  frames_per_batch: 1024     # as measured: the collector and update ratio before the seventh session (2026-12-18)
+  updates_per_batch: 64
   until_coverage: null       # as measured: the stages alone end the run (before 2026-12-18)
   until_path_ratio: null    # as measured: the coverage stop alone (before the sixth session, 2026-12-18)
   stages:                    # longer than the default, and a third stage with little noise
@@ -28,3 +30,5 @@ training:
 evaluation:
   every_frames: 32768        # as measured: the cadence before 2026-12-18
   keep_best: coverage_then_steps   # between policies of about the same coverage, the shorter paths
+env:
+  num_envs: 64               # as measured: the agents before the seventh session (2026-12-18)

@@ -13,7 +13,9 @@
 # Every trial also ends at training.until_coverage=99.5 on the coarse grid (the default's stop from 2026-12-18 until
 # it became 100 the same day, fourth session: pinned here).
 # The second study, on that default (study_name=speed_td3_until, 2026-12-18): docs/results.md, "The speed study on
-# the new default".
+# the new default". The third (study_name=speed_near, seventh session) overrode the three pinned settings below with
+# the sixth session's default (docs/sweeps.md): its trial 38 is the default since (docs/results.md, "The third speed
+# study").
 hydra:
   sweep:
     dir: sweeps
@@ -45,7 +47,7 @@ hydra:
       agent.near_scale: 0
       training.until_path_ratio: null
       evaluation.keep_best: coverage_then_steps
-    enqueue:                # trial 0: the studies' default (today's, less the three settings pinned above)
+    enqueue:                # trial 0: the default of the studies' day (experiment=previous_td3, less the three pinned above)
       - agent.batch_size: 256
         agent.actor_lr: 0.001
         agent.critic_lr: 0.001

@@ -3,13 +3,15 @@
 # networks and replay buffer. A stage ends when its frame budget is spent, or at a
 # periodic evaluation whose coverage (evaluation.periodic_grid) reaches until_coverage. The whole
 # training ends at the first periodic evaluation that reaches training.until_coverage.
-frames_per_batch: 1024      # collector batch: num_envs agents x (frames_per_batch / num_envs) steps
-updates_per_batch: 64       # gradient steps per collector batch
+frames_per_batch: 512       # collector batch: num_envs agents x (frames_per_batch / num_envs) steps
+                            # (512, 8 and the stages' sigma and until_coverage: the third speed study's trial 38,
+                            # seventh session, 2026-12-18; before: 1024, 64, 5.0 / 98.0 and 2.0: experiment=previous_td3)
+updates_per_batch: 8        # gradient steps per collector batch (one per 64 frames)
 init_random_frames: 4096    # uniform random actions before the first update
 buffer_size: 1000000
 stages:
-  - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
-  - {name: retrain, frames: 400000, sigma_deg: 2.0, until_coverage: 100.0}
+  - {name: explore, frames: 600000, sigma_deg: 4.802033455881886, until_coverage: 90.39018942272992}
+  - {name: retrain, frames: 400000, sigma_deg: 2.132376776380589, until_coverage: 100.0}
 until_coverage: 100.0       # the whole training ends at the first periodic evaluation whose coverage reaches this (%),
                             # whatever the stage (null: the stages alone end it); 100 (a full coarse grid) since
                             # 2026-12-18 for a final coverage of 99.9 % (99.5: sooner, issue 15's level; docs/results.md,
