@@ -140,7 +140,8 @@ class OnnxExport:
 
     On Linux, in a forked child process, which inherits the training process's imports (torch.export, Dynamo:
     the exporter's own imports and translation then take ~5 s of the other core) and runs while the
-    finish evaluates the full grid; elsewhere, or with ``inline=True``, the export runs in :meth:`wait`.
+    finish evaluates the full grid; elsewhere, inside a daemonic process (a ``multiprocessing.Pool`` worker may
+    have no children), or with ``inline=True``, the export runs in :meth:`wait`.
     :meth:`wait` returns the output path or raises a :class:`RunFault` naming it, with the child's error in
     one line; :meth:`cancel` stops the child (a finish that fails leaves no export running). The child
     ends with ``os._exit``: the parent's exit handlers (the MCAP log's close) never run in it.
@@ -153,6 +154,8 @@ class OnnxExport:
         self._program = program
         self._proc = self._conn = None
         if inline or "fork" not in mp.get_all_start_methods() or sys.platform == "darwin":
+            return
+        if mp.current_process().daemon:  # a daemonic process (a multiprocessing.Pool worker) may not have children
             return
         ctx = mp.get_context("fork")
         for stream in (sys.stdout, sys.stderr):  # the child flushes them at its end: nothing buffered to repeat

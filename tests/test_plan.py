@@ -296,6 +296,15 @@ def test_the_finish_exports_onnx_from_the_program_in_a_forked_process(run, tmp_p
     job = start_export_onnx(program, tmp_path / "cancelled" / "policy.onnx")
     job.cancel()  # a finish that failed: the child is stopped
     assert job._proc is None
+    import multiprocessing
+
+    me = multiprocessing.current_process()
+    me._config["daemon"] = True  # as inside a multiprocessing.Pool worker, which may not start children
+    try:
+        job = start_export_onnx(program, tmp_path / "daemon" / "policy.onnx")
+        assert job._proc is None and job.wait().is_file()  # exported inline
+    finally:
+        me._config.pop("daemon")
 
 
 def test_plan_with_the_onnx_backend(run):
