@@ -30,35 +30,16 @@ from pathlib import Path
 
 
 def _old_scene_bytes(ns, lifetime_ns, summary, xy, outcome) -> bytes:
-    """The sixth session's ``/scene`` message: ``path_update`` as it was, through ``json.dumps``."""
+    """The sixth session's ``/scene`` message: ``path_update``'s, the points rounded in their own dtype (float32),
+    through ``json.dumps`` of the whole message."""
     import numpy as np
 
-    from pathrl.mcap import scene
+    from pathrl.mcap.scene import path_update
     from pathrl.mcap.schema import JSON
 
-    rgba_ = scene.OUTCOME_RGBA.get(int(outcome), scene.OUTCOME_RGBA[0])
-    sx, sy = summary["start"]
-    start = {
-        "pose": scene._pose(float(sx), float(sy)),
-        "size": {"x": 12.0, "y": 12.0, "z": 12.0},
-        "color": scene.color(rgba_),
-    }
-    meta = {
-        "episode": str(summary["episode"]),
-        "stage": summary["stage"],
-        "outcome": summary["outcome"],
-        "steps": str(summary["steps"]),
-        "return": f"{summary['return']:.3f}",
-    }
-    ent = scene._entity(
-        ns,
-        f"{summary['stage']}/{summary['episode']}",
-        lifetime_ns,
-        meta,
-        lines=[scene._line(np.round(xy, 2).tolist(), rgba_)],
-        spheres=[start],
-    )
-    return json.dumps({"deletions": [], "entities": [ent]}, **JSON).encode()
+    msg = path_update(ns, lifetime_ns, summary, np.asarray(xy)[:0], outcome)  # the points set once, below
+    msg["entities"][0]["lines"][0]["points"] = [{"x": x, "y": y, "z": 0.0} for x, y in np.round(xy, 2).tolist()]
+    return json.dumps(msg, **JSON).encode()
 
 
 def one_finish(run: str, variant: str) -> dict[str, float]:
