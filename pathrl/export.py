@@ -16,7 +16,8 @@ Usage::
     export_onnx(agent.policy, run.path / "policy.onnx", missing_ok=True)
 
 A training run's finish exports from its ``policy.pt2`` program in a second process instead
-(:func:`start_export_onnx`, ``python -m pathrl.export PROGRAM OUT``), while it evaluates the full grid:
+(:func:`start_export_onnx`), while it evaluates the full grid (``python -m pathrl.export run=<run>`` exports a
+run's later):
 the exporter's imports and translation take ~5 s of one core (docs/results.md, "The finish").
 """
 
@@ -34,7 +35,7 @@ from pathlib import Path
 
 import torch
 
-from pathrl.errors import ConfigError, RunFault, one_line
+from pathrl.errors import ConfigError, RunFault, one_line, one_line_errors
 
 __all__ = [
     "ONNX_NAME",
@@ -90,8 +91,14 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
 
 
 def export_program_onnx(program_path: str | os.PathLike, path: str | os.PathLike) -> Path:
-    """``policy.onnx`` from an exported ``policy.pt2`` program (its dynamic batch dimension kept): the same
-    file as :func:`export_onnx` of the actor it was exported from. What ``python -m pathrl.export`` runs."""
+    """``policy.onnx`` from an exported ``policy.pt2`` program (its dynamic batch dimension kept): the actions of
+    :func:`export_onnx` of the actor it was exported from. What ``python -m pathrl.export run=<run>`` runs.
+
+    Raises:
+        ConfigError: no such program file, or the ``onnx`` extra is not installed.
+    """
+    if not Path(program_path).is_file():
+        raise ConfigError(f"{program_path}: no such program (a run's policy.pt2)")
     if not onnx_available():
         raise ConfigError(f'{path}: exporting ONNX needs the onnx extra (pip install -e ".[onnx]")')
     path = Path(path)
@@ -257,19 +264,28 @@ def load_onnx(path: str | os.PathLike, threads: int | None = 1):
     return session
 
 
-def _main(argv: list[str]) -> int:
-    """``python -m pathrl.export PROGRAM OUT``: ``OUT`` (ONNX) from the ``policy.pt2`` program ``PROGRAM``."""
-    if len(argv) != 2:
-        print("usage: python -m pathrl.export PROGRAM.pt2 OUT.onnx", file=sys.stderr)
-        return 2
-    torch.set_num_threads(1)  # beside the training process's finish, on the other core
-    try:
-        export_program_onnx(argv[0], argv[1])
-    except Exception as err:  # noqa: BLE001 (one line for the parent's RunFault)
-        print(f"error: {one_line(err)}", file=sys.stderr)
-        return 1
-    return 0
+@one_line_errors
+def main(argv: list[str] | None = None) -> None:
+    """``python -m pathrl.export run=<run> [out=<file>]``: the run's ``policy.onnx`` (or ``out``) from its
+    ``policy.pt2``, e.g. for a run trained with ``logging.onnx=false`` or before the onnx extra was installed."""
+    from pathrl.cli import Arg, parse, wants_help
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    spec = (
+        Arg("run", str, help="the run directory"),
+        Arg("out", str, None, help="the ONNX file (default: in the run)"),
+    )
+    if not argv or wants_help(argv):
+        print(main.__doc__)
+        return
+    args, _ = parse(argv, spec, tool="pathrl.export")
+    run = Path(args["run"])
+    if not run.is_dir():
+        raise ConfigError(f"run={run}: no such run directory")
+    torch.set_num_threads(1)
+    out = export_program_onnx(run / "policy.pt2", args["out"] or run / ONNX_NAME)
+    print(f"-> {out}")
 
 
 if __name__ == "__main__":
-    sys.exit(_main(sys.argv[1:]))
+    main()

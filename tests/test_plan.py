@@ -296,6 +296,21 @@ def test_the_finish_exports_onnx_from_the_program_in_a_forked_process(run, tmp_p
     job = start_export_onnx(program, tmp_path / "cancelled" / "policy.onnx")
     job.cancel()  # a finish that failed: the child is stopped
     assert job._proc is None
+    # the command line: a run's policy.onnx later, and a run without its program in one line naming it (exit status 2)
+    out = subprocess.run(
+        [sys.executable, "-m", "pathrl.export", f"run={path}", f"out={tmp_path / 'cli' / 'policy.onnx'}"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0 and (tmp_path / "cli" / "policy.onnx").is_file(), out.stderr
+    (tmp_path / "empty").mkdir()
+    out = subprocess.run(
+        [sys.executable, "-m", "pathrl.export", f"run={tmp_path / 'empty'}"], capture_output=True, text=True
+    )
+    assert out.returncode == 2 and out.stderr.strip().splitlines() == [
+        f"error: {tmp_path / 'empty' / 'policy.pt2'}: no such program (a run's policy.pt2)"
+    ]
+    assert list((tmp_path / "empty").iterdir()) == []
     import multiprocessing
 
     me = multiprocessing.current_process()
