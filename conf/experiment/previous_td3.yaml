@@ -1,8 +1,8 @@
 # @package _global_
 # The default of the sixth session (2026-12-18): TD3 on the relative and nearness inputs, the path rule, with
 # the collector, update ratio, stages and learning settings it had before the third speed study made trial 38's
-# the default (seventh session; docs/results.md, "The third speed study"). Every default result dated
-# 2026-12-18 before that section reproduces with it.
+# the default (seventh session; docs/results.md, "The third speed study"). The sixth session's default results
+# reproduce with it (an earlier session's also need that session's pins: the top of docs/results.md).
 #   python -m pathrl.train experiment=previous_td3 seed=1200
 agent:
   batch_size: 256

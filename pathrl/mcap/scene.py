@@ -184,18 +184,18 @@ def _path_template(stage: str, outcome_name: str, outcome: int) -> str | None:
 
 
 def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int) -> bytes:
-    """``json.dumps(path_update(...))`` as the log writes it (compact): the same bytes, about three times faster.
+    """``json.dumps(path_update(...))`` as the log writes it (compact): the same bytes, sooner.
 
     One template per stage and outcome (:func:`path_update`'s own message, with placeholders), the path's
     points formatted in one operation (``float.__repr__`` is what ``json`` writes for a finite float). A
     message with a NaN or infinite coordinate, or fields of other types, goes through ``json.dumps`` whole.
-    The final grid's ~8,400 paths took ~6.7 s of a run's finish through ``json.dumps`` of a dict per point
-    (docs/results.md, "The finish").
+    The final grid's 8,412 paths took 6.7 s of a run's finish through ``json.dumps`` of a dict per point, 4.0 s
+    this way (benchmarks/finish_cost.py; docs/results.md, "The third speed study, and the finish").
     """
     pts = np.asarray(xy)
     sx, sy = summary["start"]
-    fields = (summary["episode"], summary["steps"], summary["return"], sx, sy, ns, lifetime_ns)
-    typed = all(isinstance(v, int) for v in (fields[0], fields[1], ns, lifetime_ns)) and isinstance(fields[2], float)
+    ints = (summary["episode"], summary["steps"], ns, lifetime_ns)
+    typed = all(isinstance(v, int) for v in ints) and isinstance(summary["return"], float)
     tmpl = _path_template(summary["stage"], summary["outcome"], outcome) if typed else None
     finite = tmpl is not None and pts.ndim == 2 and pts.shape[-1] == 2 and bool(np.isfinite(pts).all())
     if not (finite and math.isfinite(float(sx)) and math.isfinite(float(sy))):
