@@ -367,6 +367,16 @@ CASES = [
     C("bench_seeds_negative", "bench", "peers", "seeds=-1", needle="seeds"),
     C("bench_config_override", "bench", "peers", "quick=true", "env.num_envs=0", "out={tmp}/b", needle="env.num_envs"),
     C(
+        "bench_sb3_loss",
+        "bench",
+        "peers",
+        "methods=sb3-td3",
+        "quick=true",
+        "agent.loss_function=smooth_l1",
+        "out={tmp}/b",
+        needle="agent.loss_function",
+    ),
+    C(
         "bench_unknown_key",
         "bench",
         "run",

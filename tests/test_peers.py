@@ -86,10 +86,49 @@ def test_a_quick_sb3_run_is_evaluated_on_pathrls_grid(tmp_path):
 
     res = run_method("sb3-ddpg", 0, tmp_path, [0.01, 0.02], grid=7, quick=True)
     assert [c["minutes"] for c in res["checkpoints"]] == [0.01, 0.02]
+    # the coverage counts the 7 x 7 grid's starts (steps of 1000/6) outside the zone (radius 240 at the
+    # origin): 49 less the 3 x 3 block around it (its corners 235.7 from the centre), a whole number of 40
+    free = 40
     for c in res["checkpoints"]:
-        assert 0.0 <= c["coverage"] <= 100.0
+        reached = c["coverage"] / 100.0 * free
+        assert abs(reached - round(reached)) < 1e-6, (c["coverage"], free)
     assert res["updates"] > 0 and res["frames"] > 0 and res["updates_per_s"] > 0
     assert (tmp_path / "sb3-ddpg_s0" / "result.json").is_file()
+
+
+@pytest.mark.parametrize("algo", ["TD3", "DDPG"])
+def test_sb3_takes_pathrls_two_learning_rates(algo):
+    """agent.actor_lr for SB3's actor, agent.critic_lr for its critic (the default's differ): Adam's first
+    step moves each weight by its learning rate (m / sqrt(v) = sign of the gradient)."""
+    import stable_baselines3
+
+    from pathrl.peers.benchmark import two_learning_rates
+
+    actor_lr, critic_lr = 1e-3, 3e-3
+    venv = PathPlanningVecEnv(make_env("single", "apf_delta", num_envs=4, max_steps=MAX_STEPS, seed=0))
+    extra = {"policy_delay": 1} if algo == "TD3" else {}
+    model = two_learning_rates(getattr(stable_baselines3, algo), actor_lr, critic_lr)(
+        "MlpPolicy",
+        venv,
+        learning_rate=actor_lr,
+        learning_starts=10**6,
+        batch_size=8,
+        policy_kwargs=sb3_policy_kwargs(venv.env, [16, 16]),
+        device="cpu",
+        seed=0,
+        **extra,
+    )
+    model.learn(total_timesteps=64)  # fills the buffer; no update before learning_starts
+    before = {
+        name: [p.detach().clone() for p in net.parameters()]
+        for name, net in (("actor", model.actor), ("critic", model.critic))
+    }
+    model.train(gradient_steps=1, batch_size=8)
+    for name, net, lr in (("actor", model.actor, actor_lr), ("critic", model.critic, critic_lr)):
+        steps = torch.cat([(p.detach() - b).abs().reshape(-1) for p, b in zip(net.parameters(), before[name])])
+        moved = steps[steps > 0]
+        assert moved.numel() > steps.numel() // 2, name  # (ReLU units inactive on the batch: no gradient)
+        assert torch.median(moved).item() == pytest.approx(lr, rel=1e-3), name
 
 
 def test_the_table_reports_time_to_coverage_and_medians():

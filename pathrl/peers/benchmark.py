@@ -182,6 +182,29 @@ def _batch_gaussian_noise(n: int, sigma: float):
     return BatchGaussianNoise()
 
 
+def check_sb3_cfg(cfg) -> None:
+    """What SB3's DDPG and TD3 cannot take from a pathrl config: a :class:`ConfigError` naming the key."""
+    if cfg.agent.loss_function != "l2":
+        raise ConfigError(f"agent.loss_function: SB3's critic loss is l2, got {cfg.agent.loss_function!r}")
+
+
+def two_learning_rates(base, actor_lr: float, critic_lr: float):
+    """SB3's ``TD3`` or ``DDPG`` (``base``) with pathrl's two constant learning rates, ``agent.actor_lr`` for
+    the actor's Adam and ``agent.critic_lr`` for the critic's (SB3 sets one ``learning_rate`` on both at each
+    ``train`` call; this sets each its own instead)."""
+    from stable_baselines3.common.utils import update_learning_rate
+
+    class TwoRates(base):
+        def _update_learning_rate(self, optimizers) -> None:
+            self.logger.record("train/learning_rate", actor_lr)
+            self.logger.record("train/critic_learning_rate", critic_lr)
+            update_learning_rate(self.actor.optimizer, actor_lr)
+            update_learning_rate(self.critic.optimizer, critic_lr)
+
+    TwoRates.__name__ = TwoRates.__qualname__ = f"{base.__name__}TwoRates"
+    return TwoRates
+
+
 def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
     from stable_baselines3 import DDPG, TD3
     from stable_baselines3.common.callbacks import BaseCallback
@@ -193,10 +216,7 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
 
     torch.set_num_threads(int(cfg.threads))
     a, t = cfg.agent, cfg.training
-    if float(a.actor_lr) != float(a.critic_lr):
-        raise ValueError(f"SB3 has one learning rate: agent.actor_lr ({a.actor_lr}) != agent.critic_lr ({a.critic_lr})")
-    if a.loss_function != "l2":
-        raise ValueError(f"SB3's critic loss is l2, not agent.loss_function={a.loss_function}")
+    check_sb3_cfg(cfg)
     scenario = make_scenario(cfg)
     reward = make_reward(cfg, scenario)
     env = make_env(cfg, scenario, reward)
@@ -221,7 +241,7 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
     )
     venv = PathPlanningVecEnv(env)
     if algo == "td3":
-        model = TD3(
+        model = two_learning_rates(TD3, float(a.actor_lr), float(a.critic_lr))(
             "MlpPolicy",
             venv,
             policy_delay=int(a.policy_delay),
@@ -230,7 +250,7 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
             **common,
         )
     else:
-        model = DDPG("MlpPolicy", venv, **common)
+        model = two_learning_rates(DDPG, float(a.actor_lr), float(a.critic_lr))("MlpPolicy", venv, **common)
     max_turn = env.max_turn
 
     def policy(obs):
@@ -659,6 +679,8 @@ def _check_configs(methods, seed: int, overrides, quick: bool, out) -> None:
                 raise
             raise converted from None
         validate_cfg(cfg)
+        if m.startswith("sb3"):
+            check_sb3_cfg(cfg)
     check_writable(Path(out), "out")
 
 
