@@ -101,7 +101,7 @@ class TrainState:
     frames: int = 0  # frames collected
     updates: int = 0  # gradient steps
     episodes: int = 0  # training episodes finished
-    elapsed_s: float = 0.0  # training time (periodic evaluations included), seconds
+    elapsed_s: float = 0.0  # training time (the periodic evaluations' rollouts included), seconds
     stage: int = 0  # index into the schedule's stages
     stage_start: int = 0  # frames at the start of the current stage
     next_eval: int = 0  # frames at which the next periodic evaluation is due (0: set by the schedule)

@@ -183,10 +183,12 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
         )
         stop = None
         if schedule.evaluation_due(state):
-            elapsed = state.elapsed_s + time.perf_counter() - t_loop
             fs = evaluate_policy(
                 agent.policy, eval_envs, int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None
             )
+            # training time: collection, updates and the periodic evaluations' rollouts, this one included
+            # (their logging, path-ratio metric and the checkpoints not counted)
+            elapsed = state.elapsed_s + time.perf_counter() - t_loop
             if mcap is not None:  # summaries and paths; per-step messages with logging.mcap_eval_steps=true
                 mcap.log_rollout(
                     fs.rollout, "eval", info={"frames": state.frames}, steps=bool(cfg.logging.mcap_eval_steps)

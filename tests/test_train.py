@@ -251,6 +251,32 @@ def test_training_until_coverage_ends_the_run_at_its_first_evaluation_that_reach
     assert (saved["counters"]["frames"], saved["counters"]["stage"], saved["state"]["done"]) == (1024, 0, True)
 
 
+def test_training_time_counts_the_periodic_evaluations(tmp_path, monkeypatch):
+    """time/elapsed_s at an evaluation includes the periodic evaluations' rollouts, that one too (docs/metrics.md;
+    the speed study's objective): each periodic evaluation here is the real one plus 0.4 s, so the k-th row is at
+    least 0.4 k s; the final 101 x 101 evaluation (the smoke's 11 x 11) is not training time."""
+    import time
+
+    import pathrl.feasible_set as feasible_set
+
+    real, calls = feasible_set.evaluate_policy, []
+
+    def slowed(*args, **kwargs):
+        calls.append(time.perf_counter())
+        time.sleep(0.4)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(feasible_set, "evaluate_policy", slowed)
+    train(smoke_cfg("training.until_coverage=null", "logging.mcap=false"), tmp_path)
+    rows = [r.split(",") for r in (tmp_path / "metrics" / "scalars" / "time" / "elapsed_s.csv").read_text().split()]
+    assert [r[0] for r in rows] == ["1024", "2048", "3072"]  # three periodic evaluations, then the final one
+    assert len(calls) == 4
+    for k, (_, value) in enumerate(rows, start=1):
+        assert float(value) >= 0.4 * k, (k, value)
+    total = float((tmp_path / "metrics" / "scalars" / "time" / "total_s.csv").read_text().split(",")[1])
+    assert total >= float(rows[-1][1]) + 0.4  # the final evaluation: in the run's total, not its training time
+
+
 def test_until_path_ratio_waits_for_the_grid_paths_too(tmp_path):
     """With training.until_path_ratio the coverage stop also needs the grid's median path: the smoke policy's
     coverage (a few %) makes that median infinite, so a stop that until_coverage=0 alone takes at the first

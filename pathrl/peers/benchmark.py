@@ -16,8 +16,9 @@ Every method gets the same model selection and stage rules, pathrl's own objects
 (``evaluation.periodic_grid``) every ``evaluation.every_frames`` frames keeps the best policy
 so far by ``evaluation.keep_best`` (ties go to the newer one). At each wall-clock
 checkpoint (``minutes``, and every ``every`` minutes for the time-to-coverage
-columns) the best policy so far is saved; training time excludes the periodic
-evaluations. The last noise stage has no frame budget: a run ends at the last checkpoint,
+columns) the best policy so far is saved; training time is the run's clock (collection,
+updates and the periodic evaluations' rollouts; since 2026-12-20, before which the evaluations
+were not counted). The last noise stage has no frame budget: a run ends at the last checkpoint,
 or earlier when a periodic evaluation reaches that stage's ``until_coverage`` (the best
 policy then stands for the later checkpoints). After training,
 each saved policy is evaluated on the feasible-set grid (``grid``, default
@@ -289,9 +290,9 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
             st.frames, st.updates = int(model.num_timesteps), int(model._n_updates)
             if st.frames == 0 or not schedule.evaluation_due(st):
                 return
-            st.elapsed_s += time.perf_counter() - self.t_loop
-            # the evaluation pathrl's runs get (same grid, same env seed)
+            # the evaluation pathrl's runs get (same grid, same env seed), counted in the training time as theirs
             fs = _evaluate(cfg, policy, int(cfg.evaluation.periodic_grid))
+            st.elapsed_s += time.perf_counter() - self.t_loop
             self.minutes.save_due(st.elapsed_s)  # the best of the evaluations before this one
             st.best = keeper.offer(st.best, fs, st.frames, model.actor.state_dict)
             history.append(
