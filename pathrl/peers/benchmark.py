@@ -565,8 +565,8 @@ def write_outputs(out: Path, results, minutes, every, loads, uptime0, uptime1, w
     grids = sorted({r["grid"] for r in results})
     text = [
         f"Coverage (%) of the best-so-far policy on the {'/'.join(f'{g}x{g}' for g in grids)} feasible-set grid at "
-        f"each wall-clock checkpoint (training time, periodic evaluation not counted); t95/t99: the first checkpoint "
-        f"(every {every:g} min) at which it reaches 95/99%.",
+        f"each wall-clock checkpoint (training time: collection, updates and the periodic evaluations); t95/t99: "
+        f"the first checkpoint (every {every:g} min) at which it reaches 95/99%.",
         "",
         markdown_table(rows, minutes, max(minutes)),
         "",
