@@ -7,8 +7,10 @@
 # 15 and >= 99.9 % on 12, median path <= 1.02 on 14 (the default: 99.9 % and 1.02 on all its fresh seeds, median
 # 61 s); one at a time on 1600-1604: training 17-43 s (median 28), the command 43-74 s. Faster, less sure of the
 # last 0.4 % of coverage: not the default. Since the seventh session the default itself is faster (the third speed
-# study's trial 38: training median 18 s on fresh 1900-1904, docs/results.md, "The third speed study"); this
-# overlay is kept as measured. As measured before the sixth session
+# study's trial 38: training median 18 s on fresh 1900-1904, docs/results.md, "The third speed study"); on the
+# machine of 2026-12-20 this overlay trained in 6.1-12.7 s (median 8.1) on 2100-2104 against the default's median
+# 7.0 (faster on 2 of 5; docs/results.md, "Ten more fresh seeds on the machine of 2026-12-20"): no faster than the
+# default any more, kept as measured for its results. As measured before the sixth session
 # (8 fresh seeds, training median 41 s): add agent.near_scale=0 training.until_path_ratio=null
 # evaluation.keep_best=coverage_then_steps.
 #   python -m pathrl.train experiment=fast
@@ -21,7 +23,7 @@ env:
   num_envs: 128
 training:
   frames_per_batch: 512
-  updates_per_batch: 16         # one update per 32 frames (the default: one per 16)
+  updates_per_batch: 16         # one update per 32 frames (the default since the seventh session: one per 64)
   stages:
     - {name: explore, frames: 600000, sigma_deg: 5.852490021561212, until_coverage: 91.14012602475304}
     - {name: retrain, frames: 400000, sigma_deg: 3.100065896431264, until_coverage: 99.75675686043469}
