@@ -241,8 +241,9 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
         device="cpu",
     )
     venv = PathPlanningVecEnv(env)
+    algorithm = two_learning_rates(TD3 if algo == "td3" else DDPG, float(a.actor_lr), float(a.critic_lr))
     if algo == "td3":
-        model = two_learning_rates(TD3, float(a.actor_lr), float(a.critic_lr))(
+        model = algorithm(
             "MlpPolicy",
             venv,
             policy_delay=int(a.policy_delay),
@@ -251,7 +252,7 @@ def _run_sb3(cfg, run_dir: Path, minutes: list[float], algo: str) -> dict:
             **common,
         )
     else:
-        model = two_learning_rates(DDPG, float(a.actor_lr), float(a.critic_lr))("MlpPolicy", venv, **common)
+        model = algorithm("MlpPolicy", venv, **common)
     max_turn = env.max_turn
 
     def policy(obs):
