@@ -22,7 +22,7 @@ import yaml
 from omegaconf import OmegaConf
 
 from pathrl.cli import Arg, parse, wants_help
-from pathrl.config import CONF_DIR, load_group
+from pathrl.config import find_group_file, load_group
 from pathrl.errors import ConfigError, one_line_errors
 from pathrl.run_dir import RunDir, atomic_write, check_writable
 from pathrl.validation import groups_of, validate_cfg
@@ -52,7 +52,7 @@ def apply_overrides(cfg, overrides: list[str]):
         if "=" not in item:
             raise ConfigError(f"{item!r}: expected key=value")
         key, value = item.split("=", 1)
-        if key in GROUPS and (CONF_DIR / key / f"{value}.yaml").is_file():
+        if key in GROUPS and find_group_file(key, value) is not None:
             cfg[key] = load_group(key, value)
             continue
         if key in GROUPS:

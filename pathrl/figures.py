@@ -40,7 +40,7 @@ import numpy as np
 import torch
 
 from pathrl import cli
-from pathrl.config import CONF_DIR, load_group, to_dict
+from pathrl.config import load_group, to_dict
 from pathrl.errors import ConfigError, check_writable, one_line_errors
 
 __all__ = [
@@ -54,7 +54,7 @@ __all__ = [
     "main",
 ]
 
-FIG_DIR = CONF_DIR.parent / "docs" / "figures"
+FIG_DIR = Path("docs") / "figures"  # relative to the current directory
 DPI = 110
 
 

@@ -376,7 +376,7 @@ def _discard_partial(run_dir: Path) -> None:
             pass
 
 
-@hydra.main(config_path="../conf", config_name="config")
+@hydra.main(config_path="conf", config_name="config")
 def task(cfg: DictConfig) -> Any:
     """The Hydra task: returns ``feasible_area`` (the Optuna sweep's objective).
 
@@ -431,12 +431,12 @@ def _existing_ancestors(path: Path) -> set[Path]:
 
 def _compose(overrides: list[str]):
     """The config ``python -m pathrl.train OVERRIDES`` composes, with its ``hydra`` node; one-line errors."""
-    from hydra import compose, initialize_config_dir
+    from hydra import compose
 
-    from pathrl.config import CONF_DIR
+    from pathrl.config import initialize
 
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), job_name="train"):
+        with initialize(job_name="train"):
             return compose(config_name="config", overrides=overrides, return_hydra_config=True)
     except Exception as err:
         converted = from_hydra(err)

@@ -142,7 +142,7 @@ def test_search_config_only_with_the_optuna_sweeper():
     """`python -m pathrl.train` and `-m seed=0,1,2` compose as before; `hydra/sweeper=optuna` adds the search."""
     from hydra import compose, initialize_config_dir
 
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), job_name="train"):
+    with initialize_config_dir(config_dir=str(ROOT / "pathrl" / "conf"), job_name="train"):
         basic = compose("config", overrides=["seed=1"], return_hydra_config=True)
         tuned = compose("config", overrides=["hydra/sweeper=optuna"], return_hydra_config=True)
     assert basic.hydra.sweeper._target_.endswith("BasicSweeper") and not basic.hydra.sweeper.params

@@ -163,7 +163,7 @@ def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    with initialize_config_dir(config_dir=str(ROOT / "conf")):
+    with initialize_config_dir(config_dir=str(ROOT / "pathrl" / "conf")):
         cfg = compose("config", overrides=["hydra/sweeper=optuna", "search=speed"], return_hydra_config=True)
         default = compose("config", overrides=["experiment=previous_td3"])
     sweeper = cfg.hydra.sweeper

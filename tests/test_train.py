@@ -10,12 +10,11 @@ from pathlib import Path
 import pytest
 import torch
 
-from pathrl.config import CONF_DIR
 from pathrl.train import train
 
 from conftest import full_cfg, smoke_cfg
 
-ROOT = CONF_DIR.parent
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_smoke_run_writes_every_artifact(smoke_run):

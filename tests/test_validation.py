@@ -2,6 +2,7 @@
 docs/errors.md): the core objects' own checks, and the schema of every key (pathrl.validation)."""
 
 import re
+from pathlib import Path
 
 import pytest
 
@@ -126,7 +127,7 @@ def test_the_schema_lists_every_key_of_the_shipped_configs_and_no_other():
 
 
 def test_docs_errors_holds_the_schema_table():
-    text = (CONF_DIR.parent / "docs" / "errors.md").read_text()
+    text = (Path(__file__).resolve().parents[1] / "docs" / "errors.md").read_text()
     assert schema_table() in text, "docs/errors.md: paste pathrl.validation.schema_table() into the table section"
 
 

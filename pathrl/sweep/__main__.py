@@ -18,22 +18,20 @@ from pathlib import Path
 
 from pathrl.errors import ConfigError, one_line_errors
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
-
-
 def compose_sweep_config(overrides: list[str]):
     """The sweep's composed config (hydra node included), as ``python -m pathrl.train -m`` builds it.
 
     Nothing of :mod:`pathrl.train` is imported: ``hydra.run.dir`` (its ``pathrl_run_dir``
     resolver) is left unresolved; the study name, directory and storage do not need it.
     """
-    from hydra import compose, initialize_config_dir
+    from hydra import compose
 
+    from pathrl.config import initialize
     from pathrl.errors import from_hydra
 
     overrides = [o for o in overrides if o not in ("-m", "--multirun", "hydra/sweeper=optuna")]
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), job_name="train"):
+        with initialize(job_name="train"):
             return compose("config", overrides=["hydra/sweeper=optuna", *overrides], return_hydra_config=True)
     except Exception as err:  # Hydra's several-line composition errors: one line naming the key
         converted = from_hydra(err)
