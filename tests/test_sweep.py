@@ -37,8 +37,8 @@ SMOKE = ["debug=smoke", "logging.mcap=false"]
 # shorter still, where only the sweep's bookkeeping is tested: 1.5k frames, no plots
 TINY = ["training.stages.0.frames=1024", "training.stages.1.frames=512", "hydra.sweeper.plots=false"]
 PLUGIN = "hydra_plugins.pathrl_sweeper.pathrl_sweeper.PathrlSweeper"
-# Hydra's plugin scan warns about an editable install's namespace path unless the plugin is also
-# declared as a `hydra.plugins` entry point (test_no_plugin_scan_warning); kept out of the other tests' stderr
+# Hydra's plugin scan warns about an editable install's namespace path unless pathrl declares its plugins as
+# `hydra.plugins` entry points (test_no_plugin_scan_warning checks it does); kept out of the other tests' stderr
 SCAN_WARNING = "Hydra could not discover plugins"
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -183,23 +183,38 @@ def test_sweeper_is_a_hydra_plugin_found_by_discovery(tmp_path):
     assert proc.stdout.strip() == "[]", proc.stdout + proc.stderr
 
 
-@pytest.mark.xfail(
-    reason="needs the plugin declared as an entry point too: pyproject.toml "
-    '[project.entry-points."hydra.plugins"] (docs/sweeps.md, Plugin registration)',
-    strict=False,
-)
+# run in a fresh process from an empty directory: what Hydra finds there, and where from
+_DISCOVER = """
+import json, warnings
+from importlib.metadata import entry_points
+from hydra.core.plugins import Plugins
+from hydra.plugins.search_path_plugin import SearchPathPlugin
+from hydra.plugins.sweeper import Sweeper
+found = [c.__module__ + "." + c.__name__ for k in (Sweeper, SearchPathPlugin) for c in Plugins.instance().discover(k)]
+declared = {e.name: e.value for e in entry_points(group="hydra.plugins") if e.dist.name == "pathrl"}
+print(json.dumps({"found": found, "declared": declared}))
+"""
+
+
 def test_no_plugin_scan_warning(tmp_path):
-    """An editable install: Hydra's scan warns on every Hydra app unless the plugin is an entry point as well."""
+    """Each package under hydra_plugins/ is declared in pyproject's ``hydra.plugins`` entry points and found.
+
+    In an editable install Hydra cannot enumerate the ``hydra_plugins`` namespace; a plugin not declared as an
+    entry point is then not found at all (and Hydra warns about the namespace when pathrl declares none).
+    """
+    packages = sorted(p.name for p in (ROOT / "hydra_plugins").iterdir() if (p / "__init__.py").is_file())
+    assert packages == ["pathrl_searchpath", "pathrl_sweeper"]  # a new plugin: add it here and to pyproject
     env = {k: v for k, v in _env().items() if k != "PYTHONWARNINGS"}
     proc = subprocess.run(
-        [sys.executable, "-c", "from hydra.core.plugins import Plugins; Plugins.instance()"],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
+        [sys.executable, "-c", _DISCOVER], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120
     )
     assert proc.returncode == 0 and SCAN_WARNING not in proc.stderr, proc.stderr
+    out = json.loads(proc.stdout.splitlines()[-1])
+    classes = {"pathrl_searchpath": "PathrlSearchPathPlugin", "pathrl_sweeper": "PathrlSweeper"}
+    for name in packages:
+        target = f"hydra_plugins.{name}.{name}:{classes[name]}"
+        assert out["declared"].get(name) == target, (name, out["declared"])
+        assert target.replace(":", ".") in out["found"], (name, out["found"])
 
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes
