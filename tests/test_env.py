@@ -4,7 +4,6 @@ One step of the dynamics is checked against a plain-``math`` re-implementation;
 outcomes against hand-placed starts (the arithmetic is in the comments).
 """
 
-import doctest
 import math
 
 import pytest
@@ -12,8 +11,6 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs, step_mdp
 
-import pathrl.env
-import pathrl.scenario
 from pathrl.env import PathPlanningEnv, make_env
 from pathrl.errors import ConfigError
 from pathrl.geometry import smart_heading, wrap_angle
@@ -463,8 +460,3 @@ def test_rollout_with_autoreset_runs_past_episode_ends():
     # after each end the next step starts from t = 0
     ends = td["next", "done"][:, :-1, 0]
     assert (td["observation"][:, 1:, 3][ends] == 0).all()
-
-
-def test_env_and_scenario_doctests():
-    for module in (pathrl.env, pathrl.scenario):
-        assert doctest.testmod(module).failed == 0

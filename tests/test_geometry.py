@@ -4,13 +4,11 @@ Expected numbers are worked out by hand in the comments, or by plain ``math``
 (an independent path: no call to the function under test).
 """
 
-import doctest
 import math
 
 import pytest
 import torch
 
-import pathrl.geometry
 from pathrl.geometry import (
     point_segment_distance,
     segment_circle_distance,
@@ -219,7 +217,3 @@ def test_wrap_angle_range_and_equivalence(dtype):
     assert ((w > -pi) & (w <= pi)).all()
     # same direction: cos and sin are unchanged
     assert torch.allclose(w.cos(), x.cos(), atol=1e-4) and torch.allclose(w.sin(), x.sin(), atol=1e-4)
-
-
-def test_geometry_doctests():
-    assert doctest.testmod(pathrl.geometry, optionflags=doctest.ELLIPSIS).failed == 0

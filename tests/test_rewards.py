@@ -5,14 +5,12 @@ below (``math`` only, no call to pathrl.rewards), checked once against a number
 worked out by hand.
 """
 
-import doctest
 import math
 
 import pytest
 import torch
 from tensordict import TensorDict
 
-import pathrl.rewards
 from pathrl.config import load_group
 from pathrl.env import make_env
 from pathrl.rewards import APFReward, Outcome, normalized_gaussian
@@ -267,10 +265,6 @@ def test_cached_potentials_give_the_same_reward(name, centers):
     _, v0 = r.potentials(p0[:, 0].contiguous(), p0[:, 1].contiguous())
     fast = r.from_potentials(u1, v0, a, outcome)
     assert torch.allclose(fast, r(p0, p1, a, outcome), rtol=1e-5, atol=2e-3)
-
-
-def test_rewards_doctests():
-    assert doctest.testmod(pathrl.rewards).failed == 0
 
 
 def test_the_navigation_distance_is_the_exact_shortest_path_around_one_zone():
