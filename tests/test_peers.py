@@ -82,7 +82,7 @@ def test_sb3_networks_see_pathrls_inputs_and_bound():
 
 
 def test_a_quick_sb3_run_is_evaluated_on_pathrls_grid(tmp_path):
-    from pathrl.peers.benchmark import run_method
+    from pathrl.peers.benchmark import bench_cfg, run_method
 
     res = run_method("sb3-ddpg", 0, tmp_path, [0.01, 0.02], grid=7, quick=True)
     assert [c["minutes"] for c in res["checkpoints"]] == [0.01, 0.02]
@@ -92,7 +92,17 @@ def test_a_quick_sb3_run_is_evaluated_on_pathrls_grid(tmp_path):
     for c in res["checkpoints"]:
         reached = c["coverage"] / 100.0 * free
         assert abs(reached - round(reached)) < 1e-6, (c["coverage"], free)
-    assert res["updates"] > 0 and res["frames"] > 0 and res["updates_per_s"] > 0
+    # SB3's rule on pathrl's batches (train_freq = frames_per_batch / num_envs steps): updates_per_batch gradient
+    # steps after each batch that ends past the random frames; the callback stops the run at the first step of
+    # the next batch (one step of every env)
+    cfg = bench_cfg("sb3-ddpg", 0, quick=True)
+    t, n = cfg.training, cfg.env.num_envs
+    batches = res["frames"] // t.frames_per_batch
+    assert res["frames"] == batches * t.frames_per_batch + n, (res["frames"], t.frames_per_batch, n)
+    due = sum(k * t.frames_per_batch > t.init_random_frames for k in range(1, batches + 1))
+    assert res["updates"] == t.updates_per_batch * due >= t.updates_per_batch, (res["updates"], batches)
+    assert res["updates_per_s"] == pytest.approx(res["updates"] / res["elapsed_s"])
+    assert res["frames_per_s"] == pytest.approx(res["frames"] / res["elapsed_s"])
     assert (tmp_path / "sb3-ddpg_s0" / "result.json").is_file()
 
 

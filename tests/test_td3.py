@@ -51,7 +51,16 @@ def test_td3_smoke_run_writes_every_artifact(td3_run):
     assert area == pytest.approx(fs["feasible_area"])
     state = torch.load(run / "checkpoints" / "last.pt", weights_only=False)
     assert state["config"]["agent"]["name"] == "td3"
-    assert state["counters"]["updates"] > 0
+    # the loop's rule: updates_per_batch updates after each batch once the frames pass the random ones and the
+    # buffer holds a minibatch (the config's numbers; a count the loop keeps on its own)
+    t, c = state["config"]["training"], state["counters"]
+    fpb, batches = t["frames_per_batch"], c["frames"] // t["frames_per_batch"]
+    assert c["frames"] == batches * fpb
+    due = [
+        k * fpb > t["init_random_frames"] and k * fpb >= state["config"]["agent"]["batch_size"]
+        for k in range(1, batches + 1)
+    ]
+    assert c["updates"] == t["updates_per_batch"] * sum(due) >= t["updates_per_batch"], (c, t)
     # the twin critics: stacked parameters with a leading dim of 2
     assert state["loss"]["qvalue_network_params.module.mlp.0.weight"].shape[0] == 2
     late = torch.load(run / "checkpoints" / "best_at_100min.pt", weights_only=False)
