@@ -152,7 +152,12 @@ def test_the_cli_run_with_onnx_prints_each_line_once_and_leaves_no_temporary_fil
         "episodes.mcap", "feasible_set.json", "feasible_set.png", "policy.onnx", "policy.pt2", "train.log",
     }  # fmt: skip
     log = read_log(tmp_path / "episodes.mcap", steps=False)
-    assert not log.recovered and sum(e["stage"] == "grid" for e in log.episodes) > 0
+    assert not log.recovered
+    # one summary per start of the final grid, in the grid's order, with feasible_set.json's outcome and steps
+    fs = json.loads((tmp_path / "feasible_set.json").read_text())
+    grid = [e for e in log.episodes if e["stage"] == "grid"]
+    assert [e["outcome"] for e in grid] == fs["outcomes"] and [e["steps"] for e in grid] == fs["steps"]
+    assert [c for e in grid for c in e["start"][:2]] == pytest.approx([c for xy in fs["starts"] for c in xy])
 
 
 def test_evaluate_reevaluates_a_saved_run_on_another_scenario(smoke_run, tmp_path):
