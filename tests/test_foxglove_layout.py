@@ -38,7 +38,7 @@ def leaves(node) -> list[str]:
 
 
 def parse(path: str) -> tuple[str, list[tuple[str, object]], list[str]]:
-    """``/step{done==true}.outcome`` -> ("/step", [("done", True)], ["outcome"])."""
+    """``/episode{stage=="eval"}.return`` -> ("/episode", [("stage", "eval")], ["return"])."""
     m = PATH_RE.match(path)
     assert m, f"not a message path of the form /topic{{field==value}}.field: {path!r}"
     filters = [(k, json.loads(v)) for k, v in FILTER_RE.findall(m.group(2))]  # "eval" -> str, true -> bool
@@ -141,7 +141,7 @@ def test_the_plots_cover_every_reward_term_and_the_outcomes_every_stage():
     terms = {f[1] for t, filt, f in parsed if t == TOPICS["step"] and f[0] == "terms" and not filt}
     assert terms == set(TERM_NAMES)
     assert (TOPICS["step"], [], ["reward"]) in parsed
-    assert (TOPICS["step"], [("done", True)], ["outcome"]) in parsed
+    assert (TOPICS["step"], [], ["outcome"]) in parsed
     stages = {filt[0][1] for t, filt, f in parsed if t == TOPICS["episode"] and f == ["outcome"]}
     assert stages == set(STAGES)
 
@@ -153,12 +153,13 @@ def test_the_plots_cover_every_reward_term_and_the_outcomes_every_stage():
         ('/episode{stage=="eval"}.return', None),
         ("step.reward", "not a message path"),
         ("/step{done=true}.outcome", "not a message path"),
+        ("/step{done==true}.outcome", None),
     ],
 )
 def test_the_path_parser_reads_foxgloves_syntax(path, words):
     if words is None:
         topic, _, fields = parse(path)
-        assert topic in SCHEMAS and schema_type(SCHEMAS[topic], fields) == "number"
+        assert topic in SCHEMAS and schema_type(SCHEMAS[topic], fields) in ("number", "integer")
     else:
         with pytest.raises(AssertionError, match=words):
             parse(path)
