@@ -91,10 +91,19 @@ def test_a_compiled_smoke_run_trains(tmp_path, monkeypatch):
     differ from the eager run's by rounding, so its outcomes need not be the stored fingerprint's)."""
     import json
 
+    from omegaconf import OmegaConf
+
+    from pathrl.plan import plan
     from pathrl.train import train
 
     monkeypatch.delenv("TORCHINDUCTOR_CACHE_DIR", raising=False)
-    train(smoke_cfg("agent.compile=true", "logging.mcap=false"), tmp_path)
+    cfg = smoke_cfg("agent.compile=true", "logging.mcap=false")
+    train(cfg, tmp_path)
     fs = json.loads((tmp_path / "feasible_set.json").read_text())
-    assert fs["coverage"] > 0
-    assert (tmp_path / "policy.pt2").is_file()
+    # the exported policy flown again from every grid start, one path at a time in numpy (pathrl.scalar, not
+    # the batched loop that wrote feasible_set.json): the same outcomes and steps, and the coverage their share
+    (tmp_path / ".hydra").mkdir()
+    OmegaConf.save(cfg, tmp_path / ".hydra" / "config.yaml")
+    again = plan(tmp_path, fs["starts"], backend="numpy", reference=False)
+    assert again.outcomes == fs["outcomes"] and again.steps.tolist() == fs["steps"]
+    assert fs["coverage"] == pytest.approx(100.0 * again.outcomes.count("success") / len(fs["starts"]))
