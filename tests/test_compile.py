@@ -87,8 +87,9 @@ def test_bad_compile_keys_are_config_errors(override, key):
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes
 def test_a_compiled_smoke_run_trains(tmp_path, monkeypatch):
-    """``python -m pathrl.train debug=smoke agent.compile=true``: the run finishes and learns (its updates
-    differ from the eager run's by rounding, so its outcomes need not be the stored fingerprint's)."""
+    """``python -m pathrl.train debug=smoke agent.compile=true``: the run finishes and its feasible set is what its
+    exported policy flies (its updates differ from the eager run's by rounding, so its outcomes need not be the
+    stored fingerprint's)."""
     import json
 
     from omegaconf import OmegaConf
