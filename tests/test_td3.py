@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import warnings
 
 import pytest
@@ -48,7 +49,9 @@ def test_td3_smoke_run_writes_every_artifact(td3_run):
     for metric in ("eval/coverage", "loss/value", "loss/actor", "time/updates_per_s"):
         assert (run / "metrics" / "scalars" / f"{metric}.csv").is_file(), metric
     fs = json.loads((run / "feasible_set.json").read_text())
-    assert area == pytest.approx(fs["feasible_area"])
+    # the share of the grid's starts reached, times the free start area (the 1000 x 1000 square less the zone)
+    free = 1000.0**2 - math.pi * 240.0**2
+    assert area == pytest.approx(fs["outcomes"].count("success") / len(fs["outcomes"]) * free)
     state = torch.load(run / "checkpoints" / "last.pt", weights_only=False)
     assert state["config"]["agent"]["name"] == "td3"
     # the loop's rule: updates_per_batch updates after each batch once the frames pass the random ones and the

@@ -4,6 +4,7 @@ specialised agent, trained with its overlay, flies from (400, 400) to the goal."
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 import torch
@@ -36,7 +37,13 @@ def test_overlay_composes_the_triple_scenario(name):
 def test_overlay_smoke_run_completes(name, tmp_path):
     area = train(overlay_cfg(name, "debug=smoke"), tmp_path)
     fs = json.loads((tmp_path / "feasible_set.json").read_text())
-    assert area == pytest.approx(fs["feasible_area"])
+    # the free start area by hand: the 1000 x 1000 square less the zones of radius 240 and 100 (inside it) and the
+    # part inside it of the zone of radius 150 at (200, -400), 100 from the edge y = -500, whose segment beyond the
+    # edge is 150^2 acos(100/150) - 100 sqrt(150^2 - 100^2) = 7743.7: 724,686.2 in all (Scenario.free_start_area
+    # counts a 2001 x 2001 grid for a zone that crosses the square's edge: 724,953.6, 0.04 % more)
+    free = 1000.0**2 - math.pi * (240.0**2 + 100.0**2) - (math.pi * 150.0**2 - 7743.71)
+    successes = fs["outcomes"].count("success")
+    assert area == pytest.approx(fs["feasible_area"]) == pytest.approx(successes / len(fs["outcomes"]) * free, rel=5e-4)
     assert (tmp_path / "policy.pt2").is_file() and (tmp_path / "feasible_set.png").is_file()
 
 
