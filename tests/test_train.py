@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -239,7 +240,9 @@ def test_short_paths_overlay_composes_and_its_smoke_run_completes(tmp_path):
     assert [s.sigma_deg for s in cfg.training.stages] == [5.0, 2.0, 0.5]
     assert cfg.evaluation.keep_best == "coverage_then_steps"
     area = train(smoke, tmp_path)
-    assert area == pytest.approx(json.loads((tmp_path / "feasible_set.json").read_text())["feasible_area"])
+    # the grid's share of successes times the free start area (the 1000 x 1000 square less the zone of radius 240)
+    outcomes = json.loads((tmp_path / "feasible_set.json").read_text())["outcomes"]
+    assert area == pytest.approx(outcomes.count("success") / len(outcomes) * (1000.0**2 - math.pi * 240.0**2))
 
 
 def test_training_until_coverage_ends_the_run_at_its_first_evaluation_that_reaches_it(tmp_path):
