@@ -5,10 +5,10 @@ and scale it inside (SPEC section 10)::
 
     (x / L, y / L, cos phi, sin phi, 2 t / T - 1)
 
-so that an exported policy needs no pre-processing. With ``agent.features=relative`` (the default since
-2026-12-18) the networks also compute, from the same raw observation, the goal's and each zone's bearing
-from the heading and distance (:class:`RelativeFeatures`), and with ``agent.near_scale`` (50 with TD3, the
-default since the sixth session) their nearness ``exp(-distance / 50)``. The actor's last layer is
+so that an exported policy needs no pre-processing. With ``agent.features=relative`` (the default) the
+networks also compute, from the same raw observation, the goal's and each zone's bearing from the heading
+and distance (:class:`RelativeFeatures`), and with ``agent.near_scale`` (50 in the default, TD3) their
+nearness ``exp(-distance / 50)``. The actor's last layer is
 ``max_turn * tanh``: its output is always within the action bound.
 """
 
@@ -182,13 +182,13 @@ class RelativeFeatures(nn.Module):
 
 
 def features_of(agent_cfg) -> str:
-    """``agent.features`` of a config; a run saved before the key existed (2026-12-18) was ``absolute``."""
+    """``agent.features`` of a config; a run saved by a pathrl without the key was ``absolute``."""
     return agent_cfg.get("features", "absolute")
 
 
 def feature_kwargs(agent_cfg) -> dict:
     """``features`` and ``near_scale`` of a config, for :func:`make_actor` / :func:`make_critic`; a run saved
-    before ``agent.near_scale`` existed (the sixth session, 2026-12-18) had none (0)."""
+    by a pathrl without ``agent.near_scale`` had none (0)."""
     return {"features": features_of(agent_cfg), "near_scale": float(agent_cfg.get("near_scale", 0) or 0)}
 
 
@@ -223,10 +223,20 @@ class PolicyNet(nn.Module):
     ``features``, ``goal``, ``zones``: the network's inputs (:func:`make_features`; ``agent.features``).
 
     Examples:
-        >>> net = PolicyNet(length_scale=500, max_steps=300, max_turn=math.radians(15))
-        >>> a = net(torch.tensor([[400., 400., 0., 0.]]))
-        >>> a.shape, bool(a.abs().max() <= math.radians(15))
-        (torch.Size([1, 1]), True)
+        The output is ``max_turn * tanh(mlp(features))``: with the last layer's weights zero and its bias
+        ``atanh(0.5)``, every observation gets half the bound, 7.5 degrees; a bias of 100 saturates at 15:
+
+        >>> net = PolicyNet(length_scale=500, max_steps=300, max_turn=math.radians(15), hidden=(8,))
+        >>> obs = torch.tensor([[400., 400., 0., 0.], [-300., 100., 2., 17.]])
+        >>> with torch.no_grad():
+        ...     _ = net.mlp[-1].weight.zero_(), net.mlp[-1].bias.fill_(math.atanh(0.5))
+        >>> a = net(obs)
+        >>> a.shape, [round(math.degrees(v), 4) for v in a.flatten().tolist()]
+        (torch.Size([2, 1]), [7.5, 7.5])
+        >>> with torch.no_grad():
+        ...     _ = net.mlp[-1].bias.fill_(100.0)
+        >>> [round(math.degrees(v), 4) for v in net(obs).flatten().tolist()]
+        [15.0, 15.0]
     """
 
     def __init__(

@@ -108,12 +108,20 @@ class APFReward:
             equal to the critic's discount the field terms no longer reward lingering.
 
     Examples:
-        >>> r = APFReward("apf_delta", 5000, 10, 0.1, [[57600, 100], [100, 57600]],
-        ...               [[57100, 100], [100, 57100]], goal=[-200., -400.], centers=[[0., 0.]])
-        >>> p0, p1 = torch.tensor([[300., 300.]]), torch.tensor([[290., 300.]])
-        >>> terms = r.terms(p0, p1, torch.zeros(1), torch.zeros(1, dtype=torch.long))
-        >>> sorted(terms)
-        ['attractive', 'energy', 'repulsive', 'step', 'terminal']
+        A step from (100, 0) onto the goal at the origin, a zone at (100, 100), both fields of standard
+        deviation 100 (``S = 100^2 I``), a 2 degree turn, the episode still running (code 0):
+        attractive ``5000 (Ñ(P1) - Ñ(P0)) = 5000 (1 - e^-0.5) = 1967.347``, repulsive
+        ``-10 (e^-1 - e^-0.5) = 2.387`` (the step moves away from the zone), energy ``-0.1 x 2^2 = -0.4``,
+        the step penalty -10:
+
+        >>> r = APFReward("apf_delta", 5000, 10, 0.1, [[1e4, 0], [0, 1e4]], [[1e4, 0], [0, 1e4]],
+        ...               goal=[0., 0.], centers=[[100., 100.]])
+        >>> p0, p1, a = torch.tensor([[100., 0.]]), torch.tensor([[0., 0.]]), torch.tensor([math.radians(2)])
+        >>> terms = r.terms(p0, p1, a, torch.zeros(1, dtype=torch.long))
+        >>> {k: round(float(v), 3) for k, v in terms.items()}
+        {'attractive': 1967.347, 'repulsive': 2.387, 'energy': -0.4, 'step': -10.0, 'terminal': 0.0}
+        >>> round(float(r(p0, p1, a, torch.zeros(1, dtype=torch.long))), 2)  # their sum
+        1959.33
     """
 
     name: str
