@@ -56,7 +56,7 @@ class Scenario:
 
     Examples:
         >>> s = Scenario(name="single", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0))
-        >>> round(s.free_start_area())
+        >>> round(s.free_start_area())  # the 1000 x 1000 start square less pi 240^2 = 180,956
         819044
     """
 

@@ -44,7 +44,9 @@ Examples:
     >>> sc = Scenario(name="single", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0))
     >>> planner = PseudoSpectralPlanner(sc)
     >>> res = planner.solve((400.0, 400.0))
-    >>> res.success, bool(res.length >= 1053.49)
+    >>> # the shortest path around the zone, a lower bound: tangents sqrt(565.69^2 - 240^2) = 512.250 and
+    >>> # sqrt(447.21^2 - 240^2) = 377.359, an arc of 240 x 0.68287 = 163.888 between them: 1053.497
+    >>> res.success, bool(1053.497 <= res.length < 1.0003 * 1053.497)  # within 0.03 %
     (True, True)
 """
 

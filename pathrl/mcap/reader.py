@@ -14,11 +14,11 @@ Examples:
     >>> import tempfile
     >>> from pathrl.mcap import EpisodeLogger
     >>> from pathrl.scenario import Scenario
-    >>> tmp = tempfile.mkdtemp()
-    >>> EpisodeLogger(tmp, Scenario(name="single", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0))).close()
-    >>> data = read_log(tmp)
-    >>> data.episodes, data.recovered, data.scenario["name"]
-    ([], False, 'single')
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     EpisodeLogger(tmp, Scenario(name="single", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0))).close()
+    ...     data = read_log(tmp)
+    >>> data.episodes, data.recovered, data.scenario["name"], data.scenario["zones"]
+    ([], False, 'single', [[0.0, 0.0, 240.0]])
 """
 
 from __future__ import annotations

@@ -138,12 +138,23 @@ class EpisodeLogger:
         >>> from pathrl.mcap import read_log
         >>> from pathrl.env import make_env
         >>> env = make_env("single", "apf_delta", num_envs=4, seed=0, reward_terms=True)
-        >>> tmp = tempfile.mkdtemp()
-        >>> with EpisodeLogger.from_env(tmp, env) as log:
-        ...     ids = log.log_rollout(env.rollout(300, break_when_any_done=False), "eval")
-        >>> log_data = read_log(tmp)
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     with EpisodeLogger.from_env(tmp, env) as log:
+        ...         td = env.rollout(300, break_when_any_done=False)  # every episode ends by step 300
+        ...         ids = log.log_rollout(td, "eval")
+        ...     log_data = read_log(tmp)
         >>> len(log_data.episodes), log_data.recovered
         (4, False)
+
+        ``eval`` logs each row's first episode: its steps are those up to the row's first ``done``, its
+        return the sum of the rollout's rewards over them, its steps one ``/step`` message each:
+
+        >>> first = (td["next", "done"][..., 0].int().argmax(1) + 1).tolist()
+        >>> [e["steps"] for e in log_data.episodes] == first == [len(log_data.steps[i]) for i in ids]
+        True
+        >>> returns = [float(td["next", "reward"][row, :n].sum()) for row, n in enumerate(first)]
+        >>> max(abs(e["return"] - r) for e, r in zip(log_data.episodes, returns)) < 1e-3
+        True
     """
 
     def __init__(

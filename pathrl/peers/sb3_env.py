@@ -23,11 +23,17 @@ Needs the optional ``bench`` extra (``pip install -e .[bench]``: stable-baseline
   collector draws from an env built with ``seed=s``.
 
 Examples:
+    A zero turn flies each agent one step of 10 (the env's speed) along its initial heading:
+
     >>> from pathrl.env import make_env
     >>> venv = PathPlanningVecEnv(make_env("single", "apf_delta", num_envs=4, seed=0))
     >>> obs = venv.reset()
-    >>> obs.shape, venv.action_space.shape
-    ((4, 4), (1,))
+    >>> obs.shape, venv.action_space.shape, round(float(np.degrees(venv.action_space.high[0])), 4)
+    ((4, 4), (1,), 15.0)
+    >>> nxt, reward, done, infos = venv.step(np.zeros((4, 1), np.float32))
+    >>> one_step = obs[:, :2] + 10 * np.stack([np.cos(obs[:, 2]), np.sin(obs[:, 2])], 1)
+    >>> bool(np.allclose(nxt[:, :2], one_step, atol=1e-3)), nxt[:, 3].tolist(), done.tolist()
+    (True, [1.0, 1.0, 1.0, 1.0], [False, False, False, False])
 """
 
 from __future__ import annotations
