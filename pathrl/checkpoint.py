@@ -157,11 +157,39 @@ def resumed_config(cfg, overrides=()):
         a = {k: v for k, v in _flat(saved).items() if k == key or k.startswith(key + ".")}
         b = {k: v for k, v in _flat(mine).items() if k == key or k.startswith(key + ".")}
         _reject(run, saved, mine, first_difference(a, b))
+    _check_saved(run, saved)
+    named = [item.split("=", 1)[0].lstrip("+~") for item in overrides]
     out = OmegaConf.create(saved)
-    for key in RESUMABLE_KEYS:
+    for key in RESUMABLE_KEYS:  # the run's own value unless this command names the key (or the run lacks it)
+        given = key == "resume" or any(n == key or n.startswith(key + ".") for n in named)
+        if not given and OmegaConf.select(out, key, default="<absent>") != "<absent>":
+            continue
         if OmegaConf.select(cfg, key, default="<absent>") != "<absent>":
             OmegaConf.update(out, key, OmegaConf.select(cfg, key), force_add=True)
     return out
+
+
+def _check_saved(run: RunDir, saved: dict) -> None:
+    """The run's saved config has the keys of this pathrl's (an unknown or renamed key is named, with the file),
+    and ``.hydra/config.yaml`` the keys of the checkpoint's config that the resume continues with."""
+    from pathrl.validation import validate_cfg
+
+    source = run.checkpoint_path if run.checkpoint_path.is_file() else run.config_path
+    checked = {k: v for k, v in saved.items() if k not in ("hydra", "resume")}
+    try:
+        validate_cfg({**checked, "resume": None})
+    except ConfigError as err:
+        raise ConfigError(f"resume={run.path}: the run's config ({source}) does not fit this pathrl: {err}") from None
+    if source == run.checkpoint_path and run.config_path.is_file():
+        written = OmegaConf.to_container(run.load_config(key="resume"), resolve=False)
+        a, b = set(_flat(saved)) - {"resume"}, set(_flat(written)) - {"resume"}
+        odd = [k for k in (*sorted(b - a), *sorted(a - b)) if k.split(".")[0] != "hydra"]  # the file's own first
+        if odd:
+            where = run.config_path if odd[0] in b else source
+            raise ConfigError(
+                f"resume={run.path}: {odd[0]} is in {where} but not in "
+                f"{source if where == run.config_path else run.config_path} (an unknown or renamed key)"
+            )
 
 
 class Checkpointer:
@@ -271,7 +299,7 @@ class Checkpointer:
         for k, v in saved["env_state"].items():  # the checkpoint is loaded on the CPU: back to the env's device
             setattr(env, k, v.to(env.device, copy=True))
         env._rng.set_state(saved["env_rng"])
-        if "env_focus" in saved:  # checkpoints before training.focus_failures (2026-12-18) have none: no focus
+        if "env_focus" in saved:  # a checkpoint of a pathrl without training.focus_failures has none: no focus
             env._focus = saved["env_focus"].clone()
         if saved.get("carrier") is not None and hasattr(collector, "_carrier"):
             carrier, device = saved["carrier"], collector._carrier.device

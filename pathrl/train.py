@@ -49,6 +49,7 @@ from pathrl.errors import (
     one_line,
     show_tracebacks,
 )
+from pathrl.lock import RunLocked, holds_run, lock_run, release_run
 from pathrl.outcomes import Outcome
 from pathrl.run_dir import RunDir, check_writable, register_resolvers
 from pathrl.schedule import BestKeeper, CheckpointMinutes, EpisodeStats, Schedule, TrainState
@@ -60,7 +61,15 @@ register_resolvers()  # hydra.run.dir is ${pathrl_run_dir:${resume},<new dir>}
 
 
 def train(cfg: DictConfig, run_dir: str | Path) -> float:
-    """Train, evaluate and save one run in ``run_dir``; return its ``feasible_area``."""
+    """Train, evaluate and save one run in ``run_dir``; return its ``feasible_area``. The run directory's
+    lock (:mod:`pathrl.lock`) is held from before the first write to the end."""
+    try:
+        return _train(cfg, run_dir)
+    finally:
+        release_run(run_dir)
+
+
+def _train(cfg: DictConfig, run_dir: str | Path) -> float:
     from tensordict.nn import TensorDictSequential
     from tqdm import tqdm
 
@@ -76,7 +85,12 @@ def train(cfg: DictConfig, run_dir: str | Path) -> float:
     schedule = Schedule.from_config(cfg)
     keeper = BestKeeper.from_config(cfg, scenario)
     resume = check_resume(cfg) if cfg.resume else None
-    run.check_writable("resume" if resume is not None else "hydra.run.dir")  # a RunFault (exit 1) before any work
+    key = "resume" if resume is not None else "hydra.run.dir"
+    if run.path.is_dir():
+        lock_run(run.path, key)  # one writer per run (pathrl.lock): a second is a RunLocked, having written nothing
+    run.check_writable(key)  # a RunFault (exit 1) before any work
+    run.path.mkdir(parents=True, exist_ok=True)
+    lock_run(run.path, key)
     saved = None if resume is None else resume.checkpoint
     torch.set_num_threads(int(cfg.threads))
     torch.manual_seed(int(cfg.seed))
@@ -346,11 +360,13 @@ def _discard_stub(run_dir: Path) -> None:
     empty log) and the parent directories Hydra made for it (empty ones, up to the working directory)."""
     import shutil
 
-    if not (run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {".hydra", "train.log"}):
+    if not (run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {".hydra", "train.log", ".lock"}):
         return
     if run_dir.resolve() in _EXISTING:  # the directory was there before: only what Hydra wrote into it
         shutil.rmtree(run_dir / ".hydra", ignore_errors=True)
         (run_dir / "train.log").unlink(missing_ok=True)
+        if run_dir.resolve() not in _LOCK_BEFORE:
+            (run_dir / ".lock").unlink(missing_ok=True)
         return
     shutil.rmtree(run_dir, ignore_errors=True)
     stop = {Path.cwd().resolve(), *_EXISTING}
@@ -395,7 +411,7 @@ def task(cfg: DictConfig) -> Any:
     except (ConfigError, RunFault, OSError) as err:
         if isinstance(err, OSError):
             err = from_os_error(err, where=run_dir)
-        if not own:
+        if not own and not isinstance(err, RunLocked):  # a locked directory is another process's
             _discard_stub(run_dir)
         if not isinstance(err, ConfigError):
             _discard_partial(run_dir)
@@ -462,13 +478,33 @@ def _check_job(overrides: list[str], what: str = "", multirun: bool = False) -> 
         validate_cfg(cfg)
         if cfg.resume:
             check_resume(cfg)
+            if not multirun:  # before Hydra appends to its train.log
+                _lock(Path(str(cfg.resume)), "resume")
     except ConfigError as err:
         raise ConfigError(f"{one_line(err)}{what}") from None
     if not (cfg.resume or multirun):
         run_dir = _hydra_dir(hydra_node, "run.dir")
+        mark = holds_run(run_dir) if run_dir.is_dir() else None
+        if mark is not None:  # before Hydra writes its .hydra/ over the run's
+            raise ConfigError(
+                f"hydra.run.dir={run_dir}: the directory holds a run already ({mark}); continue an unfinished "
+                f"run with resume={run_dir}, or choose another directory"
+            )
+        if run_dir.is_dir():
+            _lock(run_dir, "hydra.run.dir")
         RunDir(run_dir).check_writable("hydra.run.dir")
         _EXISTING.update(_existing_ancestors(run_dir))
     return hydra_node
+
+
+_LOCK_BEFORE: set[Path] = set()  # run directories whose .lock file existed before this command
+
+
+def _lock(run_dir: Path, key: str) -> None:
+    """The run directory's lock (pathrl.lock), taken before Hydra writes into it and held until train() ends."""
+    if (run_dir / ".lock").exists():
+        _LOCK_BEFORE.add(run_dir.resolve())
+    lock_run(run_dir, key)
 
 
 def _hydra_dir(hydra_node, key: str) -> Path:
