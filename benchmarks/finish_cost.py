@@ -52,6 +52,7 @@ def one_finish(run: str, variant: str) -> dict[str, float]:
     from pathrl.build import eval_env_factory, make_agent, make_env, make_mcap_logger, make_reward, make_scenario
     from pathrl.feasible_set import evaluate_policy
     from pathrl.mcap import writer
+    from pathrl.plots import plot_feasible_set
     from pathrl.run_dir import RunDir
 
     src = RunDir(run)
@@ -87,7 +88,8 @@ def one_finish(run: str, variant: str) -> dict[str, float]:
         part("MCAP grid paths", mcap.log_rollout, fs.rollout, "grid", info={"frames": 0})
         mcap.close()
         part("feasible_set.json", run_dir.save_feasible_set, fs)
-        part("feasible_set.png", run_dir.plot_feasible_set, fs, scenario, "finish_cost", int(cfg.evaluation.examples))
+        examples = int(cfg.evaluation.examples)
+        part("feasible_set.png", plot_feasible_set, fs, scenario, run_dir.figure_path, "finish_cost", examples)
         if variant == "before":
             from pathrl.export import export_onnx
 

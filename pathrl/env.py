@@ -16,8 +16,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from pathrl import dynamics
 from pathrl.errors import ConfigError
-from pathrl.geometry import smart_heading, wrap_angle
 from pathrl.rewards import TERM_NAMES, APFReward, Outcome
 from pathrl.scenario import Scenario
 
@@ -46,7 +46,8 @@ class PathPlanningEnv(EnvBase):
       (``attractive``, ``repulsive``, ``energy``, ``step``, ``terminal``).
 
     Collision and success test the whole segment ``P_t -> P_{t+1}``; a step that
-    does both counts as a collision.
+    does both counts as a collision. The step and the outcome rules are :mod:`pathrl.dynamics`'s
+    (the planner, :class:`pathrl.plan.Planner`, calls the same).
 
     Reset: ``env.reset()`` draws random starts (uniform in ``scenario.start_region``
     outside every zone, or within ``scenario.start_spread`` of ``scenario.start``)
@@ -125,10 +126,7 @@ class PathPlanningEnv(EnvBase):
         # starts to draw some resets near (set_focus: the failing grid starts of the last periodic evaluation)
         self._focus = torch.zeros(0, 2)
         self.focus_fraction, self.focus_spread = 0.0, 0.0
-        # constants of the step's segment tests: (x, y, squared radius) of each zone
-        self._zone_xyr2 = [(cx, cy, r * r) for cx, cy, r in scenario.zones]
-        self._goal_r2 = scenario.goal_radius**2
-        self.register_buffer("_outcome_by_key", _outcome_table().to(dev), persistent=False)
+        self.outcomes = dynamics.Outcomes(scenario, self.max_steps, device=dev)  # the outcome rules (SPEC 3)
         # where random starts are drawn: boxes (low corner, size) around scenario.start and over
         # scenario.start_region, and whether a draw can fall outside the world
         (wx0, wx1), (wy0, wy1) = scenario.world
@@ -223,13 +221,15 @@ class PathPlanningEnv(EnvBase):
 
     def initial_headings(self, starts: torch.Tensor) -> torch.Tensor:
         """The heading each start begins with, ``[N]`` rad in ``(-pi, pi]`` (smart or default)."""
-        if self.smart_heading:
-            return smart_heading(starts, self._goal, self._centers, self._radii, self.heading_inflate)
-        if self.initial_heading == "goal":
-            g = self._goal
-            return wrap_angle(torch.atan2(g[1] - starts[:, 1], g[0] - starts[:, 0]))
-        phi = wrap_angle(torch.tensor(math.radians(float(self.initial_heading)), dtype=torch.float64)).item()
-        return torch.full((starts.shape[0],), phi, device=starts.device)
+        return dynamics.initial_headings(
+            starts,
+            self._goal,
+            self._centers,
+            self._radii,
+            smart=self.smart_heading,
+            initial_heading=self.initial_heading,
+            inflate=self.heading_inflate,
+        )
 
     def _observation(self) -> torch.Tensor:
         """A new ``[N, 4]`` tensor ``(x, y, phi, t)``: column copies (a stack along dim 1 is slower)."""
@@ -281,16 +281,12 @@ class PathPlanningEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         # The hot path: [N] component tensors, in-place ops where a result is private, and
         # the reward's potential at P_t kept from the previous step (see APFReward.potentials).
-        action = tensordict.get("action").reshape(-1).to(self._phi.dtype).clamp(-self.max_turn, self.max_turn)
-        phi = self._phi + action
-        # wrap to (-pi, pi]: |A| <= pi and phi_t in (-pi, pi], so one correction suffices (and is exact)
-        phi = torch.where(phi > math.pi, phi - 2 * math.pi, phi)
-        phi = torch.where(phi <= -math.pi, phi + 2 * math.pi, phi)
         step = self.step_length
-        dx, dy = torch.cos(phi).mul_(step), torch.sin(phi).mul_(step)
         x0, y0 = self._x, self._y
-        x1, y1, t = x0 + dx, y0 + dy, self._t + 1
-        outcome, terminated, truncated = self._outcomes(x1, y1, dx, dy, 1.0 / (step * step), t)
+        action = tensordict.get("action").reshape(-1)
+        x1, y1, phi, dx, dy, action = dynamics.step(x0, y0, self._phi, action, step, self.max_turn)
+        t = self._t + 1
+        outcome, terminated, truncated = self.outcomes(x1, y1, dx, dy, 1.0 / (step * step), t)
         u1, v1 = self.reward_fn.potentials(x1, y1)
         out = {}
         if self.reward_terms:
@@ -309,74 +305,13 @@ class PathPlanningEnv(EnvBase):
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
     def classify(self, p0: torch.Tensor, p1: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        """Outcome code of the steps ``p0 -> p1`` ending at step count ``t``, ``[N]``."""
-        x1, y1 = p1[:, 0].contiguous(), p1[:, 1].contiguous()
-        dx, dy = x1 - p0[:, 0], y1 - p0[:, 1]
-        inv_len2 = (dx * dx + dy * dy).clamp_min(1e-12).reciprocal_()
-        return self._outcomes(x1, y1, dx, dy, inv_len2, t)[0]
-
-    def _outcomes(self, x1, y1, dx, dy, inv_len2, t):
-        """``(outcome, terminated, truncated)`` of the segments ``(x1 - dx, y1 - dy) -> (x1, y1)``.
-
-        Collision beats success beats leaving the world beats the time limit.
-        """
-        (wx0, wx1), (wy0, wy1) = self.scenario.world
-        leaves = (x1 < wx0) | (x1 > wx1) | (y1 < wy0) | (y1 > wy1)
-        gx, gy = self.scenario.goal
-        success = _segment_dist2(x1, y1, dx, dy, inv_len2, gx, gy) <= self._goal_r2
-        terminated = success | leaves
-        hit = None
-        for cx, cy, r2 in self._zone_xyr2:
-            h = _segment_dist2(x1, y1, dx, dy, inv_len2, cx, cy) < r2
-            hit = h if hit is None else hit.logical_or_(h)
-        timeout = t >= self.max_steps
-        # the code from a 4-bit key (timeout, leaves, success, hit) and a table: one lookup is
-        # cheaper than four masked fills
-        key = torch.add(timeout.view(torch.uint8), leaves.view(torch.uint8), alpha=2)
-        key.add_(success.view(torch.uint8), alpha=4)
-        if hit is not None:
-            key.add_(hit.view(torch.uint8), alpha=8)
-            terminated.logical_or_(hit)
-        outcome = self._outcome_by_key.index_select(0, key.long())
-        return outcome, terminated, timeout & ~terminated
+        """Outcome code of the steps ``p0 -> p1`` ending at step count ``t``, ``[N]``
+        (:meth:`pathrl.dynamics.Outcomes.classify`)."""
+        return self.outcomes.classify(p0, p1, t)
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
             self._rng.manual_seed(int(seed))
-
-
-def _outcome_table() -> torch.Tensor:
-    """Outcome code by key ``timeout + 2 leaves + 4 success + 8 hit``, ``[16]`` int64.
-
-    Collision beats success beats leaving the world beats the time limit.
-    """
-    codes = []
-    for key in range(16):
-        timeout, leaves, success, hit = ((key >> bit) & 1 for bit in range(4))
-        codes.append(
-            Outcome.COLLISION
-            if hit
-            else Outcome.SUCCESS
-            if success
-            else Outcome.OUT_OF_BOUNDS
-            if leaves
-            else Outcome.TIMEOUT
-            if timeout
-            else Outcome.RUNNING
-        )
-    return torch.tensor(codes, dtype=torch.int64)
-
-
-def _segment_dist2(x1, y1, dx, dy, inv_len2, cx, cy) -> torch.Tensor:
-    """Squared distance from each segment ``(x1 - dx, y1 - dy) -> (x1, y1)`` to the point ``(cx, cy)``.
-
-    ``inv_len2`` is ``1 / (dx^2 + dy^2)`` (a float for steps of one length, or ``[N]``).
-    The closest point is ``P1 - s (dx, dy)``, ``s = clamp((P1 - C) . (dx, dy) / len^2, 0, 1)``.
-    """
-    ex, ey = x1 - cx, y1 - cy
-    s = torch.mul(ex, dx).addcmul_(ey, dy).mul_(inv_len2).clamp_(0.0, 1.0)
-    fx, fy = torch.addcmul(ex, s, dx, value=-1.0), torch.addcmul(ey, s, dy, value=-1.0)
-    return fx.mul_(fx).addcmul_(fy, fy)
 
 
 def _check_env_args(num_envs, speed, dt, max_turn_deg, max_steps, initial_heading, heading_inflate) -> None:

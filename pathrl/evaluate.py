@@ -24,10 +24,11 @@ from omegaconf import OmegaConf
 from pathrl.cli import Arg, parse, wants_help
 from pathrl.config import find_group_file, load_group
 from pathrl.errors import ConfigError, one_line_errors
+from pathrl.plots import plot_feasible_set
 from pathrl.run_dir import RunDir, atomic_write, check_writable
 from pathrl.validation import groups_of, validate_cfg
 
-__all__ = ["load_run", "load_policy", "evaluate_run", "main"]
+__all__ = ["load_run", "evaluate_run", "main"]
 
 GROUPS = ("scenario", "reward", "env", "agent", "training", "evaluation", "logging")
 
@@ -37,13 +38,6 @@ def load_run(run: str | Path):
     rd = RunDir(run)
     rd.require_finished()
     return rd.load_config()
-
-
-def load_policy(path: str | Path) -> torch.nn.Module:
-    """``policy.pt2`` as a module: raw observation ``[N, 4]`` -> heading change ``[N, 1]`` rad."""
-    from pathrl.run_dir import load_policy as _load
-
-    return _load(path)
 
 
 def apply_overrides(cfg, overrides: list[str]):
@@ -86,10 +80,10 @@ def evaluate_run(run: str | Path, overrides: list[str] = (), out: str | Path | N
         fs = evaluate_feasible_set(policy, eval_env_factory(cfg, scenario, reward), grid=int(cfg.evaluation.grid))
     out.mkdir(parents=True, exist_ok=True)
     rd.save_feasible_set(fs, out)
-    rd.plot_feasible_set(
+    plot_feasible_set(
         fs,
         scenario,
-        out=out,
+        out / rd.figure_path.name,
         examples=int(cfg.evaluation.examples),
         title=f"{rd.path.name} on {scenario.name}: coverage {fs.coverage:.1f}%",
     )

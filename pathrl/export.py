@@ -232,7 +232,7 @@ def start_export_onnx(program, path: str | os.PathLike, inline: bool = False) ->
 
 
 def load_onnx(path: str | os.PathLike, threads: int | None = 1):
-    """An onnxruntime ``InferenceSession`` of ``path`` on the CPU (``threads`` intra-op threads; None: its default).
+    """``path`` loaded in onnxruntime on the CPU, ready to ``run`` (``threads`` intra-op threads; None: its default).
 
     With more than one thread (or None) the pool's threads do not spin between runs.
 
@@ -255,13 +255,13 @@ def load_onnx(path: str | os.PathLike, threads: int | None = 1):
         # then compete with them for the cores (2 threads took twice 1 thread's time: docs/results.md)
         options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     try:
-        session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        model = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
     except Exception as err:  # onnxruntime's errors of a damaged or foreign file
         raise ConfigError(f"{path}: cannot load the ONNX policy ({type(err).__name__})") from None
-    names = ([i.name for i in session.get_inputs()], [o.name for o in session.get_outputs()])
+    names = ([i.name for i in model.get_inputs()], [o.name for o in model.get_outputs()])
     if names != ([INPUT_NAME], [OUTPUT_NAME]):
         raise ConfigError(f"{path}: not a pathrl policy (inputs, outputs {names}; expected obs, action)")
-    return session
+    return model
 
 
 @one_line_errors

@@ -15,13 +15,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 
 from pathrl.env import PathPlanningEnv
-from pathrl.outcomes import OUTCOMES as _OUTCOMES
-from pathrl.outcomes import PALETTE as _PALETTE
-from pathrl.rewards import Outcome
+from pathrl.errors import ConfigError
+from pathrl.metrics import lengths_to_goal_disc, optimum_lengths, path_ratios
+from pathrl.outcomes import Outcome
 
 __all__ = [
     "grid_starts",
@@ -158,8 +159,6 @@ class FeasibleSet:
     @staticmethod
     def load(path: str | Path) -> dict:
         """The mapping stored in a ``feasible_set.json`` (for figures and comparisons)."""
-        from pathrl.errors import ConfigError
-
         path = Path(path)
         try:
             return json.loads(path.read_text())
@@ -201,9 +200,6 @@ def evaluate_feasible_set(
     )
 
 
-OUTCOME_COLORS = {k: _PALETTE[k] for k in _OUTCOMES}  # the project's one palette (pathrl.outcomes)
-
-
 def evaluate_policy(
     policy_net: torch.nn.Module, env_factory: Callable[[int], PathPlanningEnv], grid: int, keep_rollout: bool = False
 ) -> FeasibleSet:
@@ -217,79 +213,6 @@ def evaluate_policy(
             return evaluate_feasible_set(policy_net, env_factory, grid=grid, keep_paths=True, keep_rollout=keep_rollout)
     finally:
         policy_net.train()
-
-
-def draw_world(ax, scenario, start_region: bool = True) -> None:
-    """Zones, goal (with its neighbourhood) and the start square on a matplotlib axis."""
-    import matplotlib.patches as mpatches
-
-    for cx, cy, r in scenario.zones:
-        ax.add_patch(mpatches.Circle((cx, cy), r, facecolor="#555555", alpha=0.35, edgecolor="black", lw=1))
-    gx, gy = scenario.goal
-    ax.add_patch(mpatches.Circle((gx, gy), scenario.goal_radius, facecolor="gold", edgecolor="black", lw=1, zorder=5))
-    ax.plot([gx], [gy], marker="*", color="black", ms=10, zorder=6)
-    if start_region:
-        (x0, x1), (y0, y1) = scenario.start_region
-        ax.add_patch(mpatches.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ls="--", lw=0.8, edgecolor="gray"))
-    ax.set_aspect("equal")
-
-
-def example_indices(fs: FeasibleSet, k: int = 4, seed: int = 0) -> list[int]:
-    """A few starts inside and outside the feasible set (for example paths)."""
-    g = torch.Generator().manual_seed(seed)
-    out = []
-    for mask in (fs.feasible, ~fs.feasible):
-        idx = mask.nonzero().flatten()
-        if len(idx):
-            out += idx[torch.randperm(len(idx), generator=g)[:k]].tolist()
-    return out
-
-
-def plot_feasible_set(fs: FeasibleSet, scenario, path: str | Path, title: str = "", examples: int = 4) -> Path:
-    """The outcome map over the zones and goal, with example paths inside and outside the set."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
-
-    fig, ax = plt.subplots(figsize=(6.4, 6.4), dpi=120)
-    names = [Outcome.name(c) for c in fs.outcomes.tolist()]
-    xy = fs.starts.numpy()
-    n = fs.grid.get("n", 101)
-    (x0, x1), (y0, y1) = scenario.start_region
-    size = max(1.0, (6.4 * 120 / n) ** 2 * 0.35)
-    for name, color in OUTCOME_COLORS.items():
-        sel = [i for i, v in enumerate(names) if v == name]
-        if sel:
-            ax.scatter(xy[sel, 0], xy[sel, 1], s=size, c=color, marker="s", linewidths=0, alpha=0.55)
-    draw_world(ax, scenario)
-    if fs.paths is not None and examples:
-        for i in example_indices(fs, examples):
-            p = fs.paths[: int(fs.steps[i]) + 1, i].numpy()
-            ok = bool(fs.feasible[i])
-            ax.plot(p[:, 0], p[:, 1], color="#145214" if ok else "black", lw=1.3, ls="-" if ok else ":")
-            ax.plot(p[:1, 0], p[:1, 1], "o", color="#145214" if ok else "black", ms=3)
-    handles = [
-        Line2D([], [], marker="s", ls="", color=c, label=f"{k} ({fs.counts().get(k, 0)})")
-        for k, c in OUTCOME_COLORS.items()
-    ]
-    handles += [
-        Line2D([], [], color="#145214", label="path from a feasible start"),
-        Line2D([], [], color="black", ls=":", label="path from an infeasible start"),
-    ]
-    ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
-    pad = 0.05 * (x1 - x0)
-    (wx0, wx1), (wy0, wy1) = scenario.world
-    ax.set_xlim(max(wx0, x0 - pad), min(wx1, x1 + pad))
-    ax.set_ylim(max(wy0, y0 - pad - 60), min(wy1, y1 + pad))
-    ax.set_title(title or f"feasible set: coverage {fs.coverage:.1f}%, area {fs.feasible_area:,.0f}")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
 
 
 class GridPathRatio:
@@ -309,7 +232,6 @@ class GridPathRatio:
     def optimum(self, starts: torch.Tensor):
         """The grid's exact shortest lengths to the goal disc (computed again only for another grid)."""
         from pathrl.baselines.tangent_graph import TangentGraph
-        from pathrl.plan import optimum_lengths
 
         if self._starts is None or self._starts.shape != starts.shape or not torch.equal(self._starts, starts):
             self._optimum = optimum_lengths(TangentGraph(self.scenario), starts)
@@ -317,10 +239,6 @@ class GridPathRatio:
         return self._optimum
 
     def __call__(self, fs: FeasibleSet) -> float:
-        import numpy as np
-
-        from pathrl.plan import lengths_to_goal_disc, path_ratios
-
         if fs.paths is None or len(fs.starts) == 0:
             raise ValueError("GridPathRatio needs an evaluation with its paths (keep_paths=True)")
         sc = self.scenario

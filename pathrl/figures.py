@@ -215,7 +215,7 @@ def outcome_image(fs: dict) -> tuple[np.ndarray, tuple[float, float, float, floa
 def _draw_outcomes(ax, fs: dict, scenario, alpha: float = 0.6) -> None:
     from matplotlib.lines import Line2D
 
-    from pathrl.feasible_set import draw_world
+    from pathrl.plots import draw_world
 
     img, extent = outcome_image(fs)
     ax.imshow(img, origin="lower", extent=extent, alpha=alpha, interpolation="nearest")
@@ -284,8 +284,9 @@ def _pick_examples(fs: dict, k: int, seed: int) -> list[int]:
 def refly(run: str | Path, starts: np.ndarray):
     """Re-fly ``starts [K, 2]`` with the run's ``policy.pt2`` in its env: ``(outcome names, paths, headings0)``."""
     from pathrl.build import make_eval_env, make_reward
-    from pathrl.evaluate import load_policy, load_run
+    from pathrl.evaluate import load_run
     from pathrl.feasible_set import fly
+    from pathrl.program import load_policy
     from pathrl.rewards import Outcome
 
     cfg = load_run(run)
@@ -493,7 +494,7 @@ def _usage() -> str:
 def _check_runs(name: str, args: dict) -> None:
     """Before any figure is drawn: every run's config (validated), and the files each figure reads
     (``feasible_set.json``; ``policy.pt2`` for the re-flown paths)."""
-    from pathrl.run_dir import load_policy
+    from pathrl.program import load_policy
 
     for key in ("run", "static", "delta", "triple"):
         for run in (args.get(key) or "").split(","):

@@ -19,6 +19,7 @@ __all__ = [
     "segment_hits_circle",
     "segment_entry_fraction",
     "point_segment_distance",
+    "segment_point_dist2",
     "smart_heading",
     "wrap_angle",
 ]
@@ -91,6 +92,27 @@ def segment_circle_distance(a: torch.Tensor, b: torch.Tensor, centers: torch.Ten
 def point_segment_distance(a: torch.Tensor, b: torch.Tensor, point: torch.Tensor) -> torch.Tensor:
     """Distance from each segment ``a[n] -> b[n]`` to one point ``[2]``, ``[N]``."""
     return segment_circle_distance(a, b, point.reshape(1, 2)).squeeze(-1)
+
+
+def segment_point_dist2(x1, y1, dx, dy, inv_len2, cx, cy) -> torch.Tensor:
+    """Squared distance from each segment ``(x1 - dx, y1 - dy) -> (x1, y1)`` to the point ``(cx, cy)``, ``[N]``.
+
+    The form of a vehicle step (:mod:`pathrl.dynamics`): the segment given by its end point and its
+    displacement, ``[N]`` component tensors, ``cx``, ``cy`` floats. ``inv_len2`` is ``1 / (dx^2 + dy^2)``
+    (a float for steps of one length, or ``[N]``). The closest point is ``P1 - s (dx, dy)``,
+    ``s = clamp((P1 - C) . (dx, dy) / len^2, 0, 1)``. :func:`segment_circle_distance` measures the same
+    distance from the segment's start, in another order of operations (it agrees to rounding).
+
+    Examples:
+        >>> d2 = segment_point_dist2(torch.tensor([5.0]), torch.tensor([3.0]), torch.tensor([10.0]),
+        ...                          torch.tensor([0.0]), 0.01, 0.0, 0.0)
+        >>> d2.tolist()  # (-5, 3) -> (5, 3) passes (0, 0) at 3
+        [9.0]
+    """
+    ex, ey = x1 - cx, y1 - cy
+    s = torch.mul(ex, dx).addcmul_(ey, dy).mul_(inv_len2).clamp_(0.0, 1.0)
+    fx, fy = torch.addcmul(ex, s, dx, value=-1.0), torch.addcmul(ey, s, dy, value=-1.0)
+    return fx.mul_(fx).addcmul_(fy, fy)
 
 
 def segment_hits_circle(a: torch.Tensor, b: torch.Tensor, centers: torch.Tensor, radii: torch.Tensor) -> torch.Tensor:

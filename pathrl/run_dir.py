@@ -39,13 +39,12 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from pathrl.errors import ConfigError, RunFault, check_writable, one_line
+from pathrl.program import load_policy
 
 __all__ = [
     "RunDir",
     "atomic_write",
     "check_writable",
-    "load_policy",
-    "load_program",
     "register_resolvers",
     "CHECKPOINT_FORMAT",
 ]
@@ -148,7 +147,8 @@ class RunDir:
             raise ConfigError(f"{key}={self.path}: not a finished pathrl run (needs .hydra/config.yaml and policy.pt2)")
 
     def load_policy(self) -> torch.nn.Module:
-        """``policy.pt2`` as a module: raw observation ``[N, 4]`` -> heading change ``[N, 1]`` rad."""
+        """``policy.pt2`` as a module: raw observation ``[N, 4]`` -> heading change ``[N, 1]`` rad
+        (:func:`pathrl.program.load_policy`)."""
         return load_policy(self.policy_path)
 
     def load_feasible_set(self, keys=("starts", "outcomes", "grid", "coverage")) -> dict:
@@ -237,11 +237,6 @@ class RunDir:
         """``fs`` (a :class:`~pathrl.feasible_set.FeasibleSet`) as ``feasible_set.json`` in the run or ``out``."""
         return atomic_write((out or self.path) / "feasible_set.json", json.dumps(fs.to_json()))
 
-    def plot_feasible_set(self, fs, scenario, title: str, examples: int, out: Path | None = None) -> Path:
-        from pathrl.feasible_set import plot_feasible_set
-
-        return plot_feasible_set(fs, scenario, (out or self.path) / "feasible_set.png", title=title, examples=examples)
-
     def export_policy(self, policy_net: torch.nn.Module) -> Path:
         """``policy.pt2``: the deterministic actor via ``torch.export`` (SPEC section 9).
 
@@ -301,29 +296,3 @@ def register_resolvers() -> None:
     # hydra.output_subdir: a resumed run keeps its own .hydra/ (Hydra writes nothing into it)
     if not OmegaConf.has_resolver("pathrl_output_subdir"):
         OmegaConf.register_resolver("pathrl_output_subdir", lambda resume: None if resume else ".hydra")
-
-
-def load_policy(path: str | os.PathLike) -> torch.nn.Module:
-    """An exported ``policy.pt2`` as a module (any path); a missing, truncated or foreign file is a one-line
-    :class:`ConfigError` (torch's own warning and traceback of the failed read are silenced)."""
-    return load_program(path).module()
-
-
-def load_program(path: str | os.PathLike) -> torch.export.ExportedProgram:
-    """An exported ``policy.pt2`` as torch.export's ``ExportedProgram`` (its weights: ``.state_dict``), with
-    :func:`load_policy`'s one-line errors."""
-    import logging
-    import warnings
-
-    logger = logging.getLogger("torch.export")
-    level = logger.level
-    logger.setLevel(logging.CRITICAL + 1)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return torch.export.load(str(path))
-    except Exception as err:
-        kind = "a truncated or damaged file" if Path(path).is_file() else "no such file"
-        raise ConfigError(f"{path}: cannot load the exported policy ({kind}: {type(err).__name__})") from None
-    finally:
-        logger.setLevel(level)

@@ -10,12 +10,14 @@ numpy on float32 arrays made once (:class:`NumpyPolicy`, read from the run's ``p
   (:meth:`~NumpyPolicy.decide`);
 * :func:`heading0`: the env's initial heading of one start (:func:`pathrl.geometry.smart_heading`, or
   ``env.initial_heading``);
-* :func:`fly_one`: the env's step (SPEC section 1) and outcome rules (SPEC section 3, the env's
+* :func:`fly_one`: the vehicle's step (SPEC section 1) and the outcome rules (SPEC section 3, their
   precedence: collision, success, out of bounds, timeout) for one path.
 
-The batched loop stays the reference: both compute the same operations, in float32 there and in float64
-here, so a path agrees with the batched loop's to rounding, and its outcome and steps are the same but
-where a path passes within rounding of a zone's or the goal's edge (tests/test_scalar.py compares them).
+A port: the rules are :mod:`pathrl.dynamics`'s (the env's and the batched planner's), written again for
+Python floats; ``pathrl/native/plan.c`` is the same port in C. They compute the same step in float64 here
+and float32 there, so a path agrees with the batched loop's to rounding, and its outcome and steps are the
+same but where a path passes within rounding of a zone's or the goal's edge (tests/test_dynamics.py checks
+one step from random states against the module, tests/test_scalar.py whole paths against the batched loop).
 """
 
 from __future__ import annotations
@@ -86,8 +88,8 @@ class NumpyPolicy:
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> NumpyPolicy:
         """The actor of an exported ``policy.pt2`` (its weights and buffers, read once by
-        :func:`pathrl.run_dir.load_program`, with its errors for a missing or damaged file)."""
-        from pathrl.run_dir import load_program
+        :func:`pathrl.program.load_program`, with its errors for a missing or damaged file)."""
+        from pathrl.program import load_program
 
         program = load_program(path)  # a missing or damaged file: its one-line error
         try:
@@ -225,8 +227,9 @@ def fly_one(
     """Fly one path from ``(x, y)`` with initial heading ``phi``: ``(outcome code, steps, points)``.
 
     ``decide(x, y, phi_prev, t) -> rad`` is the policy (:meth:`NumpyPolicy.decide`); ``points`` runs from the
-    start to the last point flown (``steps + 1`` of them). The env's step, operation for operation
-    (``PathPlanningEnv._step``, :meth:`pathrl.plan.Planner.rollout`), and its outcome of each step.
+    start to the last point flown (``steps + 1`` of them). :func:`pathrl.dynamics.step`, operation for
+    operation, and the outcome of each step (:class:`pathrl.dynamics.Outcomes`' rules; the segment's distance
+    measured from its start, as :func:`pathrl.geometry.segment_circle_distance` does).
     """
     zones, (gx, gy), r_goal = world.zones, world.goal, world.goal_radius
     wx0, wx1, wy0, wy1 = world.x0, world.x1, world.y0, world.y1

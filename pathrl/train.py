@@ -51,6 +51,7 @@ from pathrl.errors import (
 )
 from pathrl.lock import RunLocked, holds_run, lock_run, release_run
 from pathrl.outcomes import Outcome
+from pathrl.plots import plot_feasible_set
 from pathrl.run_dir import RunDir, check_writable, register_resolvers
 from pathrl.schedule import BestKeeper, CheckpointMinutes, EpisodeStats, Schedule, TrainState
 from pathrl.validation import SCHEMA, validate_cfg
@@ -258,9 +259,10 @@ def _train(cfg: DictConfig, run_dir: str | Path) -> float:
             mcap.close()
         run.save_feasible_set(fs)
         heading = "on" if cfg.env.smart_heading else "off"
-        run.plot_feasible_set(
+        plot_feasible_set(
             fs,
             scenario,
+            run.figure_path,
             examples=int(cfg.evaluation.examples),
             title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%",
         )

@@ -784,8 +784,8 @@ def test_scenes_inspector_and_feasible_set_share_the_outcome_palette(run):
     from mcap.reader import make_reader
 
     import pathrl.inspect
-    from pathrl.feasible_set import OUTCOME_COLORS
     from pathrl.outcomes import OUTCOMES, PALETTE, rgba
+    from pathrl.plots import OUTCOME_COLORS
 
     assert OUTCOME_COLORS == {k: PALETTE[k] for k in OUTCOMES}
     assert pathrl.inspect.PALETTE is PALETTE

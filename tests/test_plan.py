@@ -18,11 +18,10 @@ import numpy as np
 import pytest
 import torch
 
-from pathrl.build import make_env, make_eval_env, make_reward, make_scenario
-from pathrl.config import compose
+from pathrl.build import make_eval_env, make_reward, make_scenario
 from pathrl.errors import ConfigError
 from pathrl.outcomes import Outcome
-from pathrl.plan import Planner, classify, lengths_to_goal_disc, main, plan
+from pathrl.plan import Planner, lengths_to_goal_disc, main, plan
 from pathrl.run_dir import RunDir
 
 from conftest import finished_smoke_run
@@ -126,39 +125,6 @@ def test_lengths_to_goal_disc_by_hand():
     # a start already in the disc, success in step 1: length 0
     inside = np.array([[[1.0, 0.0]], [[11.0, 0.0]]])
     assert lengths_to_goal_disc(inside, np.array([1]), np.array([Outcome.SUCCESS]), (0.0, 0.0), 5.0)[0] == 0.0
-
-
-def test_classify_matches_the_env():
-    """plan.classify (pathrl.geometry's segment tests) against PathPlanningEnv.classify (its own)."""
-    for name in ("single", "triple"):
-        cfg = compose(["debug=smoke", f"scenario={name}"])
-        sc = make_scenario(cfg)
-        env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=1)
-        g = torch.Generator().manual_seed(0)
-        n = 50_000
-        p0 = torch.rand(n, 2, generator=g) * 1600 - 800
-        ang = torch.rand(n, generator=g) * 2 * math.pi
-        p1 = torch.stack((p0[:, 0] + torch.cos(ang) * 10, p0[:, 1] + torch.sin(ang) * 10), 1)
-        t = torch.randint(0, env.max_steps + 5, (n,), generator=g).float()
-        ours, theirs = classify(sc, p0, p1, t, env.max_steps), env.classify(p0, p1, t)
-        assert torch.equal(ours, theirs)
-        assert set(theirs.tolist()) == set(range(5))  # every outcome, running included, occurs
-        # segments passing each circle (zones and goal disc) at r + off, |off| <= 1 unit: equal unless within
-        # 1e-3 of the edge (float32 rounding of the same distance, computed in another order, is ~1e-5 there)
-        for cx, cy, r in [*sc.zones, (*sc.goal, sc.goal_radius)]:
-            th, s = torch.rand(n, generator=g) * 2 * math.pi, torch.rand(n, generator=g)
-            off = torch.rand(n, generator=g) * 2 - 1
-            u = torch.stack((-torch.sin(th), torch.cos(th)), 1)  # the segment's direction, tangent to the circle
-            q = torch.stack((cx + (r + off) * torch.cos(th), cy + (r + off) * torch.sin(th)), 1)
-            a = q - (s * 10).unsqueeze(1) * u
-            b = a + 10 * u
-            t0 = torch.zeros(n)
-            ours, theirs = classify(sc, a, b, t0, env.max_steps), env.classify(a, b, t0)
-            clear = off.abs() > 1e-3
-            assert torch.equal(ours[clear], theirs[clear])
-            inside = clear & (off < 0)
-            expected = Outcome.SUCCESS if r == sc.goal_radius else Outcome.COLLISION
-            assert (theirs[inside] == expected).all()
 
 
 # ----------------------------------------------------------------------------- the command line

@@ -250,7 +250,7 @@ def plot_compare_paths(cmp: Comparison, scenario, path: Path, examples: int = 6)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pathrl.feasible_set import draw_world
+    from pathrl.plots import draw_world
 
     idx = example_starts(cmp, examples)
     cols = min(3, max(1, len(idx)))

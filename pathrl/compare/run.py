@@ -1,4 +1,49 @@
-"""One run compared (:func:`compare_run`), several (:func:`compare_runs`), and the command line (:func:`main`)."""
+"""Compare a trained policy (DDPG or TD3: "policy" in the outputs) with the reference solutions (SPEC section 8).
+
+    python -m pathrl.compare run=logs/exp/pen_s0
+    python -m pathrl.compare run=logs/exp/pen_s0 starts=50 seed=1 out=logs/compare/pen_s0
+    python -m pathrl.compare runs=logs/exp/pen_s0,logs/exp/pen_s1     # several seeds: mean +/- std
+    python -m pathrl.compare run=logs/exp/pen_s0 env.max_steps=400    # a config override of the run
+
+Arguments (``key=value``, :mod:`pathrl.cli`): ``run`` or ``runs``, ``starts`` (200), ``seed`` (0),
+``out``, ``decisions`` (20: states re-planned from for the time per decision). Every other
+``a.b=value`` (or ``group=name``) overrides the run's config, as in ``pathrl.evaluate``.
+
+Starts: ``starts`` uniform in ``scenario.start_region`` outside every zone, drawn with
+``torch.Generator().manual_seed(seed)`` (:func:`random_starts`), plus (400, 400). Each
+method (:data:`METHODS`) flies from every start and gives one :class:`MethodResult`:
+
+* **the policy** (DDPG or TD3; ``ddpg_single``, ``ddpg_batched``): the run's ``policy.pt2`` (deterministic,
+  nothing is retrained) in the run's evaluation env (its initial heading: smart or not).
+  Timed twice: one path at a time (a loop of single-agent steps, the policy on ``[1, 4]``)
+  and all starts in one batched rollout (:func:`pathrl.feasible_set.fly`).
+* **pseudo-spectral** (``pseudo_spectral``, ``pseudo_spectral_heading``;
+  :class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`): minimum time with the
+  turn bound; once with the initial heading free, once fixed at the heading the DDPG agent
+  starts with.
+* **tangent graph** (``tangent_graph``; :class:`~pathrl.baselines.tangent_graph.TangentGraph`):
+  the exact shortest path (no turn bound), the lower bound of every length.
+
+Path length ratios: DDPG succeeds as soon as a step comes within ``goal_radius``
+of the goal, so its length (the flown segments, the last one cut where it enters
+the goal disc) is divided by the exact optimum *to the goal disc*
+(``ShortestPath.length_to_goal_disc``); the pseudo-spectral path ends at the goal
+point, so its length is divided by the optimum *to the point* (``ShortestPath.length``).
+
+Time per decision: one policy forward on one observation (median over many) against
+one pseudo-spectral re-plan from a current state (position and heading a quarter of
+the way along DDPG's successful paths, the heading fixed).
+
+Writes ``compare.md`` (the tables), ``compare.csv`` (one row per method),
+``compare_starts.csv`` (one row per start) and ``compare_paths.png`` (the paths of
+every method from several starts) into ``out`` (default ``<run>/compare/``). With
+``runs=a,b,...`` each run gets its own subfolder of ``out`` (default
+``<common parent>/compare/``) and ``compare.md`` / ``compare.csv`` there hold the
+mean +/- std over the runs.
+
+The comparison of one run (:func:`compare_run`), of several (:func:`compare_runs`), and the command line
+(:func:`main`).
+"""
 
 from __future__ import annotations
 
@@ -44,7 +89,8 @@ def compare_run(
             (:func:`pathrl.evaluate.apply_overrides`), e.g. ``env.max_steps=400``.
     """
     from pathrl.build import eval_env_factory, make_eval_env, make_reward, make_scenario
-    from pathrl.evaluate import apply_overrides, load_policy, load_run
+    from pathrl.evaluate import apply_overrides, load_run
+    from pathrl.program import load_policy
 
     run = Path(run)
     cfg = apply_overrides(load_run(run), list(overrides))
@@ -127,11 +173,9 @@ TOOL = "pathrl.compare"
 @one_line_errors
 def main(argv: list[str] | None = None) -> None:
     """``python -m pathrl.compare run=<run> [starts=200 seed=0 out=... decisions=20] [a.b=value ...]``."""
-    from pathrl import compare
-
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or wants_help(argv):
-        print(usage(TOOL, ARGS, compare.__doc__))
+        print(usage(TOOL, ARGS, __doc__))
         return
     opts, overrides = parse(argv, ARGS, TOOL, positional="run", overrides=True)
     if (opts["run"] is None) == (opts["runs"] is None):
@@ -146,7 +190,8 @@ def main(argv: list[str] | None = None) -> None:
     runs = [r for r in opts["runs"].split(",") if r]
     if not runs:
         raise ConfigError(f"{TOOL}: runs= must list at least one run directory")
-    from pathrl.evaluate import apply_overrides, load_policy, load_run
+    from pathrl.evaluate import apply_overrides, load_run
+    from pathrl.program import load_policy
 
     for r in runs:  # every run dir, its policy and the overrides checked before any work
         validate_cfg(apply_overrides(load_run(r), list(overrides)), groups_of(overrides), saved=True)

@@ -1,11 +1,12 @@
 """The actor and one path's flight in C (``backend=c``): :mod:`pathrl.scalar`'s rules, compiled on first use.
 
 ``plan.c`` beside this file holds :meth:`pathrl.scalar.NumpyPolicy.decide` (the features and the MLP, float32)
-and :func:`pathrl.scalar.fly_one` (the env's step and outcome rules, double), with libm alone. The first use
-compiles it with the system's C compiler (``$CC``, else ``cc``: ``-O3 -std=c99 -shared -fPIC``, portable
-code for the machine's architecture, no ``-march``) into a shared library kept in the cache directory
-(``$PATHRL_NATIVE_DIR``, else ``$XDG_CACHE_HOME/pathrl/native``, else ``~/.cache/pathrl/native``), named by
-a hash of the source, the compiler and the flags, and loads it with :mod:`ctypes`; later processes reuse it.
+and :func:`pathrl.scalar.fly_one` (a port of :mod:`pathrl.dynamics`: the vehicle's step and the outcome rules,
+double), with libm alone. The first use compiles it with the system's C compiler (``$CC``, else ``cc``:
+``-O3 -std=c99 -shared -fPIC``, portable code for the machine's architecture, no ``-march``) into a shared
+library kept in the cache directory (``$PATHRL_NATIVE_DIR``, else ``$XDG_CACHE_HOME/pathrl/native``, else
+``~/.cache/pathrl/native``), named by a hash of the source, the compiler and the flags, and loads it with
+:mod:`ctypes`; later processes reuse it.
 Several processes compiling at once are safe (each writes its own file and renames it into place).
 
 :class:`NativePolicy` is built from a :class:`~pathrl.scalar.NumpyPolicy` (the weights of a run's

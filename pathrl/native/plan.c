@@ -1,6 +1,6 @@
 /* pathrl's planning rules in C: the actor's forward (pathrl.agents.PolicyNet, as pathrl.scalar.NumpyPolicy
- * reads it from policy.pt2) and one path's flight (pathrl.scalar.fly_one: the env's step and outcome rules,
- * SPEC sections 1 and 3). Built and loaded by pathrl.native (cc -O3 -std=c99 -shared -fPIC); libm only.
+ * reads it from policy.pt2) and one path's flight (pathrl.scalar.fly_one: a port of pathrl.dynamics, the
+ * vehicle's step and the outcome rules, SPEC sections 1 and 3; tests/test_dynamics.py checks it). Built and loaded by pathrl.native (cc -O3 -std=c99 -shared -fPIC); libm only.
  *
  * The forward is float32 like the PyTorch actor's (the features in double, then rounded); each layer is
  * computed four inputs at a time (h[j] += (w[i][j] x[i] + w[i+1][j] x[i+1]) + (...), the weights stored

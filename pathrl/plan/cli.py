@@ -1,0 +1,140 @@
+"""Plan paths from given starts with a saved run's policy (the command line of pathrl.plan).
+
+    python -m pathrl.plan run=logs/runs/<run> start=[400,400]
+    python -m pathrl.plan run=logs/runs/<run> starts=[[400,400],[-300,100]] plot=paths.png json=plan.json
+    python -m pathrl.plan logs/runs/<run> start=[400,400] backend=onnx max_steps=400
+
+Arguments (``key=value``, :mod:`pathrl.cli`; the bare first word is ``run``): ``run`` (a finished
+run directory), ``start`` (one ``[x, y]``) or ``starts`` (``[[x, y], ...]``), ``max_steps``
+(default the run's ``env.max_steps``), ``plot`` (``FILE.png``: the paths over the zones,
+:func:`pathrl.plots.plot_plan`), ``json`` (``FILE``: the result), ``backend`` (``torch``: the run's
+``policy.pt2``; ``onnx``: its ``policy.onnx`` with onnxruntime, :mod:`pathrl.export`; ``numpy``:
+``policy.pt2``'s weights in numpy and each path flown alone in Python scalars, :mod:`pathrl.scalar`; ``c``:
+the same rules in C, compiled on first use with the system's C compiler, :mod:`pathrl.native`: the fastest
+for one or a few starts).
+
+Prints each path's outcome, steps, flown length and its ratio to the exact optimum.
+
+Examples:
+    >>> _start("400, -300"), _backend("c")
+    ([400.0, -300.0], 'c')
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+
+from pathrl.cli import Arg, parse, positive_int, usage, wants_help
+from pathrl.errors import ConfigError, one_line_errors
+from pathrl.plan.backends import BACKENDS, ONE_BY_ONE
+from pathrl.plan.planner import Planner
+
+__all__ = ["main", "ARGS"]
+
+
+def _numbers(text: str):
+    import yaml
+
+    text = text.strip()
+    if not text.startswith("["):
+        text = f"[{text}]"
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ValueError(str(err).splitlines()[0]) from None
+
+
+def _start(text: str) -> list[float]:
+    """a point [x, y]"""
+    v = _numbers(text)
+    if not (isinstance(v, list) and len(v) == 2 and all(_is_number(c) for c in v)):
+        raise ValueError("")
+    return [float(c) for c in v]
+
+
+def _starts(text: str) -> list[list[float]]:
+    """a list of points [[x, y], ...]"""
+    v = _numbers(text)
+    if not (
+        isinstance(v, list)
+        and v
+        and all(isinstance(p, list) and len(p) == 2 and all(_is_number(c) for c in p) for p in v)
+    ):
+        raise ValueError("")
+    return [[float(c) for c in p] for p in v]
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
+
+
+def _backend(text: str) -> str:
+    """torch, onnx, numpy or c"""
+    if text not in BACKENDS:
+        raise ValueError("")
+    return text
+
+
+ARGS = (
+    Arg("run", str, help="a finished run directory (also the bare first word)"),
+    Arg("start", _start, None, help="one start [x, y]"),
+    Arg("starts", _starts, None, help="several starts [[x, y], ...]"),
+    Arg("max_steps", positive_int, None, help="episode limit (default the run's env.max_steps)"),
+    Arg("plot", str, None, help="FILE.png: draw the paths over the zones and goal"),
+    Arg("json", str, None, help="FILE: write the result as JSON"),
+    Arg(
+        "backend",
+        _backend,
+        "torch",
+        help="torch (policy.pt2), onnx (policy.onnx, onnxruntime), numpy (one path at a time) or c (the same in C, "
+        "compiled on first use: fastest for a few)",
+    ),
+)
+
+
+@one_line_errors
+def main(argv: Sequence[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or wants_help(argv):
+        print(usage("pathrl.plan", ARGS, __doc__.split("\n\n")[0]))
+        return
+    args, _ = parse(argv, ARGS, tool="pathrl.plan", positional="run")
+    if (args["start"] is None) == (args["starts"] is None):
+        raise ConfigError("pathrl.plan: give start=[x,y] or starts=[[x,y],...] (one of them)")
+    key = "start" if args["start"] is not None else "starts"
+    from pathrl.run_dir import RunDir, atomic_write, check_writable
+    from pathrl.validation import TOOL_GROUPS, validate_cfg
+
+    rd = RunDir(args["run"])
+    rd.require_finished()
+    cfg = rd.load_config()
+    validate_cfg(cfg, groups=TOOL_GROUPS, saved=True)  # the run's config, as a run would check it (docs/errors.md)
+    for name in ("json", "plot"):  # where the outputs go: writable, before any work
+        if args[name]:
+            if Path(args[name]).is_dir():
+                raise ConfigError(f"pathrl.plan: {name}={args[name]} is a directory, not a file")
+            check_writable(Path(args[name]).parent, name)
+    torch.set_num_threads(int(cfg.threads))
+    planner = Planner.from_run(rd, max_steps=args["max_steps"], backend=args["backend"])
+    result = planner(args[key], key=key)
+    print(result.table())
+    ok = int(result.success.sum())
+    loop = "flown one at a time" if args["backend"] in ONE_BY_ONE else "of the batched loop"
+    print(
+        f"{ok}/{len(result)} success; {result.decisions} decisions {loop} in "
+        f"{result.seconds * 1e3:.1f} ms ({args['backend']})"
+    )
+    if args["json"]:
+        out = atomic_write(Path(args["json"]), json.dumps({"run": str(rd.path), **result.to_json()}))
+        print(f"wrote {out}")
+    if args["plot"]:
+        from pathrl.plots import plot_plan
+
+        out = plot_plan(result, planner.scenario, args["plot"], title=f"{rd.path.name}: {ok}/{len(result)} success")
+        print(f"wrote {out}")
