@@ -38,8 +38,8 @@ from pathrl.run_dir import RunDir
 
 __all__ = ["RESUMABLE_KEYS", "ResumePoint", "check_resume", "resumed_config", "first_difference", "Checkpointer"]
 
-# what a resume may change (docs/architecture.md, README "Resume"): how the run is watched and limited,
-# never what it computes
+# what a resume may change (docs/architecture.md; docs/usage.md, "Kill it anywhere, resume, same result"): how
+# the run is watched and limited, never what it computes
 RESUMABLE_KEYS = (
     "resume",
     "threads",

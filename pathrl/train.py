@@ -1,15 +1,17 @@
-"""Train DDPG on the batched path-planning env and measure its feasible set.
+"""Train TD3 or DDPG on the batched path-planning env and measure its feasible set.
 
     python -m pathrl.train reward=apf_delta
     python -m pathrl.train reward=apf_static env.smart_heading=false
     python -m pathrl.train resume=logs/runs/<run>
 
-:func:`train` reads as TorchRL's sota DDPG script does: the builders of :mod:`pathrl.build`,
-then the loop over collector batches (collect, extend the buffer, update, evaluate on the
-coarse grid and keep the best policy, checkpoint) under the paper's two stages
-(:mod:`pathrl.schedule`), then the final evaluation of the best policy and the artifacts,
-all written through :class:`pathrl.run_dir.RunDir`. It returns ``feasible_area``, the
-quantity the Optuna sweep maximises.
+:func:`train` reads as TorchRL's sota DDPG script does: :func:`build` (the builders of
+:mod:`pathrl.build`, the state restored on resume), then the loop over collector batches
+(collect, extend the buffer, update, :func:`evaluate_and_keep` on the coarse grid, checkpoint)
+under the paper's two stages (:mod:`pathrl.schedule`), then :func:`end_training` and
+:func:`finish` (the final evaluation of the best policy and the artifacts), all written through
+:class:`pathrl.run_dir.RunDir`. It returns ``feasible_area``, the quantity the Optuna sweep
+maximises. The config is checked once a run (:func:`check_run`): by :func:`precheck` on the
+command line, before Hydra writes anything, else by :func:`train` itself (a sweep's trial).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import logging
 import math
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -35,11 +38,9 @@ from pathrl.build import (
     make_metrics_logger,
     make_noise,
     make_replay_buffer,
-    make_reward,
-    make_scenario,
     resolve_device,
 )
-from pathrl.checkpoint import Checkpointer, check_resume, resumed_config
+from pathrl.checkpoint import Checkpointer, ResumePoint, check_resume, resumed_config
 from pathrl.errors import (
     ConfigError,
     RunFault,
@@ -61,45 +62,137 @@ __all__ = ["main", "precheck", "task", "train"]
 register_resolvers()  # hydra.run.dir is ${pathrl_run_dir:${resume},<new dir>}
 
 
-def train(cfg: DictConfig, run_dir: str | Path) -> float:
+def train(cfg: DictConfig, run_dir: str | Path, checked: Checked | None = None) -> float:
     """Train, evaluate and save one run in ``run_dir``; return its ``feasible_area``. The run directory's
-    lock (:mod:`pathrl.lock`) is held from before the first write to the end."""
+    lock (:mod:`pathrl.lock`) is held from before the first write to the end.
+
+    ``checked``: :func:`check_run`'s result for this ``cfg`` (the command line's :func:`precheck` has it);
+    None: ``cfg`` is checked here, before any work.
+    """
     try:
-        return _train(cfg, run_dir)
+        return _train(cfg, run_dir, checked)
     finally:
         release_run(run_dir)
 
 
-def _train(cfg: DictConfig, run_dir: str | Path) -> float:
-    from tensordict.nn import TensorDictSequential
-    from tqdm import tqdm
-
-    from pathrl.feasible_set import GridPathRatio, evaluate_policy
-
+def _train(cfg: DictConfig, run_dir: str | Path, checked: Checked | None = None) -> float:
     t_start = time.perf_counter()
     run = RunDir(run_dir)
-
-    # --- validate everything before any work (a resume is checked against its run, nothing written)
-    validate_cfg(cfg)  # every key's type and range, the core objects' rules (docs/errors.md)
-    scenario = make_scenario(cfg)
-    reward = make_reward(cfg, scenario)
-    schedule = Schedule.from_config(cfg)
-    keeper = BestKeeper.from_config(cfg, scenario)
-    resume = check_resume(cfg) if cfg.resume else None
-    key = "resume" if resume is not None else "hydra.run.dir"
+    checked = check_run(cfg) if checked is None else checked  # a ConfigError before any work, nothing written
+    key = "resume" if checked.resume is not None else "hydra.run.dir"
     if run.path.is_dir():
         lock_run(run.path, key)  # one writer per run (pathrl.lock): a second is a RunLocked, having written nothing
     run.check_writable(key)  # a RunFault (exit 1) before any work
     run.path.mkdir(parents=True, exist_ok=True)
     lock_run(run.path, key)
+    p = build(cfg, run, checked, t_start)
+    state, schedule = p.state, p.schedule
+
+    # --- the loop: collect, extend the buffer, update, evaluate and keep the best, checkpoint
+    stop = None
+    for data in p.collector:
+        data = data.reshape(-1) if data.ndim > 1 else data
+        state.frames += data.numel()
+        transitions = data.select(*TRANSITION_KEYS)
+        p.buffer.extend(transitions)
+        p.checkpoints.add(transitions)
+        n = p.env.batch_size[0]
+        if p.mcap is not None:
+            p.mcap.log_rollout(data.reshape(n, -1), "train", info={"frames": state.frames})
+        state.episodes += p.stats.add_batch(
+            data["next", "reward"].reshape(n, -1),
+            data["next", "done"].reshape(n, -1),
+            data["next", "outcome"].reshape(n, -1),
+            Outcome.SUCCESS,
+        )
+        check_finite(state, {"the episode return": p.stats.return_sum})
+        if state.frames > state.init_random and len(p.buffer) >= int(cfg.agent.batch_size):
+            for _ in range(int(cfg.training.updates_per_batch)):
+                losses = p.agent.update(p.buffer)
+                state.updates += 1
+            state.loss = {"loss/actor": losses["loss_actor"].item(), "loss/value": losses["loss_value"].item()}
+            check_finite(state, state.loss)
+        p.progress.batch(state, schedule.stage(state).name)
+        stop = evaluate_and_keep(cfg, p) if schedule.evaluation_due(state) else None
+        if state.done or stop:
+            break
+        if p.checkpoints.due(state.frames):
+            p.clock.lap()
+            p.checkpoints.save(cfg, state, p.agent, p.env, p.collector, p.stats, p.mcap)
+    end_training(cfg, p, stop)
+
+    # --- finish: the feasible set of the best evaluated policy on the full grid, the artifacts, policy.pt2 last
+    return finish(cfg, run, p, t_start)
+
+
+# ----------------------------------------------------------------------------- the run's steps
+@dataclass(frozen=True)
+class Checked:
+    """A run's config, checked: the scenario and the reward built to check it, and where a resume continues."""
+
+    scenario: Any
+    reward: Any
+    resume: ResumePoint | None
+
+
+def check_run(cfg: DictConfig) -> Checked:
+    """Every check of a run's config before any work, once a run (:func:`precheck` for the command line,
+    :func:`train` for a config it is handed unchecked, e.g. a sweep's trial): every key's type and range
+    and the core objects' rules (:func:`~pathrl.validation.validate_cfg`, docs/errors.md), and with
+    ``resume`` the run it continues (:func:`~pathrl.checkpoint.check_resume`).
+
+    Raises:
+        ConfigError: the first bad key or value, in one line.
+    """
+    built = validate_cfg(cfg)
+    return Checked(built.scenario, built.reward, check_resume(cfg) if cfg.resume else None)
+
+
+@dataclass
+class Parts:
+    """What :func:`build` makes for the loop, :func:`evaluate_and_keep` and :func:`finish`."""
+
+    scenario: Any
+    schedule: Schedule
+    keeper: BestKeeper
+    resumed: bool
+    device: torch.device
+    env: Any
+    eval_envs: Any  # n -> an evaluation env (the periodic grid)
+    grid_envs: Any  # n -> an evaluation env (the final grid)
+    agent: Any
+    grid_ratio: Any
+    noise: Any
+    state: TrainState
+    buffer: Any
+    stats: EpisodeStats
+    checkpoints: Checkpointer
+    focus: tuple[float, float]
+    log: Any
+    mcap: Any
+    minutes: CheckpointMinutes
+    deadline: float | None
+    collector: Any
+    progress: Progress
+    clock: Clock
+
+
+def build(cfg: DictConfig, run: RunDir, checked: Checked, t_start: float) -> Parts:
+    """The builders of :mod:`pathrl.build` in order, the state restored on resume (the first write of a
+    resumed run discards what came after its checkpoint), the stage's noise and the training clock."""
+    from tensordict.nn import TensorDictSequential
+
+    from pathrl.feasible_set import GridPathRatio
+
+    scenario, reward, resume = checked.scenario, checked.reward, checked.resume
+    schedule = Schedule.from_config(cfg)
+    keeper = BestKeeper.from_config(cfg, scenario)
     saved = None if resume is None else resume.checkpoint
     torch.set_num_threads(int(cfg.threads))
     torch.manual_seed(int(cfg.seed))
     # TorchRL logs at INFO when the replay buffer's storage is first filled (one coloured line a run, in the
     # console and train.log); its warnings and errors still show
     logging.getLogger("torchrl").setLevel(max(logging.getLogger("torchrl").level, logging.WARNING))
-
-    # --- build
     mcap_on = bool(cfg.logging.mcap)
     device = resolve_device(cfg)  # the agent, noise and collector follow the env's device
     env = make_env(cfg, scenario, reward, reward_terms=mcap_on, device=device)
@@ -129,7 +222,6 @@ def _train(cfg: DictConfig, run_dir: str | Path) -> float:
         ) * fpb
     schedule.start(state)
     remaining = math.ceil(schedule.remaining_frames(state) / fpb) * fpb if not state.done else 0
-    total_frames = state.frames + schedule.remaining_frames(state)
     if resume is not None:
         checkpoints.discard_after(saved)  # the first write of a resumed run
     log = make_metrics_logger(cfg, run.path)
@@ -143,11 +235,8 @@ def _train(cfg: DictConfig, run_dir: str | Path) -> float:
             m, {"minutes": m, "saved_at_elapsed_s": elapsed, "counters": state.counters(), "best": state.best}
         ),
     )
-    deadline = (
-        None
-        if cfg.training.max_minutes is None
-        else (t_start + 60.0 * float(cfg.training.max_minutes) - state.elapsed_s)
-    )
+    max_minutes = cfg.training.max_minutes
+    deadline = None if max_minutes is None else (t_start + 60.0 * float(max_minutes) - state.elapsed_s)
     collector = (
         make_collector(env, explore_policy, cfg, remaining, max(0, state.init_random - state.frames))
         if remaining
@@ -155,105 +244,82 @@ def _train(cfg: DictConfig, run_dir: str | Path) -> float:
     )
     if saved is not None:
         checkpoints.restore_rollout(saved, env, collector)
-    bar = tqdm(
-        total=total_frames,
-        initial=state.frames,
-        unit="fr",
-        disable=not cfg.logging.progress,
-        dynamic_ncols=True,
-        desc="train",
-    )
+    progress = Progress(bool(cfg.logging.progress), state, schedule)
     set_sigma(noise, schedule.stage(state).sigma_deg)
+    return Parts(
+        scenario, schedule, keeper, resume is not None, device, env, eval_envs, grid_envs, agent, grid_ratio, noise,
+        state, buffer, stats, checkpoints, focus, log, mcap, minutes, deadline, collector, progress, Clock(state),
+    )  # fmt: skip
 
-    # --- the loop: collect, extend, update, evaluate, checkpoint
-    t_loop, stop = time.perf_counter(), None
-    for data in collector:
-        data = data.reshape(-1) if data.ndim > 1 else data
-        state.frames += data.numel()
-        transitions = data.select(*TRANSITION_KEYS)
-        buffer.extend(transitions)
-        checkpoints.add(transitions)
-        n = env.batch_size[0]
-        if mcap is not None:
-            mcap.log_rollout(data.reshape(n, -1), "train", info={"frames": state.frames})
-        state.episodes += stats.add_batch(
-            data["next", "reward"].reshape(n, -1),
-            data["next", "done"].reshape(n, -1),
-            data["next", "outcome"].reshape(n, -1),
-            Outcome.SUCCESS,
-        )
-        check_finite(state, {"the episode return": stats.return_sum})
-        if state.frames > state.init_random and len(buffer) >= int(cfg.agent.batch_size):
-            for _ in range(int(cfg.training.updates_per_batch)):
-                losses = agent.update(buffer)
-                state.updates += 1
-            state.loss = {"loss/actor": losses["loss_actor"].item(), "loss/value": losses["loss_value"].item()}
-            check_finite(state, state.loss)
-        bar.update(data.numel())
-        bar.set_postfix(
-            stage=schedule.stage(state).name,
-            best=f"{state.best['coverage']:.1f}%",
-            lv=f"{state.loss['loss/value']:.3g}",
-            refresh=False,
-        )
-        stop = None
-        if schedule.evaluation_due(state):
-            fs = evaluate_policy(
-                agent.policy, eval_envs, int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None
-            )
-            # training time: collection, updates and the periodic evaluations' rollouts, this one included
-            # (their logging, path-ratio metric and the checkpoints not counted)
-            elapsed = state.elapsed_s + time.perf_counter() - t_loop
-            if mcap is not None:  # summaries and paths; per-step messages with logging.mcap_eval_steps=true
-                mcap.log_rollout(
-                    fs.rollout, "eval", info={"frames": state.frames}, steps=bool(cfg.logging.mcap_eval_steps)
-                )
-            minutes.save_due(elapsed)  # the best of the evaluations before this one
-            ratio = grid_ratio(fs)
-            state.best = keeper.offer(state.best, fs, state.frames, agent.policy.state_dict, ratio)
-            if focus[0] > 0:  # training.focus_failures: later starts near this evaluation's failing grid starts
-                env.set_focus(fs.starts[~fs.feasible], *focus)
-            metrics = periodic_metrics(state, fs, elapsed, schedule.stage(state).sigma_deg) | stats.metrics()
-            log(metrics | {"eval/path_ratio": ratio}, state.frames)
-            state.elapsed_s = elapsed
-            t_loop = time.perf_counter()
-            message = schedule.after_evaluation(state, fs.coverage, ratio)
-            if message:
-                bar.write(message)
-                set_sigma(noise, schedule.stage(state).sigma_deg)
-            if minutes.all_saved:
-                stop = f"evaluation.checkpoint_minutes: the last ({minutes.last:g} min) is saved"
-            elif deadline is not None and time.perf_counter() >= deadline:
-                stop = f"training.max_minutes={cfg.training.max_minutes} reached at frame {state.frames}"
-        if state.done or stop:
-            break
-        if checkpoints.due(state.frames):
-            state.elapsed_s += time.perf_counter() - t_loop
-            t_loop = time.perf_counter()
-            checkpoints.save(cfg, state, agent, env, collector, stats, mcap)
+
+def evaluate_and_keep(cfg: DictConfig, p: Parts) -> str | None:
+    """The periodic evaluation on the coarse grid (``evaluation.periodic_grid``): log it, keep the best
+    policy (``evaluation.keep_best``), aim the training starts at its failures (``training.focus_failures``),
+    hand over the stage. Returns why the run stops here (``evaluation.checkpoint_minutes``,
+    ``training.max_minutes``), or None (the schedule's own end is ``state.done``)."""
+    from pathrl.feasible_set import evaluate_policy
+
+    state, mcap = p.state, p.mcap
+    fs = evaluate_policy(p.agent.policy, p.eval_envs, int(cfg.evaluation.periodic_grid), keep_rollout=mcap is not None)
+    # training time: collection, updates and the periodic evaluations' rollouts, this one included
+    # (their logging, path-ratio metric and the checkpoints not counted)
+    elapsed = p.clock.now()
+    if mcap is not None:  # summaries and paths; per-step messages with logging.mcap_eval_steps=true
+        mcap.log_rollout(fs.rollout, "eval", info={"frames": state.frames}, steps=bool(cfg.logging.mcap_eval_steps))
+    p.minutes.save_due(elapsed)  # the best of the evaluations before this one
+    ratio = p.grid_ratio(fs)
+    state.best = p.keeper.offer(state.best, fs, state.frames, p.agent.policy.state_dict, ratio)
+    if p.focus[0] > 0:  # training.focus_failures: later starts near this evaluation's failing grid starts
+        p.env.set_focus(fs.starts[~fs.feasible], *p.focus)
+    stage = p.schedule.stage(state)
+    metrics = periodic_metrics(state, fs, elapsed, stage.sigma_deg) | p.stats.metrics()
+    p.log(metrics | {"eval/path_ratio": ratio}, state.frames)
+    p.clock.lap(elapsed)
+    p.progress.evaluation(state, fs.coverage, elapsed, stage.name)
+    message = p.schedule.after_evaluation(state, fs.coverage, ratio)
+    if message:
+        p.progress.write(message)
+        set_sigma(p.noise, p.schedule.stage(state).sigma_deg)
+    if p.minutes.all_saved:
+        return f"evaluation.checkpoint_minutes: the last ({p.minutes.last:g} min) is saved"
+    if p.deadline is not None and time.perf_counter() >= p.deadline:
+        return f"training.max_minutes={cfg.training.max_minutes} reached at frame {state.frames}"
+    return None
+
+
+def end_training(cfg: DictConfig, p: Parts, stop: str | None) -> None:
+    """The loop's end: why it stopped (if not by the schedule), the collector shut down, the last checkpoint
+    (``state.done``) and the ``evaluation.checkpoint_minutes`` the run ended before."""
     if stop:
-        bar.write(stop)
-    bar.close()
-    if hasattr(collector, "shutdown"):
-        collector.shutdown()
-    state.elapsed_s += time.perf_counter() - t_loop
-    state.done = True
-    checkpoints.save(cfg, state, agent, env, collector, stats, mcap)
-    minutes.save_rest(state.elapsed_s)
+        p.progress.write(stop)
+    p.progress.close()
+    if hasattr(p.collector, "shutdown"):
+        p.collector.shutdown()
+    p.clock.lap()
+    p.state.done = True
+    p.checkpoints.save(cfg, p.state, p.agent, p.env, p.collector, p.stats, p.mcap)
+    p.minutes.save_rest(p.state.elapsed_s)
 
-    # --- finish: the feasible set of the best evaluated policy, on the full grid; policy.pt2 last
+
+def finish(cfg: DictConfig, run: RunDir, p: Parts, t_start: float) -> float:
+    """The feasible set of the best evaluated policy on the full grid (``evaluation.grid``): the MCAP grid
+    rollout, ``feasible_set.json`` and its figure, the final metrics, ``policy.onnx`` (``logging.onnx``)
+    and ``policy.pt2`` last (a run with it is finished); returns ``feasible_area``."""
     from copy import deepcopy
 
-    agent.policy.load_state_dict(state.best["actor"])
-    cpu_policy = deepcopy(agent.policy).cpu()  # the exported programs run on the CPU, whatever cfg.device
+    from pathrl.feasible_set import evaluate_policy
+
+    state, mcap, scenario = p.state, p.mcap, p.scenario
+    p.agent.policy.load_state_dict(state.best["actor"])
+    cpu_policy = deepcopy(p.agent.policy).cpu()  # the exported programs run on the CPU, whatever cfg.device
     program = run.stage_policy(cpu_policy)  # policy.pt2's program, not yet under its name
     onnx_job = None
     if cfg.logging.onnx:  # policy.onnx beside policy.pt2 (the onnx extra; skipped without it), in a forked
         from pathrl.export import start_export_onnx  # process while this one evaluates the full grid
 
-        onnx_job = start_export_onnx(program, run.path / "policy.onnx", inline=device.type != "cpu")
+        onnx_job = start_export_onnx(program, run.path / "policy.onnx", inline=p.device.type != "cpu")
     try:
-        fs = evaluate_policy(agent.policy, grid_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
+        fs = evaluate_policy(p.agent.policy, p.grid_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
         if mcap is not None:
             mcap.log_rollout(fs.rollout, "grid", info={"frames": state.frames, "best_from_frame": state.best["frames"]})
             mcap.close()
@@ -267,7 +333,7 @@ def _train(cfg: DictConfig, run_dir: str | Path) -> float:
             title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%",
         )
         total_s = time.perf_counter() - t_start
-        log(
+        p.log(
             {"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
             state.frames,
         )
@@ -287,6 +353,125 @@ def _train(cfg: DictConfig, run_dir: str | Path) -> float:
 
 
 # ----------------------------------------------------------------------------- the loop's pieces
+class Clock:
+    """Training time, ``state.elapsed_s``: the collection, the updates and the periodic evaluations'
+    rollouts (the logging, the path-ratio metric and the checkpoints between laps not counted)."""
+
+    def __init__(self, state: TrainState) -> None:
+        self.state, self.t = state, time.perf_counter()
+
+    def now(self) -> float:
+        """The training time so far, this lap included."""
+        return self.state.elapsed_s + time.perf_counter() - self.t
+
+    def lap(self, elapsed: float | None = None) -> None:
+        """``state.elapsed_s`` = ``elapsed`` (default: :meth:`now`); the next lap starts now."""
+        self.state.elapsed_s = self.now() if elapsed is None else elapsed
+        self.t = time.perf_counter()
+
+
+class Progress:
+    """The run's progress on stderr (``logging.progress``; false: none).
+
+    On a terminal, a tqdm bar of how the run ends: the last periodic coverage against the coverage that
+    ends the training (``training.until_coverage``, else the last stage's ``until_coverage``), or without
+    one the frames against the stages' budget; its stage, best coverage and value loss follow each batch.
+    Elsewhere (a log file, CI, ``nohup``): one line a periodic evaluation, no carriage returns. The stage
+    hand-overs and the stop are lines on stdout either way.
+
+    Examples:
+        >>> import io
+        >>> from pathrl.schedule import Stage
+        >>> schedule = Schedule([Stage("explore", 4096, 5.0), Stage("retrain", 4096, 2.0)], 1024, until_coverage=90)
+        >>> log = io.StringIO()  # not a terminal
+        >>> progress = Progress(True, TrainState(), schedule, stream=log)
+        >>> progress.batch(TrainState(frames=512), "explore")  # nothing between evaluations
+        >>> state = TrainState(frames=1024, best={"coverage": 42.5})
+        >>> progress.evaluation(state, 42.5, 12.3, "explore")
+        >>> progress.evaluation(TrainState(frames=2048, best={"coverage": 42.5}), 40.0, 25.0, "explore")
+        >>> print(log.getvalue(), end="")
+        train: frame 1,024, coverage 42.5% of 90% (best 42.5%), stage explore, 12 s
+        train: frame 2,048, coverage 40.0% of 90% (best 42.5%), stage explore, 25 s
+    """
+
+    def __init__(self, on: bool, state: TrainState, schedule: Schedule, stream=None) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.on = on
+        last = schedule.stages[-1].until_coverage
+        self.target = schedule.until_coverage if schedule.until_coverage is not None else last
+        self.budget = state.frames + schedule.remaining_frames(state)
+        self.frames, self.drawn = state.frames, 0.0
+        self.bar = None
+        if on and _is_terminal(self.stream):
+            from tqdm import tqdm
+
+            if self.target is None:
+                self.bar = tqdm(
+                    total=self.budget, initial=state.frames, unit="fr", desc="train", file=self.stream,
+                    dynamic_ncols=True,
+                )  # fmt: skip
+            else:
+                self.bar = tqdm(
+                    total=self.target, initial=max(0.0, state.best.get("coverage", 0.0)), desc="coverage",
+                    file=self.stream, dynamic_ncols=True,
+                    bar_format="{desc} {n:.1f}% of {total:g}% |{bar}| {elapsed}{postfix}",
+                )  # fmt: skip
+
+    def batch(self, state: TrainState, stage: str) -> None:
+        """After a collector batch: the terminal bar's frames and postfix, drawn at most every 0.1 s."""
+        if self.bar is None:
+            return
+        self.bar.set_postfix(
+            frame=f"{state.frames:,}",
+            stage=stage,
+            best=f"{state.best['coverage']:.1f}%",
+            lv=f"{state.loss['loss/value']:.3g}",
+            refresh=False,
+        )
+        if self.target is None:
+            self.bar.update(state.frames - self.frames)  # tqdm draws at most every mininterval (0.1 s)
+            self.frames = state.frames
+        elif time.monotonic() - self.drawn >= self.bar.mininterval:  # the coverage moves only at evaluations
+            self.bar.refresh()
+            self.drawn = time.monotonic()
+
+    def evaluation(self, state: TrainState, coverage: float, elapsed: float, stage: str) -> None:
+        """After a periodic evaluation of ``coverage`` %: the terminal bar's coverage, or one line."""
+        if not self.on:
+            return
+        if self.bar is not None:
+            if self.target is not None:
+                self.bar.n = min(float(coverage), self.target)
+                self.bar.refresh()
+            return
+        of = f" of {self.target:g}%" if self.target is not None else ""
+        frames = f"{state.frames:,}" + (f" of {self.budget:,}" if self.target is None else "")
+        print(
+            f"train: frame {frames}, coverage {coverage:.1f}%{of} (best {state.best['coverage']:.1f}%), "
+            f"stage {stage}, {elapsed:.0f} s",
+            file=self.stream,
+            flush=True,
+        )
+
+    def write(self, message: str) -> None:
+        """A line on stdout (above the bar on a terminal)."""
+        if self.bar is not None:
+            self.bar.write(message)
+        else:
+            print(message)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no isatty, or a closed stream
+        return False
+
+
 def check_finite(state: TrainState, values: dict[str, float]) -> None:
     """Raise :class:`~pathrl.errors.TrainingDiverged` naming the frame and each NaN or infinite value."""
     bad = {k: v for k, v in values.items() if not math.isfinite(v)}
@@ -409,7 +594,7 @@ def task(cfg: DictConfig) -> Any:
     try:
         if cfg.resume:  # the run's own config, with what may change on resume (pathrl/checkpoint.py)
             cfg = resumed_config(cfg, list(HydraConfig.get().overrides.task))
-        return train(cfg, run_dir)
+        return train(cfg, run_dir, _CHECKED.pop(_config_key(cfg), None))  # None: not prechecked (a sweep's trial)
     except (ConfigError, RunFault, OSError) as err:
         if isinstance(err, OSError):
             err = from_os_error(err, where=run_dir)
@@ -437,6 +622,7 @@ def task(cfg: DictConfig) -> Any:
 
 # ----------------------------------------------------------------------------- the command line
 _EXISTING: set[Path] = set()  # directories that existed before this command (never removed by _discard_stub)
+_CHECKED: dict[str | None, Checked] = {}  # each prechecked job's check_run, by _config_key (task() takes it)
 _CHECKED_FLAGS = ("-m", "--multirun", "-r", "--run")  # with other flags (--help, --cfg, -cn, ...) Hydra checks
 
 
@@ -464,8 +650,8 @@ def _compose(overrides: list[str]):
 
 
 def _check_job(overrides: list[str], what: str = "", multirun: bool = False) -> DictConfig:
-    """Compose one job's config, validate it as :func:`train` will, and check where its run directory goes
-    (a multirun's jobs go under ``hydra.sweep.dir``, checked by :func:`precheck`)."""
+    """Compose one job's config, check it (:func:`check_run`, kept for the job's :func:`train`), and check
+    where its run directory goes (a multirun's jobs go under ``hydra.sweep.dir``, checked by :func:`precheck`)."""
     from omegaconf import open_dict
 
     cfg = _compose(overrides)
@@ -477,11 +663,9 @@ def _check_job(overrides: list[str], what: str = "", multirun: bool = False) -> 
         if cfg.resume:
             task_overrides = [o for o in overrides if not o.lstrip("+~").startswith(("hydra.", "hydra/"))]
             cfg = resumed_config(cfg, task_overrides)
-        validate_cfg(cfg)
-        if cfg.resume:
-            check_resume(cfg)
-            if not multirun:  # before Hydra appends to its train.log
-                _lock(Path(str(cfg.resume)), "resume")
+        checked = check_run(cfg)
+        if cfg.resume and not multirun:  # before Hydra appends to its train.log
+            _lock(Path(str(cfg.resume)), "resume")
     except ConfigError as err:
         raise ConfigError(f"{one_line(err)}{what}") from None
     if not (cfg.resume or multirun):
@@ -496,7 +680,18 @@ def _check_job(overrides: list[str], what: str = "", multirun: bool = False) -> 
             _lock(run_dir, "hydra.run.dir")
         RunDir(run_dir).check_writable("hydra.run.dir")
         _EXISTING.update(_existing_ancestors(run_dir))
+    _CHECKED[_config_key(cfg)] = checked  # the task's train() uses it: the job is not checked twice
     return hydra_node
+
+
+def _config_key(cfg: DictConfig) -> str | None:
+    """The resolved config as YAML: the job :func:`task` runs is the one :func:`precheck` checked if equal."""
+    from omegaconf import OmegaConf
+
+    try:
+        return OmegaConf.to_yaml(cfg, resolve=True)
+    except Exception:  # an unresolvable config was not prechecked: train() checks it and names the key
+        return None
 
 
 _LOCK_BEFORE: set[Path] = set()  # run directories whose .lock file existed before this command

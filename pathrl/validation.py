@@ -7,11 +7,14 @@ key and the value), then has the core objects check their groups' deeper rules
 (:class:`~pathrl.scenario.Scenario`: zones, goal, boxes; :class:`~pathrl.rewards.APFReward`: the
 covariances), then the rules between keys (``training.frames_per_batch`` a multiple of
 ``env.num_envs``, a replay buffer that holds a batch, ``evaluation.keep_best=start`` with a
-``scenario.start``). Every tool calls it on the config it runs with (docs/errors.md lists them).
+``scenario.start``). Every tool calls it on the config it runs with (docs/errors.md lists them); it returns
+the scenario and the reward it built to check them (:class:`Built`), so that a run builds them once.
 
 Examples:
     >>> from pathrl.config import compose
-    >>> validate_cfg(compose(["debug=smoke"]))
+    >>> built = validate_cfg(compose(["debug=smoke"]))
+    >>> built.scenario.name, type(built.reward).__name__
+    ('single', 'APFReward')
     >>> validate_cfg(compose(["env.num_envs=0"]))
     Traceback (most recent call last):
     ...
@@ -23,11 +26,11 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from pathrl.errors import ConfigError
 
-__all__ = ["SCHEMA", "Key", "TOOL_GROUPS", "groups_of", "validate_cfg", "schema_table"]
+__all__ = ["SCHEMA", "Built", "Key", "TOOL_GROUPS", "groups_of", "validate_cfg", "schema_table"]
 
 FLOAT32_MAX = 3.4028234663852886e38
 KEEP_BEST = (
@@ -283,8 +286,18 @@ def _plain(cfg: Any) -> dict:
         raise ConfigError(f"{key}: cannot resolve its value ({msg})") from None
 
 
-def validate_cfg(cfg, groups: Iterable[str] | None = None, saved: bool = False) -> None:
+class Built(NamedTuple):
+    """What :func:`validate_cfg` built to check a config: its :class:`~pathrl.scenario.Scenario` and
+    :class:`~pathrl.rewards.APFReward` (None where ``groups`` leaves their group out)."""
+
+    scenario: Any = None
+    reward: Any = None
+
+
+def validate_cfg(cfg, groups: Iterable[str] | None = None, saved: bool = False) -> Built:
     """Check every key a run needs before any work; raise :class:`ConfigError` naming the first bad key.
+
+    Returns the scenario and the reward it built from ``cfg`` (:class:`Built`), for the run to use.
 
     Args:
         cfg: the composed config (``DictConfig`` or a plain mapping).
@@ -318,8 +331,9 @@ def validate_cfg(cfg, groups: Iterable[str] | None = None, saved: bool = False) 
                 continue
             raise ConfigError(f"{key} is missing")
         rule.check(key, c[key])
-    _check_objects(c, wanted)
+    built = _check_objects(c, wanted)
     _check_between(c, wanted)
+    return built
 
 
 def groups_of(overrides: Iterable[str], base: Iterable[str] = TOOL_GROUPS) -> tuple[str, ...]:
@@ -391,7 +405,7 @@ def _check_stages(stages: Any) -> None:
                 rule.check(f"{where}.{k}", st[k])
 
 
-def _check_objects(c: dict, wanted: set | None) -> None:
+def _check_objects(c: dict, wanted: set | None) -> Built:
     """The core objects' own checks of their groups (after the types are known to be right), through the
     builders every run uses (:func:`pathrl.build.make_scenario`, :func:`~pathrl.build.make_reward`)."""
     from omegaconf import OmegaConf
@@ -403,7 +417,7 @@ def _check_objects(c: dict, wanted: set | None) -> None:
 
         resolve_device(OmegaConf.create({"device": c["device"]}))
     if wanted is not None and "scenario" not in wanted:
-        return
+        return Built()
     zones = c["scenario"]["zones"]
     if not isinstance(zones, list):
         raise ConfigError(f"scenario.zones must be a list of {{center: [x, y], radius: r}}, got {_show(zones)}")
@@ -412,17 +426,18 @@ def _check_objects(c: dict, wanted: set | None) -> None:
         if extra:
             raise ConfigError(f"scenario.zones[{i}].{extra[0]} is not a zone key (center, radius)")
     cfg = OmegaConf.create({k: c[k] for k in ("scenario", "reward") if k in c})
-    scenario = make_scenario(cfg)
+    scenario, reward = make_scenario(cfg), None
     if wanted is None or "reward" in wanted:
         for key in ("S1", "S2"):
             if key in c["reward"]:
                 _check_covariance_inverse(c["reward"][key], f"reward.{key}")
-        make_reward(cfg, scenario)
+        reward = make_reward(cfg, scenario)
     keep_best = c.get("evaluation", {}).get("keep_best") if wanted is None or "evaluation" in wanted else None
     if keep_best == "start" and not scenario.start:
         raise ConfigError(
             "evaluation.keep_best=start needs a fixed start (scenario.start=[x, y], e.g. experiment=triple_specialised)"
         )
+    return Built(scenario, reward)
 
 
 def _check_covariance_inverse(value: Any, key: str) -> None:

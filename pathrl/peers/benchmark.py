@@ -17,9 +17,8 @@ Every method gets the same model selection and stage rules, pathrl's own objects
 so far by ``evaluation.keep_best`` (ties go to the newer one). At each wall-clock
 checkpoint (``minutes``, and every ``every`` minutes for the time-to-coverage
 columns) the best policy so far is saved; training time is the run's clock (collection,
-updates and the periodic evaluations' rollouts; since 2026-12-20, before which the evaluations
-were not counted). The last noise stage has no frame budget: a run ends at the last checkpoint,
-or earlier when a periodic evaluation reaches that stage's ``until_coverage`` (the best
+updates and the periodic evaluations' rollouts). The last noise stage has no frame budget: a run
+ends at the last checkpoint, or earlier when a periodic evaluation reaches that stage's ``until_coverage`` (the best
 policy then stands for the later checkpoints). After training,
 each saved policy is evaluated on the feasible-set grid (``grid``, default
 ``evaluation.grid``), outside the clock.
