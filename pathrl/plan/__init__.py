@@ -29,8 +29,7 @@ Examples:
     >>> p.outcomes, p.steps, p.ratio                                        # doctest: +SKIP
 """
 
-from pathrl.dynamics import classify
-from pathrl.metrics import lengths_to_goal_disc, optimum_lengths, path_ratios
+from pathrl.metrics import lengths_to_goal_disc, optimum_lengths, path_ratios  # the planner's path metrics
 from pathrl.plan.backends import BACKENDS, onnx_policy
 from pathrl.plan.cli import main
 from pathrl.plan.planner import Planner, plan
@@ -40,7 +39,6 @@ __all__ = [
     "Plan",
     "Planner",
     "plan",
-    "classify",
     "lengths_to_goal_disc",
     "optimum_lengths",
     "path_ratios",
