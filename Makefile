@@ -8,7 +8,7 @@ WORKERS ?= auto
 XDIST := -n $(WORKERS) --dist worksteal
 STAMP := $(VENV)/.installed
 
-.PHONY: install train test test-slow lint bench clean
+.PHONY: install train test test-slow wheel-test lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -32,6 +32,10 @@ lint: $(STAMP)
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q $(XDIST) -m slow $(ARGS)
+
+# the wheel installed into a fresh venv, each tool run from an empty directory (.ci/wheel_test.py; KEEP=1 keeps it)
+wheel-test: $(STAMP)
+	PY=$(PY) $(BIN)/python .ci/wheel_test.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py
