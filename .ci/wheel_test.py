@@ -127,6 +127,7 @@ def build_wheel(tmp: Path) -> Path:
     modules = {p.relative_to(src).as_posix() for p in (src / "pathrl").rglob("*.py")}
     check(modules <= names, f"the wheel holds every pathrl module ({len(modules)}): missing {sorted(modules - names)}")
     check("pathrl/native/plan.c" in names, "the wheel holds pathrl/native/plan.c")
+    check("pathrl/py.typed" in names, "the wheel holds pathrl/py.typed (PEP 561: pathrl's type hints)")
     for plugin in ("pathrl_sweeper", "pathrl_searchpath"):
         check(f"hydra_plugins/{plugin}/{plugin}.py" in names, f"the wheel holds hydra_plugins/{plugin}")
     check("hydra_plugins/__init__.py" not in names, "hydra_plugins is a namespace package (no __init__.py)")
