@@ -131,11 +131,15 @@ def summarize(data: LogData, stage: str | None = None) -> dict:
                 "episodes": p.episodes,
                 "complete": p.complete,
                 "continues_from_frame": p.continues_from_frame,
+                "damage": p.damage,
+                "lost": p.lost,
             }
             for p in data.parts
         ],
         "recovered": data.recovered,
         "notice": data.notice,
+        "damaged": data.damaged,
+        "lost": data.lost,
         "scenario": (data.scenario or {}).get("name"),
         "train_every": data.settings.get("train_every"),
         "stages": {s: v for s, v in stages.items() if v["episodes"]},
@@ -299,9 +303,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run(args) -> int:
     # 1. summaries only (fast), 2. the steps/paths of the episodes asked for
-    data = read_log(args.run, steps=False)
+    data = read_log(args.run, steps=False)  # every chunk's CRC checked: damage is a warning naming the file
     if data.notice:
-        print(f"notice: {data.notice}", file=sys.stderr)
+        print(f"{'warning' if data.damaged else 'notice'}: {data.notice}", file=sys.stderr)
     result: dict = {}
     plot_ids: list[int] = []
     if args.plot is not None:
@@ -322,7 +326,7 @@ def _run(args) -> int:
         data.episode(args.episode)
         wanted.add(args.episode)
     if wanted:
-        data = read_log(data.path, steps=wanted)
+        data = read_log(data.path, steps=wanted, validate_crcs=False)  # checked above; damaged chunks skipped
     if args.episode is not None:
         ep = data.episode(args.episode)
         steps = data.steps.get(args.episode, [])

@@ -34,7 +34,7 @@ import numpy as np
 
 from pathrl.errors import ConfigError
 from pathrl.mcap._fastscan import MAGIC, Scan
-from pathrl.mcap.schema import LOG_NAME, NS, TOPICS, existing_parts
+from pathrl.mcap.schema import LOG_NAME, NS, TOPICS, WRITER_CHANNELS, existing_parts
 
 __all__ = ["LogData", "LogPart", "log_parts", "read_log", "resolve_log_path"]
 
@@ -109,6 +109,9 @@ class LogPart:
         error: what stopped the reading early, or None.
         continues_from_frame: the frame count the run had when this part began (None for the first part).
         metadata: the part's ``part`` metadata (JSON values, as stored).
+        damage: the damage found and skipped (chunks whose CRC fails, other damaged records), or None.
+        lost: episode summaries lost to the damage or the cut (the summary's message count less those read;
+            without a summary, the gaps in the episode ids).
     """
 
     path: Path
@@ -118,6 +121,8 @@ class LogPart:
     error: str | None = None
     continues_from_frame: int | None = None
     metadata: dict[str, str] | None = None
+    damage: str | None = None
+    lost: int = 0
 
 
 def _unflatten(flat: Mapping[str, str]) -> dict:
@@ -150,6 +155,8 @@ class LogData:
         notice: one line saying what was recovered, when ``recovered``.
         dropped: episodes whose steps were written but whose summary was lost in the cut.
         parts: the files of the log, in order (:class:`LogPart`; one for a log that was never resumed).
+        damaged: a part has damage (a chunk whose CRC fails, another damaged record): skipped, the rest read.
+        lost: episode summaries lost to damage or cuts, every part (:attr:`LogPart.lost`).
     """
 
     path: Path
@@ -161,6 +168,8 @@ class LogData:
     notice: str | None = None
     dropped: int = 0
     parts: list[LogPart] = field(default_factory=list)
+    damaged: bool = False
+    lost: int = 0
 
     @property
     def config(self) -> dict | None:
@@ -207,7 +216,10 @@ class LogData:
 
 
 def read_log(
-    path: str | os.PathLike, steps: bool | Iterable[int] = True, scenes: bool | Iterable[int] | None = None
+    path: str | os.PathLike,
+    steps: bool | Iterable[int] = True,
+    scenes: bool | Iterable[int] | None = None,
+    validate_crcs: bool = True,
 ) -> LogData:
     """Read a pathrl MCAP log (a run directory or an ``.mcap`` file), tolerating a cut file.
 
@@ -221,11 +233,16 @@ def read_log(
             ``steps=True``, none with ``False``, and with a list of ids the paths of those
             that have no ``/step`` messages (grid episodes), so that :meth:`LogData.path_xy`
             works for every episode asked for.
+        validate_crcs: check every chunk's CRC (each chunk is read once more than the summary needs),
+            so that damage anywhere in the file is found; False checks only the chunks read.
 
-    A file without a footer (the writer was killed) or with a damaged chunk is read up
-    to the last complete chunk: ``recovered`` is set and ``notice`` says how many
-    episodes were recovered. A missing, empty or non-MCAP file raises :class:`ConfigError`,
-    and so do parts whose episode ids overlap (they are not one log).
+    A file without a footer (the writer was killed) is read up to the last complete chunk: ``recovered``
+    is set and ``notice`` says how many episodes were recovered. A damaged chunk (its CRC fails) is skipped
+    and the reading goes on with the next one, a damaged record between chunks is passed over
+    (:class:`~pathrl.mcap._fastscan.Scan`): ``damaged`` is set, ``notice`` names the file, the chunks'
+    byte offsets and how many episodes were lost. A missing, empty or non-MCAP file (the MCAP magic followed
+    by no MCAP record among them) raises :class:`ConfigError`, and so do parts whose episode ids overlap
+    (they are not one log).
     """
     files = log_parts(path)
     if not isinstance(steps, bool):
@@ -239,12 +256,15 @@ def read_log(
     metadata: dict[str, dict[str, str]] = {}
     notices: list[str] = []
     dropped = 0
+    lost_total, damaged = 0, False
     for k, p in enumerate(files):
-        eps, st, sc, meta, complete, error = _read_file(p, steps, scenes)
+        eps, st, sc, meta, complete, error, damage, expected = _read_file(p, steps, scenes, validate_crcs)
         if k == 0:
             metadata = meta
         ids = [e["episode"] for e in eps]
         seen = episodes[-1]["episode"] if episodes else -1
+        # lost summaries: the file's own count (its summary's statistics), else the gaps in the ids
+        lost = max(0, expected - len(eps)) if expected is not None else (ids[-1] - seen - len(ids) if ids else 0)
         if ids and ids[0] <= seen:
             raise ConfigError(
                 f"{p} repeats episode ids of the parts before it ({ids[0]} <= {seen}): "
@@ -265,19 +285,29 @@ def read_log(
                 error,
                 _json_or(pm.get("continues_from_frame"), None),
                 pm or None,
+                damage,
+                lost,
             )
         )
-        if not complete:
+        lost_total += lost
+        n = f"{len(eps)} episode{'s' if len(eps) != 1 else ''}"
+        if damage:
+            damaged = True
+            cut = f"; it ends early ({error})" if error else ""
             notices.append(
-                f"recovered {len(eps)} episode{'s' if len(eps) != 1 else ''} from a truncated file {p} ({error})"
+                f"recovered {n} from a damaged file {p}: {damage}, {lost} episode{'s' if lost != 1 else ''} lost{cut}"
             )
+        elif not complete:
+            notices.append(f"recovered {n} from a truncated file {p} ({error})")
     for v in step_msgs.values():
         v.sort(key=lambda s: s["step"])
     recovered = bool(notices)
     notice = "; ".join(notices) if notices else None
     if notice and dropped:
         notice += f"; {dropped} partly written episode{'s' if dropped != 1 else ''} dropped"
-    return LogData(files[0], episodes, step_msgs, scene_xy, metadata, recovered, notice, dropped, parts)
+    return LogData(
+        files[0], episodes, step_msgs, scene_xy, metadata, recovered, notice, dropped, parts, damaged, lost_total
+    )
 
 
 def _json_or(text: str | None, default):
@@ -287,9 +317,10 @@ def _json_or(text: str | None, default):
         return default
 
 
-def _read_file(p: Path, steps: bool | set[int], scenes: bool | set[int] | None):
-    """One file's ``(episodes by id, steps, scenes, metadata, complete, error)``; ``steps``/``scenes`` as read_log's."""
-    scan = Scan(p)
+def _read_file(p: Path, steps: bool | set[int], scenes: bool | set[int] | None, validate_crcs: bool = True):
+    """One file's ``(episodes by id, steps, scenes, metadata, complete, error, damage, episodes written)``;
+    ``steps``/``scenes`` as read_log's."""
+    scan = Scan(p, validate_crcs=validate_crcs, assumed=WRITER_CHANNELS)
     episodes: list[dict] = []
     step_msgs: dict[int, list[dict]] = {}
     scene_xy: dict[int, list[list[float]]] = {}
@@ -343,4 +374,5 @@ def _read_file(p: Path, steps: bool | set[int], scenes: bool | set[int] | None):
             f"{p} is an MCAP file but not a pathrl episode log (no pathrl metadata, no /episode messages)"
         )
     episodes.sort(key=lambda e: e["episode"])
-    return episodes, step_msgs, scene_xy, scan.metadata, scan.complete, scan.error
+    expected = None if scan.counts is None else scan.counts.get(TOPICS["episode"], 0)
+    return episodes, step_msgs, scene_xy, scan.metadata, scan.complete, scan.error, scan.damage, expected

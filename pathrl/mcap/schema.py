@@ -51,6 +51,7 @@ __all__ = [
     "STEP_SCHEMA",
     "TERM_NAMES",
     "TOPICS",
+    "WRITER_CHANNELS",
     "existing_parts",
     "part_number",
     "part_path",
@@ -63,6 +64,9 @@ TERM_NAMES = ("attractive", "repulsive", "energy", "step", "terminal")
 
 STAGES = ("train", "eval", "grid")
 TOPICS = {"step": "/step", "episode": "/episode", "scene": "/scene", "world": "/world"}
+# the channel ids pathrl's writer gives its topics (registered in this order; the reader assumes them for the
+# messages of a damaged log whose channel records were lost)
+WRITER_CHANNELS = {1: TOPICS["world"], 2: TOPICS["scene"], 3: TOPICS["step"], 4: TOPICS["episode"]}
 LOG_NAME = "episodes.mcap"
 FORMAT_VERSION = 1
 
