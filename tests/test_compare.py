@@ -277,6 +277,18 @@ def test_three_zone_map_from_a_saved_json(tmp_path):
     fs.save(tmp_path / "feasible_set.json")
     path = figures.plot_triple(tmp_path, tmp_path / "training4.png")  # no policy.pt2: no example paths
     assert path.is_file() and path.stat().st_size < 300_000
+    # what the map shows: the 9 x 9 grid (steps of 125) less the points inside the three zones (9 of the
+    # zone at the origin, 4 of the one at (200, -400), 3 of the one at (-300, 200)), one pixel each in its
+    # outcome's colour
+    data = json.loads((tmp_path / "feasible_set.json").read_text())
+    zones = [(0.0, 0.0, 240.0), (200.0, -400.0, 150.0), (-300.0, 200.0, 100.0)]
+    side = [-500.0 + 125.0 * k for k in range(9)]
+    outside = [[x, y] for y in side for x in side if all((x - cx) ** 2 + (y - cy) ** 2 >= r * r for cx, cy, r in zones)]
+    assert data["starts"] == outside and len(outside) == 81 - 16 == 65
+    img, _ = figures.outcome_image(data)
+    assert img.shape == (9, 9, 4) and int(img[..., 3].sum()) == 65
+    for (x, y), name in zip(data["starts"], data["outcomes"]):
+        assert tuple(img[round((y + 500) / 125), round((x + 500) / 125), :3]) == figures.OUTCOME_RGB[name], (x, y)
 
 
 def test_figures_cli_rejects_a_bad_run_dir_in_one_line(tmp_path, capsys):
