@@ -145,7 +145,8 @@ def main() -> None:
     lines = [
         f"Sweep: study `{best['study_name']}`, {best['n_trials']} trials ({best['n_complete']} complete, "
         f"{best['n_failed']} failed), sampler {args.sampler}; best trial {best['trial']}: feasible_area "
-        f"{best['value']:,.0f} on the sweep's seed. Retraining budget: training.max_minutes={budget}; "
+        f"{(best.get('criteria') or {}).get('feasible_area', best['value']):,.0f} on the sweep's seed. "
+        f"Retraining budget: training.max_minutes={budget}; "
         f"seeds {args.seeds}.",
         "",
         "| weights | w1 | w2 | w3 | feasible_area per seed | feasible_area mean ± std | coverage mean ± std (%) |",

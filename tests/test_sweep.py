@@ -138,6 +138,15 @@ def feasible_area(run_dir: str | Path) -> float:
     return json.loads((Path(run_dir) / "feasible_set.json").read_text())["feasible_area"]
 
 
+def check_ranked(trial) -> None:
+    """A trial's value is the default objective, area_frames_path (tests/test_sweep_rank.py): its ceiling is the
+    run's feasible grid starts (feasible_set.json's outcomes), and its criteria hold the run's feasible area."""
+    run_dir = Path(trial.user_attrs["run_dir"])
+    outcomes = json.loads((run_dir / "feasible_set.json").read_text())["outcomes"]
+    assert math.ceil(trial.value) == outcomes.count("success") and trial.value < outcomes.count("success")
+    assert trial.user_attrs["criteria"]["feasible_area"] == pytest.approx(feasible_area(run_dir))
+
+
 def test_search_config_only_with_the_optuna_sweeper():
     """`python -m pathrl.train` and `-m seed=0,1,2` compose as before; `hydra/sweeper=optuna` adds the search."""
     from hydra import compose, initialize_config_dir
@@ -219,7 +228,7 @@ def test_no_plugin_scan_warning(tmp_path):
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it): keeps make test under 10 minutes
 def test_smoke_sweep_end_to_end_then_rerun_resumes(tmp_path):
-    """Trials complete, best.yaml parses, values are the trials' feasible areas; a rerun keeps the total."""
+    """Trials complete, best.yaml parses, values rank the trials' feasible areas first; a rerun keeps the total."""
     t0 = time.perf_counter()
     run_sweep(tmp_path, "hydra.sweeper.n_trials=3")
     elapsed = time.perf_counter() - t0
@@ -233,15 +242,17 @@ def test_smoke_sweep_end_to_end_then_rerun_resumes(tmp_path):
         assert run_dir == (study_dir / "trials" / str(t.number)).absolute()
         assert (run_dir / "policy.pt2").is_file() and (run_dir / "feasible_set.png").is_file()
         assert (run_dir / ".hydra" / "config.yaml").is_file()
-        assert t.value == pytest.approx(feasible_area(run_dir))
-        assert 0 <= t.value <= 1000.0**2
+        check_ranked(t)
     best = yaml.safe_load((study_dir / "best.yaml").read_text())
     assert best["value"] == pytest.approx(max(t.value for t in trials))
     assert best["trial"] == study.best_trial.number and best["params"] == study.best_trial.params
     assert best["overrides"] == [f"{k}={v!r}" for k, v in study.best_trial.params.items()]
     table = rows(tmp_path)
     assert [int(r["number"]) for r in table] == [0, 1, 2]
-    assert [float(r["feasible_area"]) for r in table] == pytest.approx([t.value for t in trials])
+    assert [float(r["area_frames_path"]) for r in table] == [t.value for t in trials]
+    assert [float(r["feasible_area"]) for r in table] == pytest.approx(
+        [feasible_area(study_dir / r["run_dir"]) for r in table]
+    )
     for name in ("optimization_history", "param_importances", "slice"):
         assert (study_dir / f"{name}.png").stat().st_size > 1000, name
     out = subprocess.run(
@@ -369,7 +380,9 @@ def test_sigkill_after_the_result_is_written_completes_the_trial_from_its_run_di
     out = run_sweep(tmp_path, "hydra.sweeper.n_trials=2", *TINY)
     trials = load(tmp_path).get_trials()
     assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE]  # counted, not enqueued again
-    assert trials[0].params == PAPER and trials[0].value == pytest.approx(feasible_area(run0))
+    assert trials[0].params == PAPER
+    check_ranked(trials[0])  # its policy.pt2 was not written: the path is its criteria's worst
+    assert trials[0].user_attrs["criteria"]["median_path_ratio"] is None
     assert trials[0].user_attrs["completed_from"] == str(run0.absolute() / "feasible_set.json")
     assert "interrupted" not in trials[0].user_attrs and trials[1].params != PAPER
     assert "trial 0: interrupted: its sweep process" in out and "completed from" in out
@@ -595,7 +608,8 @@ def test_two_workers_on_postgresql_store_every_trial_once(tmp_path, postgres_url
             if (d / STUDY / "trials" / str(t.number) / "feasible_set.json").is_file()
         ]
         assert len(found) == 1, (t.number, found)  # run once, by one worker
-        assert t.value == pytest.approx(feasible_area(found[0] / STUDY / "trials" / str(t.number)))
+        assert t.user_attrs["run_dir"] == str((found[0] / STUDY / "trials" / str(t.number)).absolute())
+        check_ranked(t)
     assert len({tuple(sorted(t.params.items())) for t in trials if t.state == TrialState.COMPLETE}) == n_trials
     # any machine can redraw the whole study's outputs from the server
     subprocess.run(
@@ -918,7 +932,7 @@ def test_a_joblib_sweep_runs_its_trials_in_parallel(tmp_path):
     trials = load(tmp_path).get_trials()
     assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE]
     for t in trials:
-        assert t.value == pytest.approx(feasible_area(t.user_attrs["run_dir"]))
+        check_ranked(t)
 
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it)
@@ -932,5 +946,5 @@ def test_a_submitit_sweep_runs_its_trials_as_jobs(tmp_path):
     trials = load(tmp_path).get_trials()
     assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE]
     for t in trials:
-        assert t.value == pytest.approx(feasible_area(t.user_attrs["run_dir"]))
+        check_ranked(t)
     assert list(tmp_path.rglob("*_log.out"))  # submitit's per-job logs

@@ -54,7 +54,8 @@ def study_name_for(cfg: DictConfig) -> str:
     The debug and experiment choices are part of the default name, so that a smoke sweep
     never adds its trials to the real study; so is the second objective of a two-objective
     sweep (``hydra.sweeper.directions``), whose study cannot hold the single-objective trials, and
-    the one objective of a study that does not maximise ``feasible_area`` (``single_apf_delta_time_to_coverage``).
+    the one objective of a study that is not the default ``area_frames_path``
+    (``single_apf_delta_time_to_coverage``, ``single_apf_delta_feasible_area``; objectives null: ``feasible_area``).
     """
     sweeper = cfg.hydra.sweeper
     name = sweeper.get("study_name")
@@ -66,8 +67,9 @@ def study_name_for(cfg: DictConfig) -> str:
     objectives = sweeper.get("objectives")
     if sweeper.get("directions") is not None and not isinstance(objectives, str) and objectives:
         parts += ["vs", *map(str, list(objectives)[1:])]
-    elif not isinstance(objectives, str) and objectives and list(objectives)[:1] != ["feasible_area"]:
-        parts += [str(list(objectives)[0])]  # one objective that is not feasible_area: its own study
+    else:  # one objective: its own study, unless it is the default area_frames_path (null: feasible_area)
+        name = str(list(objectives)[0]) if objectives and not isinstance(objectives, str) else "feasible_area"
+        parts += [] if name == "area_frames_path" else [name]
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", "_".join(parts))
 
 

@@ -8,7 +8,9 @@ until the study holds ``n_trials`` trials. What it checks before any work (docs/
 that names no searched parameter stops the sweep (every trial would fail the same way).
 With two objectives (``hydra.sweeper.directions`` and ``objectives``, docs/sweeps.md *Two
 objectives*), the second is read from the trial's run directory once the task has returned
-(:mod:`pathrl.sweep.objectives`) and the study is told both values.
+(:mod:`pathrl.sweep.objectives`) and the study is told both values. The default objective,
+``area_frames_path``, is read the same way: its criteria (area, frames, median path ratio) are
+stored with the trial (user attribute ``criteria``) and logged, and the study is told the one number.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start, storage_for, studies, study_dir_for, study_name_for
 from pathrl.sweep import objectives as obj
 from pathrl.sweep.outputs import write_outputs
+from pathrl.sweep.storage import check_storage
 
 log = logging.getLogger("pathrl.sweep")
 
@@ -137,7 +140,7 @@ class SweeperImpl(OptunaSweeperImpl):
         c = OmegaConf.to_container(c, resolve=True) if OmegaConf.is_config(c) else c
         self.constraints = obj.resolve_constraints(c)
         for key, read in (("objectives", self.objectives), ("constraints", list(self.constraints))):
-            timed = [n for n in read if n in ("training_s", "time_to_coverage")]
+            timed = [n for n in read if n in ("training_s", "training_frames", "time_to_coverage", obj.RANK)]
             if timed and not config.get("logging", {}).get("csv", True):
                 raise ConfigError(
                     f"hydra.sweeper.{key}: {timed[0]} is read from metrics/scalars/time/elapsed_s.csv, "
@@ -283,7 +286,7 @@ class SweeperImpl(OptunaSweeperImpl):
     def sweep(self, arguments: list[str]) -> None:
         assert self.config is not None and self.launcher is not None
         space, fixed_params, fixed_overrides = self.search_space(arguments)
-        studies.check_sqlite(self.storage)  # a truncated or foreign study.db: one line, before any work
+        check_storage(self.storage)  # a bad URL or dialect, no server, a damaged or locked study.db: before any work
         self.study_dir.mkdir(parents=True, exist_ok=True)
         log_file = logging.FileHandler(self.study_dir / "sweep.log")
         log_file.setFormatter(logging.Formatter(f"%(asctime)s [{HOST}:{os.getpid()}] %(levelname)s %(message)s"))
@@ -310,6 +313,7 @@ class SweeperImpl(OptunaSweeperImpl):
                 ""
                 if self.objectives == [obj.FIRST]
                 else f"; objective {self.objectives[0]} ({self.directions[0]})"
+                + (f": {obj.RANK_RULE}" if self.objectives == [obj.RANK] else "")
                 if len(self.objectives) == 1
                 else "; objectives "
                 + ", ".join(f"{n} ({d})" for n, d in zip(self.objectives, self.directions))
@@ -374,14 +378,19 @@ class SweeperImpl(OptunaSweeperImpl):
         """
         value, reason, err = job_outcome(ret)
         run_dir_attr = trial.user_attrs.get("run_dir")
-        values = [value]
+        values, details = [value], {}
         if reason is None and self.objectives != [obj.FIRST]:
             try:
-                values = obj.read_all(self.objectives, run_dir_attr, known={obj.FIRST: value})
+                values = obj.read_all(self.objectives, run_dir_attr, known={obj.FIRST: value}, details=details)
             except obj.ObjectiveUnavailable as why:
                 reason = f"its objectives could not be read: {why}"[:500]
+        crit = details.get("criteria")
         if reason is None:
             known = {obj.FIRST: value, **dict(zip(self.objectives, values))}
+            if crit is not None:  # area_frames_path's criteria: stored with the trial (trials.csv, best.yaml)
+                trial.set_user_attr("criteria", crit)
+                known.update({k: crit[k] for k in ("median_path_ratio", "training_s") if crit[k] is not None})
+                known.update(training_frames=float(crit["frames"]))
             checked = obj.constraint_values(self.constraints, run_dir_attr, known)
             for name, (_, violation, why) in checked.items():
                 trial.set_constraint(name, violation)  # Optuna: feasible when <= 0
@@ -390,7 +399,10 @@ class SweeperImpl(OptunaSweeperImpl):
             if checked:
                 trial.set_user_attr("constraints", {n: v for n, (v, _, _) in checked.items()})
             study.tell(trial, values[0] if len(values) == 1 else values)
-            shown = ", ".join(f"{n} {v:,.0f}" if n == obj.FIRST else f"{n} {v:.4g}" for n, v in known.items())
+            if crit is not None:
+                shown = f"{obj.RANK} {obj.shown(obj.RANK, values[0])} ({obj.criteria_text(crit)})"
+            else:
+                shown = ", ".join(f"{n} {obj.shown(n, v)}" for n, v in known.items())
             shown += "".join(
                 f"; {n} {'unreadable' if v is None else f'{v:.4g}'} ({'met' if c <= 0 else 'violated'}: <= "
                 f"{self.constraints[n]:g})"

@@ -1,12 +1,21 @@
-"""What a trial reports: one objective (``feasible_area``) or two, and the rule that picks ``best.yaml``
-from a two-objective study's Pareto front (docs/sweeps.md, *Two objectives*).
+"""What a trial reports: one objective (the default :data:`RANK`, ``area_frames_path``) or two, and the rule
+that picks ``best.yaml`` from a two-objective study's Pareto front (docs/sweeps.md, *Two objectives*).
 
-The task (``pathrl.train``) returns ``feasible_area``; a second objective is read from the
+The task (``pathrl.train``) returns ``feasible_area``; every other objective is read from the
 trial's run directory after the task has returned (or, for an interrupted trial, when its
 sweep closes it), so ``pathrl.train`` knows nothing of it:
 
+- ``area_frames_path`` (maximise; the default, docs/sweeps.md *The default objective*): the trials
+  ranked by feasible-set area first, then by training frames, then by median path ratio, as one number
+  that Optuna's single-objective samplers take (:func:`rank_value`; its criteria: :func:`rank_criteria`):
+  ``cells - (min(frames, FRAMES_CAP) + path_term(ratio)) / (FRAMES_CAP + 1)``, ``cells`` the feasible
+  grid starts (``feasible_area`` in units of one start's share of the free start area), so that one
+  start more outranks any speed and straightness; among equal areas the fewer frames win, and among
+  equal frames the shorter median path (no successful path: the worst path term, not a failure);
 - ``training_s`` (minimise): the last row of ``metrics/scalars/time/elapsed_s.csv``
   (``frame,value``): the training time at the last periodic evaluation (docs/metrics.md);
+- ``training_frames`` (minimise): that row's frame, where the training ended (its last periodic
+  evaluation: where the stop rule, the stage budgets or ``training.max_minutes`` ended it);
 - ``time_to_coverage`` (minimise; alone, ``hydra.sweeper.direction=minimize
   hydra.sweeper.objectives=[time_to_coverage]``): ``training_s`` when the run's final-grid coverage
   (``feasible_set.json``) is at least :data:`COVERAGE_TARGET` (99.5 %); a run that ends below it is
@@ -22,8 +31,9 @@ sweep closes it), so ``pathrl.train`` knows nothing of it:
   does not reach counting as an infinitely long path: a policy that reaches only easy starts
   cannot look straight (the speed study's constraint); unavailable when more than half fail.
 
-A study with a single objective may name any one of them (``time_to_coverage`` for the speed
-study, ``conf/search/speed.yaml``); a study with two has ``feasible_area`` first. Any of them can
+A study with a single objective may name any one of them (``area_frames_path`` by default,
+``time_to_coverage`` for the speed study, ``conf/search/speed.yaml``); a study with two has
+``feasible_area`` first and not ``area_frames_path``. Any of them can
 also be a *constraint* (``hydra.sweeper.constraints: {median_path_ratio: 1.02}``: at most that
 value), given to Optuna with ``Trial.set_constraint`` (:func:`resolve_constraints`).
 
@@ -46,6 +56,15 @@ from pathrl.errors import ConfigError
 __all__ = [
     "OBJECTIVES",
     "FIRST",
+    "RANK",
+    "FRAMES_CAP",
+    "PATH_WORST",
+    "rank_value",
+    "rank_criteria",
+    "RANK_RULE",
+    "criteria_text",
+    "path_term",
+    "shown",
     "DEFAULT_TOLERANCE",
     "ObjectiveUnavailable",
     "COVERAGE_TARGET",
@@ -58,11 +77,14 @@ __all__ = [
     "rule_text",
 ]
 
-FIRST = "feasible_area"  # what the task returns, the first objective of every study
+FIRST = "feasible_area"  # what the task returns, the first objective of every two-objective study
+RANK = "area_frames_path"  # the default objective (conf/hydra/sweeper/optuna.yaml): area, then frames, then path
 # each objective's direction: the only one a study may give it (the rule below relies on it)
 OBJECTIVES = {
     "feasible_area": "maximize",
+    RANK: "maximize",
     "training_s": "minimize",
+    "training_frames": "minimize",
     "time_to_coverage": "minimize",
     "median_path_ratio": "minimize",
     "median_path_ratio_all": "minimize",
@@ -73,6 +95,10 @@ DIRECTIONS = ("maximize", "minimize")
 DEFAULT_TOLERANCE = 0.1
 # the starts of median_path_ratio: pathrl.compare's defaults
 RATIO_STARTS, RATIO_SEED = 200, 0
+# area_frames_path's scale: frames up to FRAMES_CAP are told apart (more tie at it), and the path term
+# below 1 - 2**-12 (a median ratio of 4096 and more, or no path at all, ties there)
+FRAMES_CAP = 2**23 - 1
+PATH_WORST = 1.0 - 2.0**-12
 
 
 class ObjectiveUnavailable(Exception):
@@ -104,6 +130,11 @@ def resolve(
     for i, name in enumerate(names):
         if name not in OBJECTIVES:
             raise ConfigError(f"hydra.sweeper.objectives[{i}] must be one of {', '.join(OBJECTIVES)}, got {name!r}")
+    if len(names) > 1 and RANK in names:
+        raise ConfigError(
+            f"hydra.sweeper.objectives={names}: {RANK} is a study's one objective (it ranks by {FIRST} first); "
+            f"two objectives are {FIRST} and one of training_s, training_frames, median_path_ratio"
+        )
     if len(names) > 1 and names[0] != FIRST:
         raise ConfigError(f"hydra.sweeper.objectives[0] must be {FIRST} (what the task returns), got {names[0]!r}")
     if len(set(names)) != len(names):
@@ -173,7 +204,8 @@ def _feasible_area(run_dir: Path) -> float:
     return _feasible_set(run_dir, "feasible_area")
 
 
-def _training_s(run_dir: Path) -> float:
+def _last_elapsed(run_dir: Path) -> tuple[int, float]:
+    """``(frame, seconds)``: the last row of ``metrics/scalars/time/elapsed_s.csv`` (the last periodic evaluation)."""
     path = run_dir / "metrics" / "scalars" / "time" / "elapsed_s.csv"
     try:
         lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
@@ -182,9 +214,18 @@ def _training_s(run_dir: Path) -> float:
     except OSError as err:
         raise ObjectiveUnavailable(f"{path}: {type(err).__name__}: {err}") from None
     try:
-        return float(lines[-1].split(",")[1])
-    except (IndexError, ValueError):
+        frame, value = lines[-1].split(",")[:2]
+        return int(float(frame)), float(value)
+    except (IndexError, ValueError, OverflowError):
         raise ObjectiveUnavailable(f"{path}: no row frame,value") from None
+
+
+def _training_s(run_dir: Path) -> float:
+    return _last_elapsed(run_dir)[1]
+
+
+def _training_frames(run_dir: Path) -> float:
+    return float(_last_elapsed(run_dir)[0])
 
 
 def _budget_s(run_dir: Path) -> float:
@@ -241,9 +282,120 @@ def _median_path_ratio_all(run_dir: Path) -> float:
     return _median_path_ratio(run_dir, all_starts=True)
 
 
+# ----------------------------------------------------------------------------- area_frames_path
+RANK_RULE = "the most feasible grid starts, then the fewest training frames, then the shortest median path"
+
+
+def path_term(ratio: float | None) -> float:
+    """``area_frames_path``'s path term in ``[0, PATH_WORST]``: ``1 - 1 / ratio`` (0 at the exact optimum,
+    growing with the median path ratio), :data:`PATH_WORST` when there is no ratio (no successful path)."""
+    if ratio is None or not math.isfinite(ratio):
+        return PATH_WORST
+    return min(max(0.0, 1.0 - 1.0 / ratio), PATH_WORST) if ratio > 0 else PATH_WORST
+
+
+def rank_value(cells: int, frames: int, ratio: float | None) -> float:
+    """``area_frames_path``: ``cells - (min(frames, FRAMES_CAP) + path_term(ratio)) / (FRAMES_CAP + 1)``.
+
+    ``cells`` (the feasible grid starts) is the integer part's ceiling; the subtracted term is in
+    ``[0, 1)``: it cannot undo one start. Within it the frames are the integer part and the path term
+    the fraction, so at equal ``cells`` fewer frames win, and at equal frames the shorter median path.
+    The map is monotone in floating point (equal inputs may round to one value, never to a reversed
+    order): frames are told apart up to :data:`FRAMES_CAP`, and path terms to about ``1e-5`` on a
+    grid of 10,000 starts.
+
+    >>> rank_value(100, 0, 1.0)
+    100.0
+    >>> rank_value(100, 2**22, 1.0)  # half the cap: half a start
+    99.5
+    >>> rank_value(101, 2**23 - 1, None) > rank_value(100, 0, 1.0)  # one start more beats any speed
+    True
+    >>> rank_value(100, 4096, 1.2) > rank_value(100, 8192, 1.0)  # fewer frames beat a shorter path
+    True
+    >>> rank_value(100, 4096, 1.01) > rank_value(100, 4096, 1.02)  # equal frames: the shorter path
+    True
+    """
+    frames = min(max(int(frames), 0), FRAMES_CAP)
+    return float(cells) - (frames + path_term(ratio)) / (FRAMES_CAP + 1)
+
+
+def _cells(run_dir: Path) -> tuple[int, int, float, float]:
+    """``(feasible starts, starts, free_area, feasible_area)`` of ``feasible_set.json``."""
+    path = run_dir / "feasible_set.json"
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ObjectiveUnavailable(f"{path}: no such file") from None
+    except (OSError, ValueError) as err:  # half written, not a result
+        raise ObjectiveUnavailable(f"{path}: not a result ({type(err).__name__})") from None
+    try:
+        starts = int(doc["grid"]["starts"]) if "starts" in doc.get("grid", {}) else len(doc["outcomes"])
+        counts = doc.get("counts") or {}
+        cells = int(counts["success"]) if "success" in counts else round(float(doc["coverage"]) / 100.0 * starts)
+        return cells, starts, float(doc["free_area"]), float(doc["feasible_area"])
+    except (KeyError, ValueError, TypeError, AttributeError) as err:
+        raise ObjectiveUnavailable(f"{path}: no grid starts and counts ({type(err).__name__}: {err})") from None
+
+
+def rank_criteria(run_dir: str | Path) -> dict:
+    """``area_frames_path`` and its criteria from a finished run directory, for trials.csv, best.yaml and the log:
+
+    ``feasible_area`` (square units), ``area_cells`` (feasible grid starts, the area in units of
+    ``cell_area``, one start's share of the free start area: ``free_area / starts``), ``starts``,
+    ``frames`` (:func:`_training_frames`), ``median_path_ratio`` (None with ``path_reason`` when it
+    cannot be measured: no successful path, no ``policy.pt2``; the path term is then its worst),
+    ``training_s`` (shown only, not ranked) and ``area_frames_path`` itself (:func:`rank_value`).
+    :class:`ObjectiveUnavailable` when the area or the frames cannot be read.
+    """
+    run_dir = Path(run_dir)
+    cells, starts, free_area, area = _cells(run_dir)
+    frames, seconds = _last_elapsed(run_dir)
+    try:
+        ratio, why = _median_path_ratio(run_dir), ""
+    except ObjectiveUnavailable as err:
+        ratio, why = None, str(err)
+    out = {
+        RANK: rank_value(cells, frames, ratio),
+        "feasible_area": area,
+        "area_cells": cells,
+        "starts": starts,
+        "cell_area": free_area / starts if starts else 0.0,
+        "frames": frames,
+        "median_path_ratio": ratio,
+        "training_s": seconds,
+    }
+    if why:
+        out["path_reason"] = why[:300]
+    return out
+
+
+def shown(name: str, value: float | None) -> str:
+    """An objective's value as the log and the summary write it."""
+    if value is None:
+        return "none"
+    if name in (FIRST, "training_frames"):
+        return f"{value:,.0f}"
+    if name == RANK:
+        return f"{value:.12g}"
+    return f"{value:.4g}"
+
+
+def criteria_text(crit: dict) -> str:
+    """``area_frames_path``'s criteria in words, e.g. ``feasible_area 819,044 (8,412 of 8,412 starts), frames
+    245,760, median_path_ratio 1.0123, training_s 31.2``."""
+    ratio = crit.get("median_path_ratio")
+    path = f"{ratio:.5g}" if ratio is not None else f"none ({crit.get('path_reason', 'not measured')})"
+    return (
+        f"feasible_area {crit['feasible_area']:,.0f} ({crit['area_cells']:,} of {crit['starts']:,} starts), "
+        f"frames {crit['frames']:,}, median_path_ratio {path}, training_s {crit['training_s']:.4g}"
+    )
+
+
 READERS = {
     "feasible_area": _feasible_area,
+    RANK: lambda run_dir: rank_criteria(run_dir)[RANK],
     "training_s": _training_s,
+    "training_frames": _training_frames,
     "time_to_coverage": _time_to_coverage,
     "median_path_ratio": _median_path_ratio,
     "median_path_ratio_all": _median_path_ratio_all,
@@ -298,9 +450,12 @@ def read(name: str, run_dir: str | Path) -> float:
     return value
 
 
-def read_all(names: Sequence[str], run_dir: str | Path | None, known: dict | None = None) -> list[float]:
+def read_all(
+    names: Sequence[str], run_dir: str | Path | None, known: dict | None = None, details: dict | None = None
+) -> list[float]:
     """The values of ``names`` for the run ``run_dir`` (``known``: values already at hand, e.g. what the task
-    returned); :class:`ObjectiveUnavailable` ``"<name>: <reason>"`` at the first that cannot be read."""
+    returned); :class:`ObjectiveUnavailable` ``"<name>: <reason>"`` at the first that cannot be read.
+    ``details``: where ``area_frames_path`` puts its criteria (:func:`rank_criteria`) under ``"criteria"``."""
     known = known or {}
     values = []
     for name in names:
@@ -310,7 +465,13 @@ def read_all(names: Sequence[str], run_dir: str | Path | None, known: dict | Non
         if not run_dir:
             raise ObjectiveUnavailable(f"{name}: the trial has no run_dir")
         try:
-            values.append(read(name, run_dir))
+            if name == RANK:
+                crit = rank_criteria(run_dir)
+                if details is not None:
+                    details["criteria"] = crit
+                values.append(crit[RANK])
+            else:
+                values.append(read(name, run_dir))
         except ObjectiveUnavailable as err:
             raise ObjectiveUnavailable(f"{name}: {err}") from None
     return values

@@ -2,13 +2,15 @@
 
 In the study directory (``sweeps/<study_name>/`` by default):
 
-- ``best.yaml``: the best trial's value (``feasible_area``), parameters and ready-made
-  overrides: ``python -m pathrl.train $(python -m pathrl.sweep best sweeps/<study>)``; with two
+- ``best.yaml``: the best trial's value (the study's one objective: ``area_frames_path`` by default,
+  with its ``criteria``), parameters and ready-made overrides:
+  ``python -m pathrl.train $(python -m pathrl.sweep best sweeps/<study>)``; with two
   objectives, the trial :func:`pathrl.sweep.objectives.pick_from_front` picks from the Pareto
   front (the rule is in the file's header; docs/sweeps.md, *Two objectives*);
-- ``trials.csv``: one row per trial: number, state, a column per objective (``feasible_area``
-  and, with two, the second and ``pareto_optimal``), coverage, the parameters, duration,
-  ``fail_reason``, whether it counts towards ``n_trials``, worker and run dir;
+- ``trials.csv``: one row per trial: number, state, a column per objective (``area_frames_path``, the
+  default, followed by its criteria ``feasible_area``, ``area_cells``, ``frames``, ``median_path_ratio``
+  and ``training_s``; or ``feasible_area`` and, with two, the second and ``pareto_optimal``), coverage,
+  the parameters, duration, ``fail_reason``, whether it counts towards ``n_trials``, worker and run dir;
 - ``optimization_history.png``, ``param_importances.png`` (from 2 complete trials on),
   ``slice.png``: Optuna's matplotlib plots (of ``feasible_area``), and with two objectives
   ``pareto_front.png``.
@@ -31,7 +33,7 @@ import optuna
 import yaml
 from optuna.trial import FrozenTrial, TrialState
 
-from pathrl.sweep.objectives import DEFAULT_TOLERANCE, pick_from_front, rule_text
+from pathrl.sweep.objectives import DEFAULT_TOLERANCE, RANK, RANK_RULE, pick_from_front, rule_text
 from pathrl.sweep.studies import SWEEPER_ATTRS, best_single, fail_reason, is_counted, is_feasible, objective_names
 
 __all__ = ["write_outputs", "write_trials_csv", "write_best_yaml", "write_plots", "best_overrides"]
@@ -41,6 +43,8 @@ log = logging.getLogger("pathrl.sweep")
 PLOTS = ("optimization_history", "param_importances", "slice")
 PARETO_PLOT = "pareto_front"  # two objectives
 VERB = {"maximize": "maximise", "minimize": "minimise"}
+# area_frames_path's criteria (user attribute ``criteria``): trials.csv's columns after the objective
+CRITERIA = ("feasible_area", "area_cells", "frames", "median_path_ratio", "training_s")
 
 
 def _atomic_write(path: Path, data: bytes | str) -> None:
@@ -72,13 +76,20 @@ def _constraint(trial: FrozenTrial, name: str) -> str:
     return "" if v is None else repr(float(v))
 
 
+def _criterion(trial: FrozenTrial, name: str) -> str:
+    v = trial.user_attrs.get("criteria", {}).get(name) if trial.state == TrialState.COMPLETE else None
+    return "" if v is None else str(v) if isinstance(v, int) else repr(float(v))
+
+
 def write_trials_csv(
     trials: list[FrozenTrial], path: Path, objectives: list[str] | None = None, front: set[int] | None = None
 ) -> None:
     """One row per trial; a column per objective (``objectives``, default ``[feasible_area]``) and, with
-    two, ``pareto_optimal`` (1 for the trial numbers in ``front``)."""
+    two, ``pareto_optimal`` (1 for the trial numbers in ``front``); with ``area_frames_path``, its criteria
+    (:data:`CRITERIA`, empty where a trial has none)."""
     objectives = objectives or ["feasible_area"]
     multi = len(objectives) > 1
+    criteria = list(CRITERIA) if objectives == [RANK] else []
     names = sorted({k for t in trials for k in t.params})
     limits = sorted({k for t in trials for k in t.user_attrs.get("constraints", {})})
     buf = io.StringIO()
@@ -88,6 +99,7 @@ def write_trials_csv(
             "number",
             "state",
             *objectives,
+            *criteria,
             *(["pareto_optimal"] if multi else []),
             "coverage",
             *limits,
@@ -112,6 +124,7 @@ def write_trials_csv(
                 t.number,
                 t.state.name,
                 *["" if v is None else repr(float(v)) for v in values],
+                *[_criterion(t, n) for n in criteria],
                 *([int(t.number in (front or ()))] if multi else []),
                 "" if cov is None else f"{cov:.2f}",
                 *[_constraint(t, n) for n in limits],
@@ -155,6 +168,10 @@ def write_best_yaml(
         if names != ["feasible_area"]:
             head["objective"] = names[0]
         header = f"# Best trial of Optuna study {study.study_name!r} ({VERB[directions[0]]} {names[0]}).\n"
+        if names == [RANK]:
+            head["rule"] = RANK_RULE
+            head["criteria"] = {k: best.user_attrs.get("criteria", {}).get(k) for k in CRITERIA}
+            header += f"# Ranked by {RANK_RULE} (docs/sweeps.md, The default objective).\n"
         if best.constraints:
             header += (
                 "# The best trial that meets the constraints (hydra.sweeper.constraints).\n"
@@ -179,10 +196,14 @@ def write_best_yaml(
             f"# {rule_text(names, tolerance)}.\n"
             "# Trials with equal values: the lower trial number (docs/sweeps.md, Two objectives).\n"
         )
-    fixed = {k: v for k, v in best.user_attrs.items() if k not in SWEEPER_ATTRS and not k.startswith("constraint")}
+    fixed = {
+        k: v
+        for k, v in best.user_attrs.items()
+        if k not in SWEEPER_ATTRS and k != "criteria" and not k.startswith("constraint")
+    }
     doc = {
         **head,
-        "value": float(best.values[0]),  # the first objective: feasible_area (square units), or head's objective
+        "value": float(best.values[0]),  # the first objective: area_frames_path, feasible_area (square units), ...
         **(
             {
                 "constraints": dict(best.user_attrs.get("constraints", {})),

@@ -20,7 +20,8 @@ Trial user attributes written by the sweeper (:data:`SWEEPER_ATTRS`):
 ``run_dir`` (its Hydra run directory), ``fail_reason`` (one line, for every failed trial),
 ``interrupted`` / ``surplus`` / ``config_error`` (true on the failed trials that do not count),
 ``completed_from`` (the ``feasible_set.json`` an interrupted trial was completed from),
-``requeued_from`` (the number of the interrupted trial an enqueued trial repeats).
+``requeued_from`` (the number of the interrupted trial an enqueued trial repeats),
+``criteria`` (``area_frames_path``'s area, frames and median path ratio, :func:`pathrl.sweep.objectives.rank_criteria`).
 """
 
 from __future__ import annotations
@@ -41,7 +42,9 @@ from optuna.trial import FrozenTrial, TrialState
 
 from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start
-from pathrl.sweep.objectives import DEFAULT_TOLERANCE, FIRST, ObjectiveUnavailable, pick_from_front, read_all
+from pathrl.sweep.objectives import DEFAULT_TOLERANCE, FIRST, RANK, ObjectiveUnavailable, pick_from_front, read_all
+from pathrl.sweep.objectives import shown as _shown
+from pathrl.sweep.storage import LOCK_WAIT_S, check_storage
 
 __all__ = [
     "make_storage",
@@ -83,6 +86,7 @@ SWEEPER_ATTRS = frozenset(
         "config_error",
         "completed_from",
         "requeued_from",
+        "criteria",
     }
 )
 
@@ -121,12 +125,12 @@ def check_sqlite(url: str) -> None:
     if path is None or not path.is_file() or path.stat().st_size == 0:
         return
     try:
-        con = sqlite3.connect(f"{path.absolute().as_uri()}?mode=ro", uri=True, timeout=30)
+        con = sqlite3.connect(f"{path.absolute().as_uri()}?mode=ro", uri=True, timeout=LOCK_WAIT_S)
         try:
             rows = con.execute("PRAGMA quick_check").fetchall()
         finally:
             con.close()
-    except sqlite3.OperationalError:  # locked, busy: not a sign of a bad file
+    except sqlite3.OperationalError:  # locked, busy: not a sign of a bad file (check_sqlite_lock names a lock)
         return
     except sqlite3.DatabaseError as err:  # "file is not a database", "database disk image is malformed"
         raise _unreadable(path, err) from None
@@ -173,6 +177,7 @@ def make_storage(
             f"hydra.sweeper.storage must be a database URL (sqlite:///path or "
             f"postgresql+psycopg2://user@host/db), got {url!r}"
         )
+    check_storage(url)  # a bad dialect, a server that does not answer, a locked file: one line, in seconds
     sqlite = _sqlite_path(url)
     if sqlite is not None:
         check_sqlite(url)
@@ -226,6 +231,17 @@ def load_or_create(
             f"{have[0] if len(have) == 1 else have}, not {key} (give this sweep its own hydra.sweeper.study_name)"
         )
     names = list(objectives or [])
+    if names == [RANK] and study.metric_names is None and study.get_trials(deepcopy=False):
+        raise ConfigError(  # a single-objective study without names: its values are feasible areas
+            f"study {study_name!r} exists with objective {FIRST}, not hydra.sweeper.objectives=[{RANK}] "
+            f"(resume it with hydra.sweeper.objectives=[{FIRST}] hydra.sweeper.study_name={study_name}, "
+            f"or give this sweep its own hydra.sweeper.study_name)"
+        )
+    if len(directions) == 1 and names in ([], [FIRST]) and study.metric_names not in (None, [FIRST]):
+        raise ConfigError(
+            f"study {study_name!r} exists with objectives {list(study.metric_names)}, not "
+            f"hydra.sweeper.objectives=[{FIRST}] (give this sweep its own hydra.sweeper.study_name)"
+        )
     if len(directions) > 1 or (names and names != [FIRST]):
         if study.metric_names is None:
             with warnings.catch_warnings():
@@ -307,13 +323,15 @@ def counted_trials(trials: Iterable[FrozenTrial]) -> list[FrozenTrial]:
     return [t for t in trials if is_counted(t)]
 
 
-def result_in_run_dir(trial: FrozenTrial, names: list[str] | None = None) -> tuple[list[float], Path]:
+def result_in_run_dir(
+    trial: FrozenTrial, names: list[str] | None = None, details: dict | None = None
+) -> tuple[list[float], Path]:
     """``(values, path)``: the objectives ``names`` (default ``[feasible_area]``) read from the trial's
-    run directory (:func:`pathrl.sweep.objectives.read_all`), ``path`` its ``feasible_set.json``: the
+    run directory (:func:`pathrl.sweep.objectives.read_all`, ``details`` its), ``path`` its ``feasible_set.json``: the
     training had finished and written its result. :class:`ObjectiveUnavailable` when one cannot be read
     (missing, half written, not a result)."""
     run_dir = trial.user_attrs.get("run_dir")
-    values = read_all(names or [FIRST], run_dir)
+    values = read_all(names or [FIRST], run_dir, details=details)
     return values, Path(run_dir) / "feasible_set.json"
 
 
@@ -327,8 +345,10 @@ def _fail(storage, trial: FrozenTrial, reason: str, **attrs) -> bool:
         return False  # another worker got there first
 
 
-def _complete(storage, trial: FrozenTrial, values: list[float], path: Path) -> bool:
+def _complete(storage, trial: FrozenTrial, values: list[float], path: Path, **attrs) -> bool:
     try:
+        for k, v in attrs.items():
+            storage.set_trial_user_attr(trial._trial_id, k, v)
         storage.set_trial_user_attr(trial._trial_id, "completed_from", str(path))
         return bool(storage.set_trial_state_values(trial._trial_id, state=TrialState.COMPLETE, values=values))
     except optuna.exceptions.UpdateFinishedTrialError:
@@ -360,9 +380,9 @@ def close_interrupted(study: optuna.Study, trial, reason: str, log: logging.Logg
     it first.
     """
     frozen = study._storage.get_trial(trial._trial_id)
-    names = objective_names(study)
+    names, details = objective_names(study), {}
     try:
-        values, path = result_in_run_dir(frozen, names)
+        values, path = result_in_run_dir(frozen, names, details)
     except ObjectiveUnavailable as err:
         why = f" (no result to complete it from: {err})" if len(names) > 1 else ""
         if not _fail(study._storage, frozen, reason, interrupted=True):
@@ -370,9 +390,9 @@ def close_interrupted(study: optuna.Study, trial, reason: str, log: logging.Logg
         log.warning(f"trial {frozen.number}: {reason}; marked failed (it does not count towards n_trials){why}")
         requeue(study, frozen, log=log)
         return "failed"
-    if not _complete(study._storage, frozen, values, path):
+    if not _complete(study._storage, frozen, values, path, **details):
         return ""
-    shown = ", ".join(f"{n} {v:,.0f}" if n == FIRST else f"{n} {v:.4g}" for n, v in zip(names, values))
+    shown = ", ".join(f"{n} {_shown(n, v)}" for n, v in zip(names, values))
     log.warning(f"trial {frozen.number}: {reason}, after its training had finished; completed from {path} ({shown})")
     return "complete"
 
@@ -494,7 +514,7 @@ def summary(study: optuna.Study, tolerance: float = DEFAULT_TOLERANCE) -> str:
     if len(study.directions) == 1:
         best, feasible = best_single(study, complete)
         name = objective_names(study)[0]
-        shown = f"{best.value:,.0f}" if name == FIRST else f"{best.value:.4g}"
+        shown = _shown(name, best.value)
         return (
             text
             + f"; best {name} {shown} at trial {best.number} {best.params}"
