@@ -286,7 +286,8 @@ class PathPlanningEnv(EnvBase):
         action = tensordict.get("action").reshape(-1)
         x1, y1, phi, dx, dy, action = dynamics.step(x0, y0, self._phi, action, step, self.max_turn)
         t = self._t + 1
-        outcome, terminated, truncated = self.outcomes(x1, y1, dx, dy, 1.0 / (step * step), t)
+        # forward, not the module's call: a few microseconds less a step (no hooks to run)
+        outcome, terminated, truncated = self.outcomes.forward(x1, y1, dx, dy, 1.0 / (step * step), t)
         u1, v1 = self.reward_fn.potentials(x1, y1)
         out = {}
         if self.reward_terms:
