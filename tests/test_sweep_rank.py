@@ -192,7 +192,7 @@ def test_best_yaml_follows_the_ranking(tmp_path, names, expected):
     assert best["criteria"]["median_path_ratio"] == ratio
     assert "fixed" in best and "criteria" not in best["fixed"]
     assert "# Ranked by the most feasible grid starts, then the fewest training frames" in text
-    assert f"best area_frames_path {best['value']:.12g} at trial {best['trial']}" in studies.summary(study)
+    assert f"best area_frames_path {best['value']!r} at trial {best['trial']}" in studies.summary(study)
     with open(tmp_path / "trials.csv", newline="") as f:
         table = list(csv.DictReader(f))
     assert list(table[0])[:8] == [
@@ -274,12 +274,12 @@ def test_a_told_trial_stores_and_logs_each_criterion(tmp_path, caplog):
     assert t.state == TrialState.COMPLETE and t.value == by_hand(7, 3072, None)
     assert t.user_attrs["criteria"]["area_cells"] == 7 and t.user_attrs["criteria"]["frames"] == 3072
     line = next(r.getMessage() for r in caplog.records if r.getMessage().startswith("trial 0:"))
-    assert line.startswith(f"trial 0: area_frames_path {t.value:.12g} (feasible_area 57,333 (7 of 100 starts), ")
+    assert line.startswith(f"trial 0: area_frames_path {t.value!r} (feasible_area 57,333 (7 of 100 starts), ")
     assert "frames 3,072, median_path_ratio none (" in line and "training_s 21.25)" in line
 
 
 # ----------------------------------------------------------------------------- a smoke sweep
-@pytest.mark.slow  # 65 s on the 2-core machine (make test-slow, .ci/run, runs it)
+@pytest.mark.slow  # 40 to 65 s on the 2-core machine, as loaded (make test-slow, .ci/run, runs it)
 def test_smoke_sweep_trials_are_no_longer_tied(tmp_path):
     """3 smoke trials on the default objective: every trial reaches the same area on the same frames (7 of
     100 starts, 3,072 frames, as every smoke trial does), and their median paths, measured here with
@@ -329,8 +329,8 @@ def test_smoke_sweep_trials_are_no_longer_tied(tmp_path):
         assert float(row["area_frames_path"]) == t.value and int(row["area_cells"]) == cells
         assert float(row["feasible_area"]) == fs["feasible_area"] and int(row["frames"]) == frames
         assert float(row["median_path_ratio"]) == pytest.approx(ratio, rel=1e-9)
-        assert f"trial {t.number}: area_frames_path {t.value:.12g} (feasible_area {fs['feasible_area']:,.0f}" in log
-        assert f"frames {frames:,}, median_path_ratio {ratio:.5g}" in log
+        assert f"trial {t.number}: area_frames_path {t.value!r} (feasible_area {fs['feasible_area']:,.0f}" in log
+        assert f"frames {frames:,}, median_path_ratio {ratio:.6g}" in log
     values = [t.value for t in trials]
     assert len(set(values)) == 3, values  # no longer tied
     assert len({math.ceil(v) for v in values}) == 1 and len({t.user_attrs["criteria"]["frames"] for t in trials}) == 1

@@ -375,16 +375,16 @@ def shown(name: str, value: float | None) -> str:
         return "none"
     if name in (FIRST, "training_frames"):
         return f"{value:,.0f}"
-    if name == RANK:
-        return f"{value:.12g}"
+    if name == RANK:  # every digit: trials apart by their paths alone differ in the 11th
+        return repr(float(value))
     return f"{value:.4g}"
 
 
 def criteria_text(crit: dict) -> str:
     """``area_frames_path``'s criteria in words, e.g. ``feasible_area 819,044 (8,412 of 8,412 starts), frames
-    245,760, median_path_ratio 1.0123, training_s 31.2``."""
+    245,760, median_path_ratio 1.01234, training_s 31.2``."""
     ratio = crit.get("median_path_ratio")
-    path = f"{ratio:.5g}" if ratio is not None else f"none ({crit.get('path_reason', 'not measured')})"
+    path = f"{ratio:.6g}" if ratio is not None else f"none ({crit.get('path_reason', 'not measured')})"
     return (
         f"feasible_area {crit['feasible_area']:,.0f} ({crit['area_cells']:,} of {crit['starts']:,} starts), "
         f"frames {crit['frames']:,}, median_path_ratio {path}, training_s {crit['training_s']:.4g}"
