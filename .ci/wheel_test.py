@@ -9,7 +9,8 @@
    ``pathrl`` and both plugins must import from that environment, never from the checkout.
 3. From an empty directory whose ``conf/scenario/my_map.yaml`` is a map of its own:
    ``pathrl.train debug=smoke scenario=my_map``, then with ``$PATHRL_CONFIG_DIR`` naming another
-   ``my_map.yaml`` (searched before ``./conf``), ``pathrl.evaluate``, ``pathrl.inspect``,
+   ``my_map.yaml`` (searched before ``./conf``) and an ``apf_delta.yaml`` that replaces the shipped one
+   (that run also exports ``policy.onnx``), ``pathrl.evaluate``, ``pathrl.inspect``,
    ``pathrl.plan`` (backend c, compiled from the installed ``plan.c``, and torch) on the first run,
    and a 2-trial smoke sweep (``-m hydra/sweeper=optuna``, pathrl's sweeper) on the user's map.
 
@@ -210,7 +211,8 @@ def train_with_config_dir(python: Path, work: Path, tmp: Path, package: Path) ->
     (config_dir / "reward").mkdir()
     (config_dir / "reward" / "apf_delta.yaml").write_text(yaml.safe_dump(mine, sort_keys=False))
     run_dir = tmp / "run_config_dir"
-    short = ["training.stages.0.frames=512", "training.stages.1.frames=512", "logging.mcap=false"]
+    # logging.onnx: policy.onnx exported at the finish by the installed pathrl.export (a forked process)
+    short = ["training.stages.0.frames=512", "training.stages.1.frames=512", "logging.mcap=false", "logging.onnx=true"]
     cmd = [str(python), "-m", "pathrl.train", "debug=smoke", "scenario=my_map", f"hydra.run.dir={run_dir}", *short]
     run(cmd, cwd=work, env=user_env(tmp, PATHRL_CONFIG_DIR=str(config_dir)))
     cfg = yaml.safe_load((run_dir / ".hydra" / "config.yaml").read_text())
@@ -218,6 +220,8 @@ def train_with_config_dir(python: Path, work: Path, tmp: Path, package: Path) ->
     check(cfg["reward"] == mine, f"and its reward the user's apf_delta.yaml (w2 {mine['w2']})")
     fs = json.loads((run_dir / "feasible_set.json").read_text())
     check(len(fs["starts"]) == len(free_starts(MY_MAP_ENV, fs["grid"]["n"])), "its grid avoids the third zone")
+    size = (run_dir / "policy.onnx").stat().st_size if (run_dir / "policy.onnx").is_file() else 0
+    check(size > 1000, f"it wrote policy.onnx ({size:,} bytes)")
 
 
 def evaluate(python: Path, work: Path, tmp: Path, run_dir: Path) -> None:
