@@ -97,6 +97,11 @@ def free_starts(scenario: dict, n: int) -> list[tuple[float, float]]:
     return pts
 
 
+def mine(saved: dict, user: dict) -> bool:
+    """Whether a run's saved config group holds the user's file's values (defaults may add keys)."""
+    return all(key in saved and saved[key] == value for key, value in user.items())
+
+
 def segment_distance(p, q, c) -> float:
     """The distance from point ``c`` to the segment ``p -> q``."""
     (px, py), (qx, qy), (cx, cy) = p, q, c
@@ -186,7 +191,7 @@ def train_with_user_map(python: Path, work: Path, tmp: Path) -> Path:
     (run_dir,) = (work / "logs" / "runs").iterdir()
     check(run_dir.name.endswith("_my_map_apf_delta_s0"), f"the run directory is under ./logs/runs: {run_dir.name}")
     cfg = yaml.safe_load((run_dir / ".hydra" / "config.yaml").read_text())
-    check(cfg["scenario"] == MY_MAP, "the run's saved scenario is the user's my_map.yaml, zones and all")
+    check(mine(cfg["scenario"], MY_MAP), "the run's saved scenario is the user's my_map.yaml, zones and all")
     fs = json.loads((run_dir / "feasible_set.json").read_text())
     starts = free_starts(MY_MAP, fs["grid"]["n"])
     check(
@@ -207,17 +212,17 @@ def train_with_config_dir(python: Path, work: Path, tmp: Path, package: Path) ->
     (config_dir / "scenario" / "my_map.yaml").write_text(yaml.safe_dump(MY_MAP_ENV, sort_keys=False))
     # and a file named like a shipped one replaces it: the default reward, w2 doubled
     shipped = yaml.safe_load((package / "conf" / "reward" / "apf_delta.yaml").read_text())
-    mine = {**shipped, "w2": 2 * shipped["w2"]}
+    reward = {**shipped, "w2": 2 * shipped["w2"]}
     (config_dir / "reward").mkdir()
-    (config_dir / "reward" / "apf_delta.yaml").write_text(yaml.safe_dump(mine, sort_keys=False))
+    (config_dir / "reward" / "apf_delta.yaml").write_text(yaml.safe_dump(reward, sort_keys=False))
     run_dir = tmp / "run_config_dir"
     # logging.onnx: policy.onnx exported at the finish by the installed pathrl.export (a forked process)
     short = ["training.stages.0.frames=512", "training.stages.1.frames=512", "logging.mcap=false", "logging.onnx=true"]
     cmd = [str(python), "-m", "pathrl.train", "debug=smoke", "scenario=my_map", f"hydra.run.dir={run_dir}", *short]
     run(cmd, cwd=work, env=user_env(tmp, PATHRL_CONFIG_DIR=str(config_dir)))
     cfg = yaml.safe_load((run_dir / ".hydra" / "config.yaml").read_text())
-    check(cfg["scenario"] == MY_MAP_ENV, "the run's saved scenario is $PATHRL_CONFIG_DIR's my_map.yaml")
-    check(cfg["reward"] == mine, f"and its reward the user's apf_delta.yaml (w2 {mine['w2']})")
+    check(mine(cfg["scenario"], MY_MAP_ENV), "the run's saved scenario is $PATHRL_CONFIG_DIR's my_map.yaml")
+    check(mine(cfg["reward"], reward), f"and its reward the user's apf_delta.yaml (w2 {reward['w2']})")
     fs = json.loads((run_dir / "feasible_set.json").read_text())
     check(len(fs["starts"]) == len(free_starts(MY_MAP_ENV, fs["grid"]["n"])), "its grid avoids the third zone")
     size = (run_dir / "policy.onnx").stat().st_size if (run_dir / "policy.onnx").is_file() else 0
