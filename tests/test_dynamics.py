@@ -190,3 +190,40 @@ def test_ports_match_the_module_on_random_states(name, port):
         outcomes = set(want.tolist())
         assert outcomes >= {Outcome.SUCCESS, Outcome.COLLISION, Outcome.OUT_OF_BOUNDS}
         assert (Outcome.TIMEOUT if max_steps == 1 else Outcome.RUNNING) in outcomes
+
+
+@pytest.mark.parametrize("name", ["single", "triple"])
+@pytest.mark.parametrize("smart", [True, False])
+def test_the_planner_flies_the_env_s_paths_to_the_bit(name, smart):
+    """pathrl.plan.Planner's batched loop and the env (pathrl.feasible_set.fly) call the same rules: with a
+    policy whose output for a row does not depend on the batch (elementwise), every outcome, step count,
+    initial heading and point of the 41 x 41 grid's paths is the same float32 number."""
+    from pathrl.feasible_set import fly, grid_starts
+    from pathrl.plan import Planner
+
+    cfg = compose(["debug=smoke", f"scenario={name}", f"env.smart_heading={str(smart).lower()}"])
+    sc = make_scenario(cfg)
+
+    def policy(obs):  # a smooth field of turns, row by row
+        x, y, phi, t = obs.unbind(1)
+        return (0.3 * torch.sin(0.011 * x + 0.007 * y + phi) + 0.002 * t).unsqueeze(1)
+
+    starts, _ = grid_starts(sc, 41)
+    env = make_env(cfg, sc, make_reward(cfg, sc), num_envs=starts.shape[0])
+    e = cfg.env
+    planner = Planner(
+        sc,
+        policy,
+        speed=e.speed,
+        dt=e.dt,
+        max_turn_deg=e.max_turn_deg,
+        max_steps=e.max_steps,
+        smart_heading=e.smart_heading,
+        initial_heading=e.initial_heading,
+        heading_inflate=e.heading_inflate,
+    )
+    codes, steps, headings0, paths, _ = planner.rollout(starts)
+    want = fly(policy, env, starts)
+    assert set(want[0].tolist()) >= {Outcome.SUCCESS, Outcome.COLLISION, Outcome.OUT_OF_BOUNDS}
+    assert torch.equal(codes, want[0]) and torch.equal(steps, want[1]) and torch.equal(headings0, want[2])
+    assert torch.equal(paths, want[3][: paths.shape[0]])
