@@ -18,6 +18,7 @@ from pathlib import Path
 
 from pathrl.errors import ConfigError, one_line_errors
 
+
 def compose_sweep_config(overrides: list[str]):
     """The sweep's composed config (hydra node included), as ``python -m pathrl.train -m`` builds it.
 
