@@ -95,14 +95,16 @@ def export_program_onnx(program_path: str | os.PathLike, path: str | os.PathLike
     :func:`export_onnx` of the actor it was exported from. What ``python -m pathrl.export run=<run>`` runs.
 
     Raises:
-        ConfigError: no such program file, or the ``onnx`` extra is not installed.
+        ConfigError: no such program file, a damaged one, or the ``onnx`` extra is not installed.
     """
     if not Path(program_path).is_file():
         raise ConfigError(f"{program_path}: no such program (a run's policy.pt2)")
     if not onnx_available():
         raise ConfigError(f'{path}: exporting ONNX needs the onnx extra (pip install -e ".[onnx]")')
+    from pathrl.program import load_program  # a truncated or foreign file: one line naming it
+
     path = Path(path)
-    _write(torch.export.load(str(program_path)), path, None)
+    _write(load_program(program_path), path, None)
     return path
 
 

@@ -395,6 +395,28 @@ CASES = [
     C("sweep_create_unknown_key", "sweep", "create", "training.foo=1", needle="training.foo"),
     C("sweep_best_no_study", "sweep", "best", "{tmp}/nope", needle="{tmp}/nope"),
     C("sweep_report_bad_n_trials", "sweep", "report", "hydra.sweeper.n_trials=abc", needle="hydra.sweeper.n_trials"),
+    # --- issue 31: damaged files, storages that cannot work, a directory that holds a run
+    C("export_truncated_policy", "export", "run={trunc}", needle="{trunc}/policy.pt2: cannot load"),
+    C("sweep_create_unknown_dialect", "sweep", "create", "hydra.sweeper.storage=nosuchdb://h/db", needle="nosuchdb"),
+    T(
+        "sweep_storage_unknown_dialect",
+        "-m",
+        "hydra/sweeper=optuna",
+        "hydra.sweeper.storage=nosuchdb://user:secret@localhost/db",
+        "hydra.sweep.dir={tmp}/sweep",
+        needle="hydra.sweeper.storage=nosuchdb://user:***@localhost/db: unknown database dialect",
+        run_dir=None,
+    ),
+    T(
+        "sweep_storage_closed_port",
+        "-m",
+        "hydra/sweeper=optuna",
+        "hydra.sweeper.storage=postgresql+psycopg2://user:secret@127.0.0.1:1/db",
+        "hydra.sweep.dir={tmp}/sweep",
+        needle="user:***@127.0.0.1:1/db: cannot connect to the database",
+        run_dir=None,
+    ),
+    T("new_run_on_a_finished_run", needle="hydra.run.dir={run}: the directory holds a run already", run_dir="{run}"),
 ]
 MODULES = {"bench": "pathrl.bench", "compare": "pathrl.compare", "sweep": "pathrl.sweep"}
 
@@ -523,7 +545,8 @@ def test_bad_input_is_one_line_and_writes_nothing(case, tmp_path, runs, forker):
 
 def test_the_table_is_large_and_covers_every_tool():
     assert len(CASES) >= 60 and len({c.id for c in CASES}) == len(CASES)
-    assert {c.tool for c in CASES} == {"train", "evaluate", "compare", "plan", "inspect", "figures", "bench", "sweep"}
+    tools = {"train", "evaluate", "compare", "plan", "inspect", "figures", "bench", "sweep", "export"}
+    assert {c.tool for c in CASES} == tools
     assert {c.code for c in CASES} == {1, 2}
 
 

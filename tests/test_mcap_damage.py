@@ -172,3 +172,44 @@ def test_the_mcap_magic_followed_by_garbage_is_an_error(log, tmp_path):
     lines = out.stderr.strip().splitlines()
     assert out.returncode == 2 and len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
     assert lines[0].startswith(f"error: {bad}: not an MCAP log")
+
+
+FULL_DISK = """
+import resource, signal, sys, torch
+torch.set_num_threads(1)
+from pathrl.env import make_env
+from pathrl.errors import RunFault
+from pathrl.mcap import EpisodeLogger
+env = make_env("single", "apf_delta", num_envs=8, seed=0, reward_terms=True, max_steps=60)
+log = EpisodeLogger.from_env(sys.argv[1], env, train_every=1)
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG, as on a full disk
+resource.setrlimit(resource.RLIMIT_FSIZE, (60_000, resource.RLIM_INFINITY))
+try:
+    for _ in range(8):
+        log.log_rollout(env.rollout(60, break_when_any_done=False), "eval")
+except OSError as err:
+    print(f"error: {err.strerror}", file=sys.stderr)
+    if sys.argv[2] == "close":
+        try:
+            log.close()
+        except RunFault as fault:
+            print(f"close: {fault}", file=sys.stderr)
+    sys.exit(1)
+"""
+
+
+@pytest.mark.parametrize("how", ["at-exit", "close"])
+def test_a_full_disk_ends_in_one_line_without_a_traceback_at_exit(tmp_path, how):
+    """The log's writes fail; the process reports it in one line and exits: the logger's close at interpreter
+    exit says nothing more (an explicit close names the file), and the log reads as a cut one."""
+    out = subprocess.run(
+        [sys.executable, "-c", FULL_DISK, str(tmp_path), how], capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 1 and lines[0] == "error: File too large", out.stderr
+    if how == "close":
+        assert lines[1:] == [f"close: {tmp_path / 'episodes.mcap'}: cannot write it (File too large)"]
+    else:
+        assert lines[1:] == []
+    data = read_log(tmp_path)
+    assert data.recovered and not data.damaged and len(data.episodes) > 0

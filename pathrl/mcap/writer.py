@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from pathrl.errors import ConfigError
+from pathrl.errors import ConfigError, RunFault
 from pathrl.mcap._fastscan import MAGIC
 from pathrl.mcap.scene import path_update_bytes, world_update
 from pathrl.mcap.schema import (
@@ -257,7 +257,7 @@ class EpisodeLogger:
             self._writer.add_metadata("config", _flatten(cfg))
         self._writer.add_metadata("part", part_meta)
         self._writer.flush()
-        atexit.register(self.close)
+        atexit.register(self._close_at_exit)
 
     @classmethod
     def resume(cls, path: str | os.PathLike, state: Mapping[str, Any] | None, **kwargs) -> EpisodeLogger:
@@ -443,15 +443,33 @@ class EpisodeLogger:
             self._writer.flush()
 
     def close(self) -> None:
-        """Finish the file (summary section, footer). Idempotent; also runs at interpreter exit."""
+        """Finish the file (summary section, footer). Idempotent; also runs at interpreter exit.
+
+        Raises:
+            RunFault: the file cannot be written (a full disk): ``<file>: cannot write it (...)``; what was
+                flushed before stays, a cut log that :func:`pathrl.mcap.read_log` recovers.
+        """
         if self._closed:
             return
         self._closed = True
-        atexit.unregister(self.close)
+        atexit.unregister(self._close_at_exit)
         try:
             self._writer.finish()
-        finally:
             self._file.close()
+        except OSError as err:
+            try:
+                self._file.close()  # closed even when its last flush fails
+            except OSError:
+                pass
+            raise RunFault(f"{self.path}: cannot write it ({err.strerror or err})") from None
+
+    def _close_at_exit(self) -> None:
+        """:meth:`close` at interpreter exit: a fault is not reported again (the run has stopped with its one
+        line, or has ended without closing the log); the file stays a cut log."""
+        try:
+            self.close()
+        except RunFault:
+            pass
 
     def __enter__(self) -> EpisodeLogger:
         return self

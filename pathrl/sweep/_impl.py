@@ -38,6 +38,7 @@ from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start, storage_for, studies, study_dir_for, study_name_for
 from pathrl.sweep import objectives as obj
 from pathrl.sweep.outputs import write_outputs
+from pathrl.sweep.storage import check_storage
 
 log = logging.getLogger("pathrl.sweep")
 
@@ -285,7 +286,7 @@ class SweeperImpl(OptunaSweeperImpl):
     def sweep(self, arguments: list[str]) -> None:
         assert self.config is not None and self.launcher is not None
         space, fixed_params, fixed_overrides = self.search_space(arguments)
-        studies.check_sqlite(self.storage)  # a truncated or foreign study.db: one line, before any work
+        check_storage(self.storage)  # a bad URL or dialect, no server, a damaged or locked study.db: before any work
         self.study_dir.mkdir(parents=True, exist_ok=True)
         log_file = logging.FileHandler(self.study_dir / "sweep.log")
         log_file.setFormatter(logging.Formatter(f"%(asctime)s [{HOST}:{os.getpid()}] %(levelname)s %(message)s"))

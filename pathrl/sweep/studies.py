@@ -44,6 +44,7 @@ from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start
 from pathrl.sweep.objectives import DEFAULT_TOLERANCE, FIRST, RANK, ObjectiveUnavailable, pick_from_front, read_all
 from pathrl.sweep.objectives import shown as _shown
+from pathrl.sweep.storage import LOCK_WAIT_S, check_storage
 
 __all__ = [
     "make_storage",
@@ -124,12 +125,12 @@ def check_sqlite(url: str) -> None:
     if path is None or not path.is_file() or path.stat().st_size == 0:
         return
     try:
-        con = sqlite3.connect(f"{path.absolute().as_uri()}?mode=ro", uri=True, timeout=30)
+        con = sqlite3.connect(f"{path.absolute().as_uri()}?mode=ro", uri=True, timeout=LOCK_WAIT_S)
         try:
             rows = con.execute("PRAGMA quick_check").fetchall()
         finally:
             con.close()
-    except sqlite3.OperationalError:  # locked, busy: not a sign of a bad file
+    except sqlite3.OperationalError:  # locked, busy: not a sign of a bad file (check_sqlite_lock names a lock)
         return
     except sqlite3.DatabaseError as err:  # "file is not a database", "database disk image is malformed"
         raise _unreadable(path, err) from None
@@ -176,6 +177,7 @@ def make_storage(
             f"hydra.sweeper.storage must be a database URL (sqlite:///path or "
             f"postgresql+psycopg2://user@host/db), got {url!r}"
         )
+    check_storage(url)  # a bad dialect, a server that does not answer, a locked file: one line, in seconds
     sqlite = _sqlite_path(url)
     if sqlite is not None:
         check_sqlite(url)
