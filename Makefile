@@ -12,7 +12,8 @@ STAMP := $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
+	# setuptools: pyproject's build backend, for make wheel-test's build without isolation (a venv starts with 65)
+	$(BIN)/pip install --quiet --upgrade pip "setuptools>=77"
 	# torch first, by its exact pin: a CPU wheel on this machine (otherwise pip may pick a CUDA build)
 	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e ".[dev,onnx]"

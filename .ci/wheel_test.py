@@ -124,7 +124,9 @@ def build_wheel(tmp: Path) -> Path:
             (src / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / rel, src / rel)
     pip = ROOT / ".venv" / "bin" / "pip"
-    run([str(pip), "wheel", "-q", "--no-deps", "--no-build-isolation", str(src), "-w", str(tmp / "W")], cwd=tmp)
+    # the build backend is .venv's setuptools (the Makefile installs pyproject's build-system requirement)
+    build = ["wheel", "-q", "--no-deps", "--no-build-isolation", "--check-build-dependencies"]
+    run([str(pip), *build, str(src), "-w", str(tmp / "W")], cwd=tmp)
     (wheel,) = (tmp / "W").glob("pathrl-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     print(f"  {wheel.name}: {len(names)} files")
