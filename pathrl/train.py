@@ -704,6 +704,22 @@ def _lock(run_dir: Path, key: str) -> None:
     lock_run(run_dir, key)
 
 
+def _refuse_runs(hydra_node, sweep_dir: Path, n_jobs: int) -> None:
+    """A multirun's job directories (``<hydra.sweep.dir>/<job number>``) hold no run, before Hydra writes."""
+    from omegaconf import OmegaConf
+
+    subdir = OmegaConf.to_container(hydra_node.sweep, resolve=False).get("subdir")
+    if subdir != "${hydra.job.num}" or not sweep_dir.is_dir():
+        return
+    for i in range(n_jobs):
+        mark = holds_run(sweep_dir / str(i))
+        if mark is not None:
+            raise ConfigError(
+                f"hydra.sweep.dir={sweep_dir}: job {i}'s directory {sweep_dir / str(i)} holds a run already "
+                f"({mark}); choose another hydra.sweep.dir"
+            )
+
+
 def _hydra_dir(hydra_node, key: str) -> Path:
     """``hydra.<key>`` (``run.dir``, ``sweep.dir``) as a path: a ConfigError when it does not resolve or is empty."""
     from omegaconf import OmegaConf
@@ -762,6 +778,7 @@ def precheck(argv: list[str]) -> None:
         hydra_node = _check_job(list(job), what, multirun=True)
     if hydra_node is not None:
         sweep_dir = _hydra_dir(hydra_node, "sweep.dir")
+        _refuse_runs(hydra_node, sweep_dir, len(jobs))
         check_writable(sweep_dir, "hydra.sweep.dir")
         _EXISTING.update(_existing_ancestors(sweep_dir))
 

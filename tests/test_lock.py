@@ -151,3 +151,17 @@ def finished_run(tmp_path):
     out = train_cli(*ARGS, f"hydra.run.dir={run}")
     assert out.returncode == 0, out.stderr[-2000:]
     return run
+
+
+def test_a_multirun_is_refused_on_a_sweep_directory_whose_jobs_hold_runs(tmp_path):
+    sweep = tmp_path / "sweep"
+    (sweep / "1" / "checkpoints").mkdir(parents=True)  # job 1's directory holds a (killed) run
+    before = tree(sweep)
+    out = train_cli("-m", "seed=0,1", "debug=smoke", "logging.progress=false", f"hydra.sweep.dir={sweep}")
+    assert out.returncode == 2
+    line = last_line(out)
+    assert line == (
+        f"error: hydra.sweep.dir={sweep}: job 1's directory {sweep / '1'} holds a run already (checkpoints); "
+        "choose another hydra.sweep.dir"
+    ), line
+    assert tree(sweep) == before
