@@ -2,7 +2,7 @@
 
 :func:`check_storage` parses the URL, loads its dialect and driver and, for a server database, connects
 once with a short timeout (:data:`CONNECT_TIMEOUT_S`); an SQLite file is checked by
-:func:`pathrl.sweep.studies.check_sqlite` (a truncated or foreign file) and :func:`check_sqlite_lock`
+:func:`check_sqlite` (a truncated or foreign file) and :func:`check_sqlite_lock`
 (another process holds a lock on it for longer than :data:`LOCK_WAIT_S`).
 
 Examples:
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from pathrl.errors import ConfigError, RunFault
 
-__all__ = ["CONNECT_TIMEOUT_S", "LOCK_WAIT_S", "check_storage", "check_sqlite_lock"]
+__all__ = ["CONNECT_TIMEOUT_S", "LOCK_WAIT_S", "check_storage", "check_sqlite", "check_sqlite_lock", "safe_url"]
 
 KEY = "hydra.sweeper.storage"
 CONNECT_TIMEOUT_S = 5
@@ -28,9 +28,54 @@ LOCK_WAIT_S = 5.0
 
 
 def _safe(url: str) -> str:
-    from pathrl.sweep.studies import safe_url
-
     return safe_url(url)
+
+
+def safe_url(url: str) -> str:
+    """The storage URL with its password hidden (for logs)."""
+    try:
+        import sqlalchemy.engine.url
+
+        return sqlalchemy.engine.url.make_url(url).render_as_string(hide_password=True)
+    except Exception:
+        return url
+
+
+def _sqlite_path(url: str) -> Path | None:
+    return Path(url[len("sqlite:///") :]) if url.startswith("sqlite:///") else None
+
+
+def _unreadable(path: Path, err: BaseException) -> ConfigError:
+    msg = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+    return ConfigError(
+        f"{path}: not a readable Optuna study database ({msg}); restore it, or move it away "
+        f"to start a new study (hydra.sweeper.storage)"
+    )
+
+
+def check_sqlite(url: str) -> None:
+    """Raise :class:`ConfigError` naming the file when ``url`` is an SQLite file that is not a sound
+    database (truncated, overwritten): SQLite's ``PRAGMA quick_check``, read-only, before any work.
+
+    A missing or empty file is fine (the storage creates it); a locked one is left to the storage.
+    """
+    import sqlite3
+
+    path = _sqlite_path(url)
+    if path is None or not path.is_file() or path.stat().st_size == 0:
+        return
+    try:
+        con = sqlite3.connect(f"{path.absolute().as_uri()}?mode=ro", uri=True, timeout=LOCK_WAIT_S)
+        try:
+            rows = con.execute("PRAGMA quick_check").fetchall()
+        finally:
+            con.close()
+    except sqlite3.OperationalError:  # locked, busy: not a sign of a bad file (check_sqlite_lock names a lock)
+        return
+    except sqlite3.DatabaseError as err:  # "file is not a database", "database disk image is malformed"
+        raise _unreadable(path, err) from None
+    if rows != [("ok",)]:
+        raise _unreadable(path, ValueError(f"quick_check: {rows[0][0] if rows else 'no answer'}"))
 
 
 def _first_line(err: BaseException) -> str:
@@ -66,8 +111,6 @@ def check_storage(url: str) -> None:
     except ImportError as err:
         raise ConfigError(f"{KEY}={_safe(url)}: its database driver is not installed ({err})") from None
     if parsed.get_backend_name() == "sqlite":
-        from pathrl.sweep.studies import check_sqlite
-
         if parsed.database and parsed.database != ":memory:":
             check_sqlite_lock(Path(parsed.database))  # first: a locked file would hold up check_sqlite's read too
         check_sqlite(url)

@@ -44,7 +44,7 @@ from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start
 from pathrl.sweep.objectives import DEFAULT_TOLERANCE, FIRST, RANK, ObjectiveUnavailable, pick_from_front, read_all
 from pathrl.sweep.objectives import shown as _shown
-from pathrl.sweep.storage import LOCK_WAIT_S, check_storage
+from pathrl.sweep.storage import _sqlite_path, _unreadable, check_sqlite, check_storage, safe_url
 
 __all__ = [
     "make_storage",
@@ -89,53 +89,6 @@ SWEEPER_ATTRS = frozenset(
         "criteria",
     }
 )
-
-
-def safe_url(url: str) -> str:
-    """The storage URL with its password hidden (for logs)."""
-    try:
-        import sqlalchemy.engine.url
-
-        return sqlalchemy.engine.url.make_url(url).render_as_string(hide_password=True)
-    except Exception:
-        return url
-
-
-def _sqlite_path(url: str) -> Path | None:
-    return Path(url[len("sqlite:///") :]) if url.startswith("sqlite:///") else None
-
-
-def _unreadable(path: Path, err: BaseException) -> ConfigError:
-    msg = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
-    return ConfigError(
-        f"{path}: not a readable Optuna study database ({msg}); restore it, or move it away "
-        f"to start a new study (hydra.sweeper.storage)"
-    )
-
-
-def check_sqlite(url: str) -> None:
-    """Raise :class:`ConfigError` naming the file when ``url`` is an SQLite file that is not a sound
-    database (truncated, overwritten): SQLite's ``PRAGMA quick_check``, read-only, before any work.
-
-    A missing or empty file is fine (the storage creates it); a locked one is left to the storage.
-    """
-    import sqlite3
-
-    path = _sqlite_path(url)
-    if path is None or not path.is_file() or path.stat().st_size == 0:
-        return
-    try:
-        con = sqlite3.connect(f"{path.absolute().as_uri()}?mode=ro", uri=True, timeout=LOCK_WAIT_S)
-        try:
-            rows = con.execute("PRAGMA quick_check").fetchall()
-        finally:
-            con.close()
-    except sqlite3.OperationalError:  # locked, busy: not a sign of a bad file (check_sqlite_lock names a lock)
-        return
-    except sqlite3.DatabaseError as err:  # "file is not a database", "database disk image is malformed"
-        raise _unreadable(path, err) from None
-    if rows != [("ok",)]:
-        raise _unreadable(path, ValueError(f"quick_check: {rows[0][0] if rows else 'no answer'}"))
 
 
 def _retry(what: str, fn, tries: int = 6, log: logging.Logger = _log, sqlite: Path | None = None):
