@@ -386,3 +386,28 @@ def test_grid_path_ratio_by_hand():
     assert ratio(fs(3)) == pytest.approx(detour, rel=1e-6)  # the median of 1, 1.419, inf
     assert ratio(fs(2)) == pytest.approx((1.0 + detour) / 2, rel=1e-6)  # a new grid: its optimum again
     assert GridPathRatio(sc)(fs(1)) == pytest.approx(1.0, rel=1e-6)
+
+
+def test_the_command_line_checks_a_run_once(tmp_path, monkeypatch):
+    """``python -m pathrl.train`` validates the config and builds its scenario and reward once: main's
+    precheck does, and the run's train() uses what it built; each builder's calls are counted."""
+    from collections import Counter
+
+    import pathrl.build
+    import pathrl.train as train_module
+
+    calls: Counter = Counter()
+    counted_builders = (train_module, "validate_cfg"), (pathrl.build, "make_scenario"), (pathrl.build, "make_reward")
+    for module, name in counted_builders:
+        real = getattr(module, name)
+
+        def counted(*args, _real=real, _name=name, **kwargs):
+            calls[_name] += 1
+            return _real(*args, **kwargs)
+
+        monkeypatch.setattr(module, name, counted)
+    run = tmp_path / "run"
+    monkeypatch.setattr(sys, "argv", ["pathrl.train", "debug=smoke", "logging.mcap=false", f"hydra.run.dir={run}"])
+    train_module.main()
+    assert (run / "policy.pt2").is_file()
+    assert calls == {"validate_cfg": 1, "make_scenario": 1, "make_reward": 1}
