@@ -150,7 +150,7 @@ def test_the_cli_run_with_onnx_prints_each_line_once_and_leaves_no_temporary_fil
     lines = [ln for ln in out.stdout.splitlines() if ln.strip()]
     assert len(lines) == len(set(lines)) and sum(ln.startswith("feasible set:") for ln in lines) == 1, out.stdout
     assert {p.name for p in tmp_path.iterdir() if p.is_file()} == {
-        "episodes.mcap", "feasible_set.json", "feasible_set.png", "policy.onnx", "policy.pt2", "train.log",
+        ".lock", "episodes.mcap", "feasible_set.json", "feasible_set.png", "policy.onnx", "policy.pt2", "train.log",
     }  # fmt: skip
     log = read_log(tmp_path / "episodes.mcap", steps=False)
     assert not log.recovered
