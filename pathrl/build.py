@@ -16,9 +16,11 @@ Examples:
     >>> cfg = compose(["debug=smoke"])
     >>> scenario = make_scenario(cfg)
     >>> env = make_env(cfg, scenario, make_reward(cfg, scenario))
-    >>> agent = make_agent(cfg.agent, env)
+    >>> agent = make_agent(cfg.agent, env)  # agent=td3, the default
     >>> type(agent.loss).__name__, env.batch_size[0] == cfg.env.num_envs
-    ('DDPGLoss', True)
+    ('FirstCriticTD3Loss', True)
+    >>> type(make_agent(compose(["debug=smoke", "agent=ddpg"]).agent, env).loss).__name__
+    'DDPGLoss'
 """
 
 from __future__ import annotations
