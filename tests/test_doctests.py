@@ -34,8 +34,6 @@ def _modules() -> list[tuple[str, Path]]:
     return out
 
 
-# examples known to fail, by module, with why (strict: the test fails once the example passes; then remove it)
-FAILING = {"pathrl.build": "its example expects DDPGLoss; the default agent is td3 (FirstCriticTD3Loss)"}
 MODULES = _modules()
 
 
@@ -52,15 +50,7 @@ def test_the_modules_with_examples():
     assert len(with_examples) >= 18, sorted(with_examples)
 
 
-@pytest.mark.parametrize(
-    "name,path",
-    [
-        pytest.param(name, path, id=name, marks=[pytest.mark.xfail(reason=FAILING[name], strict=True)])
-        if name in FAILING
-        else pytest.param(name, path, id=name)
-        for name, path in MODULES
-    ],
-)
+@pytest.mark.parametrize("name,path", MODULES, ids=[name for name, _ in MODULES])
 def test_examples(name: str, path: Path):
     try:
         module = importlib.import_module(name)
