@@ -1,4 +1,4 @@
-"""What a training run's finish costs after its last evaluation, as of the sixth session and now.
+"""What a training run's finish costs after its last evaluation: the serial finish against the forked one.
 
     python benchmarks/finish_cost.py run=<a finished run> [--rounds 3]
 
@@ -7,7 +7,7 @@ the MCAP log, ``feasible_set.json`` and ``.png``, ``policy.onnx`` and ``policy.p
 fresh process (as a run's finish does: the ONNX exporter's imports are paid once a process), the two
 alternating for ``--rounds`` rounds, into a temporary directory (the run is only read):
 
-* ``before`` (the sixth session's finish): the grid, the log's path messages through ``json.dumps`` of a dict
+* ``before`` (the serial finish): the grid, the log's path messages through ``json.dumps`` of a dict
   per point (the float32 values rounded to 0.01, as then), the figure, ``export_onnx`` of the actor in the
   process, then ``policy.pt2``;
 * ``now``: ``policy.pt2``'s program first, ``policy.onnx`` exported from it in a forked process
@@ -30,7 +30,7 @@ from pathlib import Path
 
 
 def _old_scene_bytes(ns, lifetime_ns, summary, xy, outcome) -> bytes:
-    """The sixth session's ``/scene`` message: ``path_update``'s, the points rounded in their own dtype (float32),
+    """The serial finish's ``/scene`` message: ``path_update``'s, the points rounded in their own dtype (float32),
     through ``json.dumps`` of the whole message."""
     import numpy as np
 

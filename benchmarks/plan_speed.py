@@ -8,7 +8,7 @@ published figures use a default run (``python -m pathrl.train seed=600``). The r
 
 * **one decision** (a ``[1, 4]`` observation, µs a call, median over ``repeats`` rounds of 2,000 calls and the
   best round, one thread): the eager actor (the checkpoint's best ``PolicyNet``), ``policy.pt2``, ``policy.onnx`` with
-  ``InferenceSession.run``, the same session with an I/O binding made once (``run_with_iobinding``), and
+  ``InferenceSession.run``, the same model with an I/O binding made once (``run_with_iobinding``), and
   ``backend=numpy``'s :meth:`pathrl.scalar.NumpyPolicy.decide` (the features in ``math`` scalars, the layers
   as float32 ``numpy.dot`` into buffers) and ``backend=c``'s :meth:`pathrl.native.NativePolicy.decide` (the
   same in C, through ctypes); every variant's action is checked against the actor's to 1e-5;
@@ -17,7 +17,7 @@ published figures use a default run (``python -m pathrl.train seed=600``). The r
   ``policy.pt2``, with ``policy.onnx`` (torch tensors, batched), with ``backend=numpy`` (the path flown
   alone in Python scalars, the initial heading included) and ``backend=c`` (the flight in C, the initial
   heading in Python), and a plain Python loop (``math``; the env's step and outcome rules) deciding with the
-  bound onnxruntime session (the README's "Plan with onnxruntime alone"); the five must give the same
+  bound onnxruntime model (the README's "Plan with onnxruntime alone"); the five must give the same
   outcome and steps (printed);
 * **batched** (``batch`` random starts in one :meth:`~pathrl.plan.Planner.rollout`, µs a path, one and two
   threads, ``policy.pt2`` and ``policy.onnx``) against **pseudo-spectral**
@@ -84,18 +84,18 @@ def median_time(fn, items, rounds: int = 1) -> tuple[float, list, float]:
     return statistics.median(medians), out, min(medians)
 
 
-class BoundSession:
+class BoundModel:
     """``policy.onnx`` in onnxruntime with an I/O binding made once: a ``[1, 4]`` input and a ``[1, 1]`` output."""
 
-    def __init__(self, session) -> None:
+    def __init__(self, onnx_model) -> None:
         import onnxruntime as ort
 
         from pathrl.export import INPUT_NAME, OUTPUT_NAME
 
-        self.session = session
+        self.model = onnx_model
         self.x = np.zeros((1, 4), np.float32)
         self.y = np.zeros((1, 1), np.float32)
-        self.binding = session.io_binding()
+        self.binding = onnx_model.io_binding()
         self.x_value = ort.OrtValue.ortvalue_from_numpy(self.x)
         self.y_value = ort.OrtValue.ortvalue_from_numpy(self.y)
         self.binding.bind_ortvalue_input(INPUT_NAME, self.x_value)
@@ -103,7 +103,7 @@ class BoundSession:
 
     def __call__(self, obs: np.ndarray) -> float:
         self.x_value.update_inplace(obs)
-        self.session.run_with_iobinding(self.binding)
+        self.model.run_with_iobinding(self.binding)
         return float(self.y_value.numpy()[0, 0])
 
 
@@ -180,8 +180,8 @@ def main(argv=None) -> None:
         onnx_run = with_onnx(run, tmp / "onnx")  # policy.onnx of the checkpoint's best actor (the run is only read)
         if onnx_run is None:
             raise SystemExit("error: plan_speed needs the onnx extra (pip install -e '.[onnx]')")
-        session = load_onnx(onnx_run / "policy.onnx", threads=1)
-        bound = BoundSession(session)
+        onnx_model = load_onnx(onnx_run / "policy.onnx", threads=1)
+        bound = BoundModel(onnx_model)
         actor = best_actor(run)
         pt2 = rd.load_policy()
         torch_planner = Planner.from_run(rd)
@@ -206,7 +206,7 @@ def main(argv=None) -> None:
             checks = {
                 "eager actor": lambda: float(actor(obs_t)[0, 0]),
                 "policy.pt2": lambda: float(pt2(obs_t)[0, 0]),
-                "onnxruntime run": lambda: float(session.run([OUTPUT_NAME], {INPUT_NAME: obs})[0][0, 0]),
+                "onnxruntime run": lambda: float(onnx_model.run([OUTPUT_NAME], {INPUT_NAME: obs})[0][0, 0]),
                 "onnxruntime, bound I/O": lambda: bound(obs),
                 "NumpyPolicy.decide (numpy)": lambda: numpy_policy.decide(400.0, 400.0, -2.6, 0.0),
                 "NativePolicy.decide (c)": lambda: c_policy.decide(400.0, 400.0, -2.6, 0.0),

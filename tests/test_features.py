@@ -96,6 +96,6 @@ def test_a_relative_smoke_run_exports_policies_that_match_its_actor(tmp_path):
     if onnx_available():
         from pathrl.export import load_onnx
 
-        session = load_onnx(tmp_path / "policy.onnx")
-        (onnx_out,) = session.run(None, {session.get_inputs()[0].name: obs.numpy()})
+        onnx_model = load_onnx(tmp_path / "policy.onnx")
+        (onnx_out,) = onnx_model.run(None, {onnx_model.get_inputs()[0].name: obs.numpy()})
         np.testing.assert_allclose(onnx_out, expected.numpy(), atol=1e-5)

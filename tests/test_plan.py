@@ -211,24 +211,24 @@ def test_onnx_matches_the_pytorch_actor(run, tmp_path):
     from pathrl.export import export_onnx, load_onnx
 
     path, cfg, net = run
-    session = load_onnx(path / "policy.onnx")
+    onnx_model = load_onnx(path / "policy.onnx")
     pt2 = RunDir(path).load_policy()
     # a second net with other weights and sizes: the export is not specific to one network
     torch.manual_seed(1)
     other = PolicyNet(500.0, 300, math.radians(15), hidden=(64, 48))
-    other_session = load_onnx(export_onnx(other, tmp_path / "other.onnx"))
+    other_model = load_onnx(export_onnx(other, tmp_path / "other.onnx"))
     for n, seed in ((1, 0), (7, 1), (300, 2), (4096, 3)):
         obs = random_obs(n, seed, int(cfg.env.max_steps))
-        got = session.run(["action"], {"obs": obs.numpy()})[0]
+        got = onnx_model.run(["action"], {"obs": obs.numpy()})[0]
         assert got.shape == (n, 1) and got.dtype == np.float32
         with torch.no_grad():
             np.testing.assert_allclose(got, net(obs).numpy(), rtol=0, atol=1e-5)
             np.testing.assert_allclose(got, pt2(obs).numpy(), rtol=0, atol=1e-5)
             np.testing.assert_allclose(
-                other_session.run(["action"], {"obs": obs.numpy()})[0], other(obs).numpy(), rtol=0, atol=1e-5
+                other_model.run(["action"], {"obs": obs.numpy()})[0], other(obs).numpy(), rtol=0, atol=1e-5
             )
         assert np.abs(got).max() <= math.radians(float(cfg.env.max_turn_deg)) + 1e-7
-    (inp,), (out,) = session.get_inputs(), session.get_outputs()
+    (inp,), (out,) = onnx_model.get_inputs(), onnx_model.get_outputs()
     assert (inp.name, inp.shape[1], inp.type) == ("obs", 4, "tensor(float)")
     assert isinstance(inp.shape[0], str) and inp.shape[0] == out.shape[0]  # a symbolic (dynamic) batch dimension
     assert (out.name, out.shape[1], out.type) == ("action", 1, "tensor(float)")
@@ -250,8 +250,8 @@ def test_the_finish_exports_onnx_from_the_program_in_a_forked_process(run, tmp_p
         job = start_export_onnx(program, tmp_path / f"inline_{inline}" / "policy.onnx", inline=inline)
         assert isinstance(job, OnnxExport) and (job._proc is None) == inline
         out = job.wait()
-        session = load_onnx(out)
-        np.testing.assert_allclose(session.run(["action"], {"obs": obs.numpy()})[0], want, rtol=0, atol=1e-5)
+        onnx_model = load_onnx(out)
+        np.testing.assert_allclose(onnx_model.run(["action"], {"obs": obs.numpy()})[0], want, rtol=0, atol=1e-5)
     blocked = tmp_path / "blocked"
     blocked.write_text("a file where the export's directory would be")
     job = start_export_onnx(program, blocked / "policy.onnx")
@@ -324,7 +324,7 @@ def test_planning_loop_with_onnxruntime_and_numpy_only(run, tmp_path):
         import onnxruntime as ort
 
         spec = json.load(open(sys.argv[1]))
-        session = ort.InferenceSession(spec["onnx"], providers=["CPUExecutionProvider"])
+        onnx_model = ort.InferenceSession(spec["onnx"], providers=["CPUExecutionProvider"])
         goal, big_r = np.array(spec["goal"]), spec["goal_radius"]
         (wx0, wx1), (wy0, wy1) = spec["world"]
 
@@ -339,7 +339,7 @@ def test_planning_loop_with_onnxruntime_and_numpy_only(run, tmp_path):
             path, outcome = [[float(x), float(y)]], "timeout"
             for t in range(spec["max_steps"]):
                 obs = np.array([[x, y, phi, t]], dtype=np.float32)
-                phi = phi + session.run(["action"], {"obs": obs})[0][0, 0]
+                phi = phi + onnx_model.run(["action"], {"obs": obs})[0][0, 0]
                 phi = np.float32(phi - 2 * np.pi if phi > np.pi else phi + 2 * np.pi if phi <= -np.pi else phi)
                 a = np.array([x, y], dtype=np.float64)
                 x = np.float32(x + np.float32(np.cos(phi)) * np.float32(spec["step"]))
