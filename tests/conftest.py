@@ -1,4 +1,4 @@
-"""Shared test set-up: one compose helper and the session's smoke runs (each trained once per suite).
+"""Shared test set-up: one compose helper and the suite's smoke runs (each trained once per suite).
 
 ``smoke_cfg(*overrides)`` composes the real config (``conf/``) shrunk by ``debug=smoke``, as
 ``python -m pathrl.train debug=smoke OVERRIDES`` would; MCAP logging stays on, as it is by default.
@@ -17,6 +17,28 @@ from pathrl.config import compose
 # The tests use small batches; one thread is faster than two on the shared 2-core machine.
 torch.set_num_threads(1)
 
+
+# The paper overlays' settings (experiment=paper_reward, paper_fig_*) as overrides of the default, with which the
+# stored fingerprints (tests/data/fingerprints.json) were recorded: the inputs, reward form and model selection
+# (PAPER_SETTINGS; debug=smoke keeps them), and the agents, collector, update ratio, cadence and stages
+# (PAPER_SCHEDULE; debug=smoke sets its own). agent=ddpg or agent=td3 goes beside them.
+PAPER_SETTINGS = (
+    "agent.features=absolute",
+    "reward.shaping_gamma=null",
+    "reward.w4=0",
+    "evaluation.keep_best=coverage",
+    "training.until_path_ratio=null",
+)
+PAPER_SCHEDULE = (
+    "env.num_envs=64",
+    "evaluation.every_frames=32768",
+    "training.frames_per_batch=1024",
+    "training.updates_per_batch=64",
+    "training.stages.0.sigma_deg=5.0",
+    "training.stages.0.until_coverage=98.0",
+    "training.stages.1.sigma_deg=2.0",
+    "training.until_coverage=null",
+)
 
 # starts near the goal (-200, -400): the smoke policy (3 % coverage) reaches it from some of them
 NEAR_GOAL = [[-250.0, -350.0], [-200.0, -300.0], [-150.0, -420.0], [-260.0, -440.0], [-120.0, -380.0]]
@@ -73,15 +95,12 @@ def smoke_run(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def td3_run(tmp_path_factory):
-    """``agent=td3 debug=smoke`` on the inputs, reward and model selection of ``experiment=previous_default`` and
-    TD3's learning settings of then (its stored fingerprint was recorded with them), with a wall-clock checkpoint
-    early in the run and one after its end."""
+    """``agent=td3 debug=smoke`` on :data:`PAPER_SETTINGS` with learning rates 1e-3 and tau 0.005 (its stored
+    fingerprint was recorded with them), with a wall-clock checkpoint early in the run and one after its end."""
     from pathrl.train import train
 
     run = tmp_path_factory.mktemp("td3")
-    # agent=td3's learning rates and tau as they were when the fingerprint was stored (the seventh session's default
-    # changed them: experiment=previous_td3)
-    td3_then = ("agent.actor_lr=1e-3", "agent.critic_lr=1e-3", "agent.tau=0.005")
-    cfg = smoke_cfg("experiment=previous_default", "agent=td3", *td3_then, "evaluation.checkpoint_minutes=[0.001,100]")
+    td3_lr = ("agent.actor_lr=1e-3", "agent.critic_lr=1e-3", "agent.tau=0.005")
+    cfg = smoke_cfg("agent=td3", *PAPER_SETTINGS, *td3_lr, "evaluation.checkpoint_minutes=[0.001,100]")
     area = train(cfg, run)
     return run, area

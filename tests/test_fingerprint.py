@@ -18,7 +18,7 @@ import pytest
 from pathrl.outcomes import Outcome
 from pathrl.train import train
 
-from conftest import full_cfg, smoke_cfg
+from conftest import PAPER_SCHEDULE, PAPER_SETTINGS, full_cfg, smoke_cfg
 
 STORED = json.loads((Path(__file__).parent / "data" / "fingerprints.json").read_text())
 
@@ -37,8 +37,8 @@ def test_the_paper_reward_smoke_run_is_unchanged(tmp_path):
 
 
 def test_the_td3_smoke_run_is_unchanged(td3_run):
-    # td3_run is experiment=previous_default agent=td3 debug=smoke seed=0 with wall-clock checkpoints that do not
-    # end it early
+    # td3_run is agent=td3 debug=smoke seed=0 on the paper's settings with wall-clock checkpoints that do not end
+    # it early
     stored = STORED["td3_smoke"]
     outcomes, steps = fingerprint(td3_run[0])
     assert outcomes == stored["outcomes"]
@@ -47,12 +47,12 @@ def test_the_td3_smoke_run_is_unchanged(td3_run):
 
 @pytest.mark.slow
 def test_the_default_run_is_unchanged(tmp_path):
-    """The full default command as it was when the fingerprint was stored (``experiment=previous_default``), seed 0
+    """The full command of the paper's DDPG on the settings of the paper overlays (the fingerprint's command), seed 0
     (about 4 minutes on 2 cores)."""
     import hashlib
 
     recorded = STORED["default_seed0"]["recorded"]
-    train(full_cfg("experiment=previous_default", "seed=0", "logging.progress=false"), tmp_path)
+    train(full_cfg("agent=ddpg", *PAPER_SETTINGS, *PAPER_SCHEDULE, "seed=0", "logging.progress=false"), tmp_path)
     outcomes, steps = fingerprint(tmp_path)
     got = (hashlib.sha256(f"{outcomes}|{steps}".encode()).hexdigest(), outcomes.count("1"))
     # one result per kind of machine: the full run's larger matrix products round differently on another CPU

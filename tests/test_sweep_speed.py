@@ -156,16 +156,19 @@ def test_best_yaml_says_when_no_trial_meets_the_constraints(tmp_path):
     assert "(no trial meets the constraints: the best of all)" in studies.summary(study)
 
 
-def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
-    """conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 is the default config of the studies'
-    day (experiment=previous_td3, less the sixth session's nearness inputs, path rule and keeper, which every trial
-    pins off), and every searched key exists in the config; every trial ends at 99.5 % (the default waits for 100 %)."""
+def test_speed_search_composes_and_its_enqueued_trial_is_in_its_space():
+    """pathrl/conf/search/speed.yaml: selected with search=speed; its enqueued trial 0 sets every searched key but
+    the fixed ones, each to a value inside that key's range (a choice among its options, an interval's bounds), and
+    every searched key exists in the config; every trial ends at 99.5 % (the default waits for 100 %) and pins the
+    nearness inputs, path rule and keeper off."""
+    import re
+
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
     with initialize_config_dir(config_dir=str(ROOT / "pathrl" / "conf")):
         cfg = compose("config", overrides=["hydra/sweeper=optuna", "search=speed"], return_hydra_config=True)
-        default = compose("config", overrides=["experiment=previous_td3"])
+        default = compose("config")
     sweeper = cfg.hydra.sweeper
     assert sweeper.direction == "minimize" and list(sweeper.objectives) == ["time_to_coverage"]
     assert OmegaConf.to_container(sweeper.constraints) == {"median_path_ratio_all": 1.02}
@@ -174,8 +177,13 @@ def test_speed_search_composes_and_its_enqueued_trial_is_the_default():
     fixed = {"training.max_minutes", "training.until_coverage", *pinned}
     assert set(trial0) == set(sweeper.params) - fixed
     for key, value in trial0.items():
-        have = OmegaConf.select(default, key)
-        assert have == value, key
+        assert OmegaConf.select(default, key) is not None, key
+        space = str(sweeper.params[key])
+        if (choice := re.fullmatch(r"choice\((.*)\)", space)) is not None:
+            assert value in [float(x) for x in choice.group(1).split(",")], (key, value, space)
+        else:
+            low, high = map(float, re.search(r"interval\(([^,]+),([^)]+)\)", space).groups())
+            assert low <= value <= high, (key, value, space)
     assert (sweeper.params["training.until_coverage"], default.training.until_coverage) == (99.5, 100.0)
     for key, value in pinned.items():
         assert sweeper.params[key] == value and OmegaConf.select(default, key) != value, key

@@ -1,16 +1,15 @@
 # @package _global_
 # Large batches for an accelerator: 4096 agents in the one batched env, 16384 frames per collector batch
 # (4 steps of every agent), 4096 transitions per gradient step: 64 updates x 4096 samples per 16384 frames = 16
-# samples per collected frame, the replay ratio of the default before the seventh session (64 x 256 / 1024; the
-# default now: 8 x 128 / 512 = 2). The learning rates, tau and the stages are the default's.
+# samples per collected frame (the default: 8 x 128 / 512 = 2). The learning rates, tau and the stages are the
+# default's.
 #   python -m pathrl.train experiment=gpu                      # device=auto: the GPU when CUDA is available
 #   python -m pathrl.train experiment=gpu device=cuda:1 agent.compile=true
-# UNTESTED ON A GPU: no accelerator was available when it was written, so neither its speed nor its time
-# to 99.5 % coverage is measured (docs/results.md, "Compiled updates"). Tested on the CPU only: it composes,
-# and `python -m pathrl.train experiment=gpu debug=smoke device=cpu` runs (tests/test_device.py).
+# Not measured on a GPU: neither its speed nor its time to 99.5 % coverage is known. Tested on the CPU only:
+# it composes, and `python -m pathrl.train experiment=gpu debug=smoke device=cpu` runs (tests/test_device.py).
 device: auto
 env:
-  num_envs: 4096
+  num_envs: 4096             # agents in the batched env
 training:
   frames_per_batch: 16384
   updates_per_batch: 64

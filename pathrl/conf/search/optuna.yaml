@@ -6,7 +6,7 @@
 #   python -m pathrl.train -m hydra/sweeper=optuna debug=smoke hydra.sweeper.n_trials=4
 #   python -m pathrl.train -m hydra/sweeper=optuna 'hydra.sweeper.directions=[maximize,minimize]' \
 #       'hydra.sweeper.objectives=[feasible_area,median_path_ratio]'      # two objectives (docs/sweeps.md)
-# The sweeper (storage, resume, outputs): conf/hydra/sweeper/optuna.yaml and docs/sweeps.md.
+# The sweeper (storage, resume, outputs): hydra/sweeper/optuna.yaml and docs/sweeps.md.
 hydra:
   sweep:
     dir: sweeps             # a study lives in sweeps/<study_name>/: study.db, best.yaml, trials.csv,

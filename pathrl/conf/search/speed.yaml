@@ -8,14 +8,10 @@
 # reach counted as an infinitely long path, at most 1.02 (median_path_ratio_all: over the
 # successes alone, a policy that fails the hard starts met it; docs/results.md).
 #   python -m pathrl.train -m hydra/sweeper=optuna search=speed hydra/launcher=joblib hydra.launcher.n_jobs=2
-# Results: docs/results.md, "The speed study" (its 40 trials ran on 2026-12-16 on the default of then,
-# experiment=previous_default: shaping_gamma 1.0 was its plain difference, trial 0 its settings).
-# Every trial also ends at training.until_coverage=99.5 on the coarse grid (the default's stop from 2026-12-18 until
-# it became 100 the same day, fourth session: pinned here).
-# The second study, on that default (study_name=speed_td3_until, 2026-12-18): docs/results.md, "The speed study on
-# the new default". The third (study_name=speed_near, seventh session) overrode the three pinned settings below with
-# the sixth session's default (docs/sweeps.md): its trial 38 is the default since (docs/results.md, "The third speed
-# study").
+# Results: docs/results.md, "The speed study" (three studies: speed_td3_until's trial 17 is experiment=fast;
+# speed_near's trial 38, with the three pinned settings below given as the default's on the command line
+# (docs/sweeps.md), is the default's TD3 learning settings, collector, update ratio and stages).
+# Every trial ends at training.until_coverage=99.5 on the coarse grid (the target's level).
 hydra:
   sweep:
     dir: sweeps
@@ -43,11 +39,12 @@ hydra:
       # the per-trial budget, the same for every trial: one minute of training (evaluations included)
       training.max_minutes: 1
       training.until_coverage: 99.5   # every trial ends at the target's level (the default waits for a full coarse grid)
-      # as the two studies ran (the default before the sixth session, 2026-12-18: no nearness inputs, no path rule)
+      # no nearness inputs, no path rule, the shorter paths kept at equal coverage
       agent.near_scale: 0
       training.until_path_ratio: null
       evaluation.keep_best: coverage_then_steps
-    enqueue:                # trial 0: the default of the studies' day (experiment=previous_td3, less the three pinned above)
+    enqueue:                # trial 0, the baseline: TD3 with 64 agents, 64 updates of batch 256 per 1024 frames,
+                            # lr 1e-3, tau 0.005, the paper's two stages
       - agent.batch_size: 256
         agent.actor_lr: 0.001
         agent.critic_lr: 0.001
@@ -59,5 +56,5 @@ hydra:
         training.stages.1.sigma_deg: 2.0
         training.stages.0.until_coverage: 98.0
         training.stages.1.until_coverage: 100.0
-        evaluation.every_frames: 16384   # the default since 2026-12-18 (32768 in the study of 2026-12-16)
+        evaluation.every_frames: 16384   # the default's
         reward.shaping_gamma: 0.99
