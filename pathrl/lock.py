@@ -32,11 +32,12 @@ __all__ = ["LOCK_NAME", "RunLocked", "holder", "lock_run", "release_run", "holds
 LOCK_NAME = ".lock"
 _HELD: dict[Path, int] = {}  # run directory (resolved) -> the open lock file this process holds
 
-# what only a run writes: a directory with one of them holds a run (finished or not)
+# what only a run writes (a file, or a directory: "/" at the end): a directory with one of them holds a run
+# (finished or not; Hydra writes .hydra/config.yaml as the run starts)
 RUN_MARKS = (
     ".hydra/config.yaml",
-    "checkpoints",
-    "metrics",
+    "checkpoints/last.pt",
+    "metrics/scalars/",
     "episodes.mcap",
     "feasible_set.json",
     "policy.pt2",
@@ -50,7 +51,11 @@ class RunLocked(ConfigError):
 def holds_run(path: str | os.PathLike) -> str | None:
     """The first of :data:`RUN_MARKS` that ``path`` holds (a run, finished or not), None when it holds none."""
     path = Path(path)
-    return next((mark for mark in RUN_MARKS if (path / mark).exists()), None)
+    for mark in RUN_MARKS:
+        p = path / mark.rstrip("/")
+        if p.is_dir() if mark.endswith("/") else p.is_file():
+            return mark.rstrip("/")
+    return None
 
 
 def holder(path: str | os.PathLike) -> int | None:

@@ -676,9 +676,9 @@ def _check_job(overrides: list[str], what: str = "", multirun: bool = False) -> 
                 f"hydra.run.dir={run_dir}: the directory holds a run already ({mark}); continue an unfinished "
                 f"run with resume={run_dir}, or choose another directory"
             )
-        if run_dir.is_dir():
-            _lock(run_dir, "hydra.run.dir")
         RunDir(run_dir).check_writable("hydra.run.dir")
+        if run_dir.is_dir():  # after the write check: a directory that cannot take a file gets no .lock
+            _lock(run_dir, "hydra.run.dir")
         _EXISTING.update(_existing_ancestors(run_dir))
     _CHECKED[_config_key(cfg)] = checked  # the task's train() uses it: the job is not checked twice
     return hydra_node

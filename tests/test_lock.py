@@ -155,13 +155,14 @@ def finished_run(tmp_path):
 
 def test_a_multirun_is_refused_on_a_sweep_directory_whose_jobs_hold_runs(tmp_path):
     sweep = tmp_path / "sweep"
-    (sweep / "1" / "checkpoints").mkdir(parents=True)  # job 1's directory holds a (killed) run
+    (sweep / "1" / ".hydra").mkdir(parents=True)  # job 1's directory holds a run (killed at its start)
+    (sweep / "1" / ".hydra" / "config.yaml").write_text("seed: 0\n")
     before = tree(sweep)
     out = train_cli("-m", "seed=0,1", "debug=smoke", "logging.progress=false", f"hydra.sweep.dir={sweep}")
     assert out.returncode == 2
     line = last_line(out)
     assert line == (
-        f"error: hydra.sweep.dir={sweep}: job 1's directory {sweep / '1'} holds a run already (checkpoints); "
+        f"error: hydra.sweep.dir={sweep}: job 1's directory {sweep / '1'} holds a run already (.hydra/config.yaml); "
         "choose another hydra.sweep.dir"
     ), line
     assert tree(sweep) == before
