@@ -70,8 +70,14 @@ def check(cond: bool, what: str) -> None:
     print(f"  ok: {what}")
 
 
+def cpu_seconds() -> float:
+    """The CPU time of this script's finished child processes (a measure that a busy machine does not inflate)."""
+    used = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return used.ru_utime + used.ru_stime
+
+
 def step(title: str) -> None:
-    print(f"[{time.monotonic() - T0:6.1f} s] {title}", flush=True)
+    print(f"[{time.monotonic() - T0:6.1f} s, CPU {cpu_seconds():5.1f} s] {title}", flush=True)
 
 
 def run(cmd: list[str], cwd: Path, env: dict | None = None, timeout: float = 300) -> str:
@@ -353,10 +359,9 @@ def main() -> int:
     except (Failed, subprocess.TimeoutExpired) as err:
         print(f"FAILED: {err}", file=sys.stderr)
     finally:
-        cpu = resource.getrusage(resource.RUSAGE_CHILDREN)  # a measure of the step on a busy machine
         print(
             f"wheel test {'passed' if ok else 'FAILED'} in {time.monotonic() - T0:.0f} s"
-            f" ({cpu.ru_utime + cpu.ru_stime:.0f} s of CPU in its processes)"
+            f" ({cpu_seconds():.0f} s of CPU in its processes)"
         )
         if ok and not os.environ.get("KEEP"):
             shutil.rmtree(tmp, ignore_errors=True)
