@@ -91,7 +91,7 @@ def check_resume(cfg) -> ResumePoint:
     """
     run = RunDir(cfg.resume)
     if not run.path.is_dir():
-        raise ConfigError(f"resume={run.path}: no such run directory")
+        raise ConfigError(f"resume={run.path}: {'a file, not a' if run.path.exists() else 'no such'} run directory")
     if run.is_finished:
         raise ConfigError(
             f"resume={run.path}: the run is finished (feasible_set.json and policy.pt2 are written); "
@@ -136,7 +136,7 @@ def resumed_config(cfg, overrides=()):
     """
     run = RunDir(cfg.resume)
     if not run.path.is_dir():
-        raise ConfigError(f"resume={run.path}: no such run directory")
+        raise ConfigError(f"resume={run.path}: {'a file, not a' if run.path.exists() else 'no such'} run directory")
     if run.checkpoint_path.is_file():
         saved = run.load_checkpoint()["config"]
     elif run.config_path.is_file():

@@ -283,7 +283,7 @@ def main(argv: list[str] | None = None) -> None:
     args, _ = parse(argv, spec, tool="pathrl.export")
     run = Path(args["run"])
     if not run.is_dir():
-        raise ConfigError(f"run={run}: no such run directory")
+        raise ConfigError(f"run={run}: {'a file, not a' if run.exists() else 'no such'} run directory")
     torch.set_num_threads(1)
     out = export_program_onnx(run / "policy.pt2", args["out"] or run / ONNX_NAME)
     print(f"-> {out}")

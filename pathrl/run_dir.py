@@ -126,7 +126,8 @@ class RunDir:
     # --- reading
     def _require_dir(self, key: str = "run") -> None:
         if not self.path.is_dir():
-            raise ConfigError(f"{key}={self.path}: no such run directory")
+            what = "a file, not a" if self.path.exists() else "no such"
+            raise ConfigError(f"{key}={self.path}: {what} run directory")
 
     def load_config(self, key: str = "run") -> DictConfig:
         """The run's resolved config (``.hydra/config.yaml``)."""
