@@ -35,7 +35,7 @@ from pathlib import Path
 
 import torch
 
-from pathrl.errors import ConfigError, RunFault, one_line, one_line_errors
+from pathrl.errors import ConfigError, RunFault, check_writable, one_line, one_line_errors
 
 __all__ = [
     "ONNX_NAME",
@@ -285,7 +285,11 @@ def main(argv: list[str] | None = None) -> None:
     if not run.is_dir():
         raise ConfigError(f"run={run}: {'a file, not a' if run.exists() else 'no such'} run directory")
     torch.set_num_threads(1)
-    out = export_program_onnx(run / "policy.pt2", args["out"] or run / ONNX_NAME)
+    out = Path(args["out"] or run / ONNX_NAME)
+    if out.is_dir():
+        raise ConfigError(f"out={out}: a directory, not the ONNX file to write")
+    check_writable(out.parent, "out")  # a RunFault (exit 1) before the program is loaded and exported
+    out = export_program_onnx(run / "policy.pt2", out)
     print(f"-> {out}")
 
 

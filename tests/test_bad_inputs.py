@@ -419,6 +419,8 @@ CASES = [
     T("new_run_on_a_finished_run", needle="hydra.run.dir={run}: the directory holds a run already", run_dir="{run}"),
     T("resume_a_file", "resume={tmp}/file", needle="resume={tmp}/file: a file, not a run directory", setup="file"),
     C("evaluate_run_a_file", "evaluate", "run={tmp}/file", needle="run={tmp}/file: a file, not a run", setup="file"),
+    C("export_out_read_only", "export", "run={run}", "out={ro}/p.onnx", needle="out={ro}", code=1, setup="ro_parent"),
+    C("export_out_a_directory", "export", "run={run}", "out={tmp}", needle="out={tmp}: a directory"),
     C("export_run_a_file", "export", "run={tmp}/file", needle="run={tmp}/file: a file, not a run", setup="file"),
 ]
 MODULES = {"bench": "pathrl.bench", "compare": "pathrl.compare", "sweep": "pathrl.sweep"}
