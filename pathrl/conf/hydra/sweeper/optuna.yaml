@@ -14,7 +14,9 @@ direction: maximize         # the task returns feasible_area (one objective); mi
                             #   [time_to_coverage] (the speed study, search/speed.yaml)
 directions: null            # two objectives instead: [maximize, minimize], with `objectives` (then leave
                             #   `direction` as it is); docs/sweeps.md, Two objectives
-objectives: null            # what each direction is: [feasible_area, training_s] or
+objectives: [area_frames_path]  # the one objective: the most feasible grid starts, then the fewest training frames,
+                            #   then the shortest median path, as one number (docs/sweeps.md, The default objective);
+                            #   [feasible_area]: the area alone; with directions: [feasible_area, training_s] or
                             #   [feasible_area, median_path_ratio] (the second read from the trial's run dir)
 constraints: null           # {objective: upper limit}, e.g. {median_path_ratio: 1.02}: Optuna's constraints
                             #   (feasible at or below the limit); best.yaml is the best feasible trial
