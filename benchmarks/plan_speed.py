@@ -17,7 +17,7 @@ published figures use a default run (``python -m pathrl.train seed=600``). The r
   ``policy.pt2``, with ``policy.onnx`` (torch tensors, batched), with ``backend=numpy`` (the path flown
   alone in Python scalars, the initial heading included) and ``backend=c`` (the flight in C, the initial
   heading in Python), and a plain Python loop (``math``; the env's step and outcome rules) deciding with the
-  bound onnxruntime model (the README's "Plan with onnxruntime alone"); the five must give the same
+  bound onnxruntime model (docs/usage.md, "Plan with onnxruntime alone"); the five must give the same
   outcome and steps (printed);
 * **batched** (``batch`` random starts in one :meth:`~pathrl.plan.Planner.rollout`, µs a path, one and two
   threads, ``policy.pt2`` and ``policy.onnx``) against **pseudo-spectral**
@@ -119,7 +119,7 @@ def python_path(policy, planner: Planner, start, max_steps: int) -> tuple[int, i
     """One path in plain Python (``math``), ``policy`` (a ``[1, 4]`` float32 array -> a float, rad) deciding
     each step: ``(outcome code, steps)``.
 
-    The env's step and outcome rules (SPEC sections 1, 3) written again in float64 scalars, as the README's
+    The env's step and outcome rules (SPEC sections 1, 3) written again in float64 scalars, as docs/usage.md's
     "Plan with onnxruntime alone" does; the planner gives only the world, the initial heading and the step.
     The caller compares its outcomes and steps with the planner's."""
     sc = planner.scenario
@@ -294,7 +294,7 @@ def main(argv=None) -> None:
             f"(median of {len(solve_starts)} starts a round; rounds {min(solve_s) * 1e3:.1f}-{max(solve_s) * 1e3:.1f})"
         )
 
-        # every variant is shipped: pathrl's code and the README's recipe (the Python loop on onnxruntime)
+        # every variant is shipped: pathrl's code and docs/usage.md's recipe (the Python loop on onnxruntime)
         fastest_decision = min(decision, key=decision.get)
         fastest_path = min(one, key=one.get)
         ort_d = min(v for k, v in decision.items() if "onnxruntime" in k)

@@ -17,7 +17,7 @@ Usage::
 
 A training run's finish exports from its ``policy.pt2`` program in a second process instead
 (:func:`start_export_onnx`), while it evaluates the full grid: the exporter's imports and translation take ~5 s
-of one core (docs/results.md, "The third speed study, and the finish"). ``python -m pathrl.export run=<run>``
+of one core (docs/results.md, "The finish after training"). ``python -m pathrl.export run=<run>``
 writes a finished run's ``policy.onnx`` later.
 """
 

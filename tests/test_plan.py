@@ -300,7 +300,7 @@ def test_plan_with_the_onnx_backend(run):
 
 
 def test_planning_loop_with_onnxruntime_and_numpy_only(run, tmp_path):
-    """README "Plan with onnxruntime alone": a fresh process with numpy and onnxruntime, no pathrl, no torch."""
+    """docs/usage.md, "Plan with onnxruntime alone": a fresh process with numpy and onnxruntime, no pathrl, no torch."""
     path, cfg, _ = run
     starts = [[-250.0, -350.0], [400.0, 400.0], [-120.0, -380.0]]
     ref = plan(path, starts, backend="onnx")  # the same network arithmetic: only the loop's own differs

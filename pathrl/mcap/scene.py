@@ -190,7 +190,7 @@ def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: 
     points formatted in one operation (``float.__repr__`` is what ``json`` writes for a finite float). A
     message with a NaN or infinite coordinate, or fields of other types, goes through ``json.dumps`` whole.
     The final grid's 8,412 paths took 6.7 s of a run's finish through ``json.dumps`` of a dict per point, 4.0 s
-    this way (benchmarks/finish_cost.py; docs/results.md, "The third speed study, and the finish").
+    this way (benchmarks/finish_cost.py; docs/results.md, "The finish after training").
     """
     pts = np.asarray(xy)
     sx, sy = summary["start"]
