@@ -256,6 +256,7 @@ class SweeperImpl(OptunaSweeperImpl):
                     f"{key}: invalid search range {override.split('=', 1)[-1]!r} ({type(err).__name__}: {msg})"
                 ) from None
         space, fixed_params, fixed_overrides = create_params_from_overrides(params_conf)
+        self._check_keys([*space, *fixed_params])
         for name in fixed_params:
             space.pop(name, None)
         fixed_params = {k: "null" if v is None else v for k, v in fixed_params.items()}  # the same in the trials
@@ -264,6 +265,16 @@ class SweeperImpl(OptunaSweeperImpl):
                 "hydra.sweeper.params has no search space (e.g. reward.w1: tag(log, interval(500.0, 50000.0)))"
             )
         return space, fixed_params, fixed_overrides
+
+    def _check_keys(self, names) -> None:
+        """Each searched or fixed key is a key of the config or a config group: a typo would fail every trial."""
+        missing = object()
+        choices = OmegaConf.select(self.config, "hydra.runtime.choices", default=None) or {}
+        for name in map(str, names):
+            if name.startswith(("+", "~", "hydra.")) or "/" in name or name in choices:
+                continue
+            if OmegaConf.select(self.config, name, default=missing, throw_on_resolution_failure=False) is missing:
+                raise ConfigError(f"{name} is not a config key (every trial would fail; a new key is +{name})")
 
     def open_study(self, space: dict):
         """Storage and study, created when missing; stale trials failed; ``enqueue`` added once.
