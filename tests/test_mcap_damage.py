@@ -212,4 +212,6 @@ def test_a_full_disk_ends_in_one_line_without_a_traceback_at_exit(tmp_path, how)
     else:
         assert lines[1:] == []
     data = read_log(tmp_path)
-    assert data.recovered and not data.damaged and len(data.episodes) > 0
+    # how many eval episodes reached the disk before the limit depends on the logger's time window
+    # (EpisodeLogger.log_rollout), so only the file's state is checked: a cut log, nothing damaged
+    assert data.recovered and not data.damaged
