@@ -95,13 +95,8 @@ def plot_feasible_set(fs, scenario, path: str | Path, title: str = "", examples:
     (wx0, wx1), (wy0, wy1) = scenario.world
     ax.set_xlim(max(wx0, x0 - pad), min(wx1, x1 + pad))
     ax.set_ylim(max(wy0, y0 - pad - 60), min(wy1, y1 + pad))
-    ax.set_title(title or f"feasible set: coverage {fs.coverage:.1f}%, area {fs.feasible_area:,.0f}")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    title = title or f"feasible set: coverage {fs.coverage:.1f}%, area {fs.feasible_area:,.0f}"
+    return _save(plt, fig, ax, path, title)
 
 
 def plot_plan(result, scenario, path: str | os.PathLike, title: str = "") -> Path:
@@ -124,7 +119,12 @@ def plot_plan(result, scenario, path: str | os.PathLike, title: str = "") -> Pat
     pad = 0.05 * (x1 - x0)
     ax.set_xlim(max(wx0, pts[:, 0].min() - pad), min(wx1, pts[:, 0].max() + pad))
     ax.set_ylim(max(wy0, pts[:, 1].min() - pad), min(wy1, pts[:, 1].max() + pad))
-    ax.set_title(title or f"{len(result)} path(s)")
+    return _save(plt, fig, ax, path, title or f"{len(result)} path(s)")
+
+
+def _save(plt, fig, ax, path: str | os.PathLike, title: str) -> Path:
+    """Title and axis labels on ``ax``, ``fig`` saved to ``path`` and closed."""
+    ax.set_title(title)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     fig.tight_layout()
