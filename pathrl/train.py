@@ -766,6 +766,9 @@ def precheck(argv: list[str]) -> None:
     sweeper = next((o.value() for o in parsed if o.get_key_element() == "hydra/sweeper"), "basic")
     if sweeper != "basic":  # pathrl's sweeper (optuna): the composition; trials are validated one by one
         hydra_node = _compose([o.input_line for o in parsed if not o.is_sweep_override()]).hydra
+        from pathrl.sweep.storage import check_storage_key
+
+        check_storage_key(hydra_node.sweeper)  # no literal password, an unset variable: before Hydra resolves it
         check_writable(_hydra_dir(hydra_node, "sweep.dir"), "hydra.sweep.dir")
         return
     try:

@@ -38,7 +38,7 @@ from pathrl.errors import ConfigError
 from pathrl.sweep import HOST, process_start, storage_for, studies, study_dir_for, study_name_for
 from pathrl.sweep import objectives as obj
 from pathrl.sweep.outputs import write_outputs
-from pathrl.sweep.storage import check_storage
+from pathrl.sweep.storage import check_storage, check_storage_key
 
 log = logging.getLogger("pathrl.sweep")
 
@@ -115,6 +115,7 @@ class SweeperImpl(OptunaSweeperImpl):
     @classmethod
     def from_config(cls, config: DictConfig) -> SweeperImpl:
         """The sweeper of a composed config (``python -m pathrl.sweep``), without a launcher."""
+        check_storage_key(config.hydra.sweeper)  # before its values are resolved below
         kw = {k: v for k, v in config.hydra.sweeper.items() if k not in ("_target_", "defaults")}
         impl = cls(**kw)
         impl.config = config
@@ -127,6 +128,7 @@ class SweeperImpl(OptunaSweeperImpl):
 
     def init_paths(self, config: DictConfig) -> None:
         """The objectives (checked), the study's name, directory and storage of ``config``."""
+        check_storage_key(config.hydra.sweeper)  # no password in the URL Hydra saves: before any file is written
         given = {
             o.lstrip("+").split("=", 1)[0]
             for o in (config.hydra.get("overrides", {}).get("hydra") or [])

@@ -3,7 +3,9 @@
 :func:`check_storage` parses the URL, loads its dialect and driver and, for a server database, connects
 once with a short timeout (:data:`CONNECT_TIMEOUT_S`); an SQLite file is checked by
 :func:`check_sqlite` (a truncated or foreign file) and :func:`check_sqlite_lock`
-(another process holds a lock on it for longer than :data:`LOCK_WAIT_S`).
+(another process holds a lock on it for longer than :data:`LOCK_WAIT_S`). :func:`check_storage_key`, before
+Hydra writes a file, refuses a password written into the URL (:func:`check_no_password`) and names an
+interpolation that does not resolve.
 
 Examples:
     >>> try:
@@ -15,12 +17,22 @@ Examples:
 
 from __future__ import annotations
 
+import re
 import sqlite3
 from pathlib import Path
 
 from pathrl.errors import ConfigError, RunFault
 
-__all__ = ["CONNECT_TIMEOUT_S", "LOCK_WAIT_S", "check_storage", "check_sqlite", "check_sqlite_lock", "safe_url"]
+__all__ = [
+    "CONNECT_TIMEOUT_S",
+    "LOCK_WAIT_S",
+    "check_no_password",
+    "check_storage_key",
+    "check_storage",
+    "check_sqlite",
+    "check_sqlite_lock",
+    "safe_url",
+]
 
 KEY = "hydra.sweeper.storage"
 CONNECT_TIMEOUT_S = 5
@@ -39,6 +51,88 @@ def safe_url(url: str) -> str:
         return sqlalchemy.engine.url.make_url(url).render_as_string(hide_password=True)
     except Exception:
         return url
+
+
+_HOLE = "PATHRLINTERPOLATION"  # stands for an ``${...}`` while the URL's text is parsed
+
+
+def _holes(text: str) -> str:
+    """``text`` with each outermost ``${...}`` interpolation replaced by :data:`_HOLE`."""
+    out, depth, i = [], 0, 0
+    while i < len(text):
+        if text.startswith("${", i):
+            out.append(_HOLE if depth == 0 else "")
+            depth, i = depth + 1, i + 2
+        elif depth and text[i] == "}":
+            depth, i = depth - 1, i + 1
+        else:
+            out.append("" if depth else text[i])
+            i += 1
+    return "".join(out)
+
+
+def check_no_password(text: object) -> None:
+    """``hydra.sweeper.storage`` as the config holds it (interpolations unresolved) has no literal password.
+
+    Hydra saves the command line's overrides and the config unresolved in every trial's ``.hydra/``: a password
+    typed into the URL would be on disk in every run directory.
+    The password is given by libpq (``PGPASSWORD``, ``~/.pgpass``) or by an interpolation that stays unresolved
+    in the saved files, ``${oc.env:PATHRL_DB_PASSWORD}`` (docs/sweeps.md, *The database password*).
+
+    Raises:
+        ConfigError: the URL's password holds literal text, before any file is written.
+
+    Examples:
+        >>> check_no_password("postgresql+psycopg2://me:${oc.env:PATHRL_DB_PASSWORD}@host/db")
+        >>> check_no_password("postgresql+psycopg2://me@host/db")
+        >>> try:
+        ...     check_no_password("postgresql+psycopg2://me:hunter2@host/db")
+        ... except ConfigError as err:
+        ...     print(str(err).split(": ")[0], "PGPASSWORD" in str(err))
+        hydra.sweeper.storage=postgresql+psycopg2://me:***@host/db True
+    """
+    if not isinstance(text, str) or "://" not in text:
+        return
+    try:
+        from sqlalchemy.engine.url import make_url
+
+        parsed = make_url(_holes(text))
+    except Exception:  # not a URL: check_storage names it once resolved
+        return
+    if parsed.password is None or not str(parsed.password).replace(_HOLE, ""):
+        return
+    shown = parsed.render_as_string(hide_password=True).replace(_HOLE, "${...}")
+    raise ConfigError(
+        f"{KEY}={shown}: a password in the URL would be written into every trial's .hydra/hydra.yaml; leave it out "
+        "and give it in PGPASSWORD or ~/.pgpass, or as ${oc.env:PATHRL_DB_PASSWORD} in the URL "
+        "(docs/sweeps.md, The database password)"
+    )
+
+
+def check_storage_key(sweeper: object) -> None:
+    """``hydra.sweeper.storage`` of a composed config (its ``hydra.sweeper`` node): no literal password
+    (:func:`check_no_password`, on the unresolved text), and its interpolations resolve.
+
+    Raises:
+        ConfigError: a literal password; an interpolation that does not resolve, e.g. an unset variable
+            (``hydra.sweeper.storage: environment variable 'PATHRL_DB_PASSWORD' is not set ...``).
+    """
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.is_config(sweeper) or "storage" not in sweeper:
+        return
+    check_no_password(OmegaConf.to_container(sweeper, resolve=False).get("storage"))
+    try:
+        sweeper.get("storage")
+    except Exception as err:  # omegaconf's InterpolationResolutionError, several lines
+        msg = _first_line(err)
+        unset = re.search(r"Environment variable '([^']+)' not found", msg)
+        if unset:
+            raise ConfigError(
+                f"{KEY}: environment variable {unset[1]!r} is not set (export it; docs/sweeps.md, "
+                "The database password)"
+            ) from None
+        raise ConfigError(f"{KEY}: {msg}") from None
 
 
 def _sqlite_path(url: str) -> Path | None:
