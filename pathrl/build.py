@@ -36,6 +36,7 @@ import torch
 from omegaconf import OmegaConf
 
 from pathrl.errors import ConfigError
+from pathrl.validation import ENV_KEYS  # the keys PathPlanningEnv takes (defined there: no torch import)
 
 __all__ = [
     "TRANSITION_KEYS",
@@ -65,17 +66,6 @@ TRANSITION_KEYS = (
     ("next", "reward"),
     ("next", "done"),
     ("next", "terminated"),
-)
-ENV_KEYS = (
-    "num_envs",
-    "speed",
-    "dt",
-    "max_turn_deg",
-    "max_steps",
-    "smart_heading",
-    "initial_heading",
-    "heading_inflate",
-    "start_mix",
 )
 
 

@@ -24,11 +24,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import hydra
-import torch
-from omegaconf import DictConfig
+from pathrl.early import compose_train, exit_on_bad_input, sweep_without_multirun
 
-from pathrl.build import (
+if __name__ == "__main__":  # a bad key or value: one line before torch and TorchRL are imported (pathrl.early)
+    exit_on_bad_input(sys.argv[1:])
+
+import hydra  # noqa: E402
+import torch  # noqa: E402
+from omegaconf import DictConfig  # noqa: E402
+
+from pathrl.build import (  # noqa: E402
     TRANSITION_KEYS,
     eval_env_factory,
     make_agent,
@@ -40,8 +45,8 @@ from pathrl.build import (
     make_replay_buffer,
     resolve_device,
 )
-from pathrl.checkpoint import Checkpointer, ResumePoint, check_resume, resumed_config
-from pathrl.errors import (
+from pathrl.checkpoint import Checkpointer, ResumePoint, check_resume, resumed_config  # noqa: E402
+from pathrl.errors import (  # noqa: E402
     ConfigError,
     RunFault,
     TrainingDiverged,
@@ -50,12 +55,12 @@ from pathrl.errors import (
     one_line,
     show_tracebacks,
 )
-from pathrl.lock import RunLocked, holds_run, lock_run, release_run
-from pathrl.outcomes import Outcome
-from pathrl.plots import plot_feasible_set
-from pathrl.run_dir import RunDir, check_writable, register_resolvers
-from pathrl.schedule import BestKeeper, CheckpointMinutes, EpisodeStats, Schedule, TrainState
-from pathrl.validation import SCHEMA, validate_cfg
+from pathrl.lock import RunLocked, holds_run, lock_run, release_run  # noqa: E402
+from pathrl.outcomes import Outcome  # noqa: E402
+from pathrl.plots import plot_feasible_set  # noqa: E402
+from pathrl.run_dir import RunDir, check_writable, register_resolvers  # noqa: E402
+from pathrl.schedule import BestKeeper, CheckpointMinutes, EpisodeStats, Schedule, TrainState  # noqa: E402
+from pathrl.validation import SCHEMA, validate_cfg  # noqa: E402
 
 __all__ = ["main", "precheck", "task", "train"]
 
@@ -633,20 +638,7 @@ def _existing_ancestors(path: Path) -> set[Path]:
     return {p}
 
 
-def _compose(overrides: list[str]):
-    """The config ``python -m pathrl.train OVERRIDES`` composes, with its ``hydra`` node; one-line errors."""
-    from hydra import compose
-
-    from pathrl.config import initialize
-
-    try:
-        with initialize(job_name="train"):
-            return compose(config_name="config", overrides=overrides, return_hydra_config=True)
-    except Exception as err:
-        converted = from_hydra(err)
-        if converted is None:
-            raise
-        raise converted from None
+_compose = compose_train  # the config with its hydra node (pathrl.early: the command line's first check uses it)
 
 
 def _check_job(overrides: list[str], what: str = "", multirun: bool = False) -> DictConfig:
@@ -755,11 +747,7 @@ def precheck(argv: list[str]) -> None:
         raise (from_hydra(err) or err) from None
     sweeps = [o for o in parsed if o.is_sweep_override()]
     if sweeps and not multirun:
-        o = sweeps[0]
-        raise ConfigError(
-            f"{o.input_line}: a sweep needs -m (--multirun); a list is {o.get_key_element()}=[a,b], "
-            f"a string {o.get_key_element()}='a,b'"
-        )
+        raise sweep_without_multirun(sweeps[0])
     if not multirun:
         _check_job(words)
         return

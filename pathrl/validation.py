@@ -30,7 +30,7 @@ from typing import Any, NamedTuple
 
 from pathrl.errors import ConfigError
 
-__all__ = ["SCHEMA", "Built", "Key", "TOOL_GROUPS", "groups_of", "validate_cfg", "schema_table"]
+__all__ = ["SCHEMA", "Built", "Key", "TOOL_GROUPS", "groups_of", "check_keys", "validate_cfg", "schema_table"]
 
 FLOAT32_MAX = 3.4028234663852886e38
 KEEP_BEST = (
@@ -40,6 +40,17 @@ KEEP_BEST = (
     "start",
 )  # pathrl.schedule.KEEP_BEST (no torch import here)
 STAGE_KEYS = ("name", "frames", "sigma_deg", "until_coverage")
+ENV_KEYS = (
+    "num_envs",
+    "speed",
+    "dt",
+    "max_turn_deg",
+    "max_steps",
+    "smart_heading",
+    "initial_heading",
+    "heading_inflate",
+    "start_mix",
+)  # the env group's keys, PathPlanningEnv's arguments (pathrl.build.make_env)
 # the groups a tool that flies a saved policy reads (evaluate reads more when given overrides: all)
 TOOL_GROUPS = ("seed", "threads", "scenario", "reward", "env", "evaluation")
 
@@ -308,6 +319,28 @@ def validate_cfg(cfg, groups: Iterable[str] | None = None, saved: bool = False) 
     """
     c = _plain(cfg)
     wanted = None if groups is None else set(groups)
+    _check_keys(c, wanted, saved)
+    built = _check_objects(c, wanted)
+    _check_between(c, wanted)
+    return built
+
+
+def check_keys(cfg: Mapping) -> None:
+    """:func:`validate_cfg`'s first pass over a whole config (every key's name, type and range), without the
+    core objects' checks and the rules between keys: no torch import (``python -m pathrl.train`` runs it
+    before importing torch). An error it raises is the one :func:`validate_cfg` raises first.
+
+    Examples:
+        >>> from pathrl.config import compose
+        >>> check_keys(compose(["reward.scale=0"]))
+        Traceback (most recent call last):
+        ...
+        pathrl.errors.ConfigError: reward.scale must be a number > 0 (it multiplies every term), got 0
+    """
+    _check_keys(_plain(cfg), None, False)
+
+
+def _check_keys(c: dict, wanted: set | None, saved: bool) -> None:
     if wanted is None:
         unknown = sorted(k for k in c if k not in SCHEMA and k not in GROUPS and k != "hydra")
         if unknown:
@@ -331,9 +364,6 @@ def validate_cfg(cfg, groups: Iterable[str] | None = None, saved: bool = False) 
                 continue
             raise ConfigError(f"{key} is missing")
         rule.check(key, c[key])
-    built = _check_objects(c, wanted)
-    _check_between(c, wanted)
-    return built
 
 
 def groups_of(overrides: Iterable[str], base: Iterable[str] = TOOL_GROUPS) -> tuple[str, ...]:
@@ -373,8 +403,6 @@ def _check_group(group: str, values: Mapping, saved: bool = False) -> None:
 def _owner_keys(group: str) -> tuple[str, ...]:
     """Keys a core object reads beyond :data:`SCHEMA` (added there without a rule here: the owner checks them)."""
     if group == "env":
-        from pathrl.build import ENV_KEYS
-
         return ENV_KEYS
     return ()
 
