@@ -36,7 +36,7 @@ import torch
 from omegaconf import OmegaConf
 
 from pathrl.errors import ConfigError
-from pathrl.validation import ENV_KEYS  # the keys PathPlanningEnv takes (defined there: no torch import)
+from pathrl.keys import ENV_KEYS  # the keys PathPlanningEnv takes
 
 __all__ = [
     "TRANSITION_KEYS",

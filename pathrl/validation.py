@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from pathrl.errors import ConfigError
+from pathrl.keys import ENV_KEYS
 
 __all__ = ["SCHEMA", "Built", "Key", "TOOL_GROUPS", "groups_of", "check_keys", "validate_cfg", "schema_table"]
 
@@ -40,17 +41,6 @@ KEEP_BEST = (
     "start",
 )  # pathrl.schedule.KEEP_BEST (no torch import here)
 STAGE_KEYS = ("name", "frames", "sigma_deg", "until_coverage")
-ENV_KEYS = (
-    "num_envs",
-    "speed",
-    "dt",
-    "max_turn_deg",
-    "max_steps",
-    "smart_heading",
-    "initial_heading",
-    "heading_inflate",
-    "start_mix",
-)  # the env group's keys, PathPlanningEnv's arguments (pathrl.build.make_env)
 # the groups a tool that flies a saved policy reads (evaluate reads more when given overrides: all)
 TOOL_GROUPS = ("seed", "threads", "scenario", "reward", "env", "evaluation")
 
