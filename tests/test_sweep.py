@@ -509,16 +509,17 @@ def _skip_or_fail(reason: str) -> None:
     pytest.skip(reason)
 
 
-@pytest.fixture(scope="module")
-def postgres_url():
-    """A throwaway PostgreSQL server on 127.0.0.1 with an empty database; stopped afterwards."""
+def postgres_root(prefix: str) -> tuple[Path, Path, list[str]]:
+    """Where a throwaway PostgreSQL server runs: the server binaries' folder, a new directory for its data
+    (owned by ``postgres`` when this is root: the server refuses to run as root) and the command prefix that
+    runs a server command as that user (skips, or fails under CI, when PostgreSQL is missing)."""
     bindir = _postgres_bindir()
     if bindir is None:
         _skip_or_fail("PostgreSQL server binaries (initdb, pg_ctl) not found: apt-get install -y postgresql")
     pytest.importorskip("psycopg2", reason="psycopg2 (pip install psycopg2-binary) is needed for PostgreSQL")
     as_user: list[str] = []
-    root = Path(tempfile.mkdtemp(prefix="pathrl-pg-"))
-    if os.geteuid() == 0:  # the server refuses to run as root
+    root = Path(tempfile.mkdtemp(prefix=prefix))
+    if os.geteuid() == 0:
         try:
             pw = pwd.getpwnam("postgres")
         except KeyError:
@@ -526,6 +527,13 @@ def postgres_url():
             _skip_or_fail("running as root and there is no 'postgres' user to run the server")
         os.chown(root, pw.pw_uid, pw.pw_gid)
         as_user = ["runuser", "-u", "postgres", "--"]
+    return bindir, root, as_user
+
+
+@pytest.fixture(scope="module")
+def postgres_url():
+    """A throwaway PostgreSQL server on 127.0.0.1 with an empty database; stopped afterwards."""
+    bindir, root, as_user = postgres_root("pathrl-pg-")
     data, port = root / "data", _free_port()
 
     def run(*cmd):

@@ -11,19 +11,16 @@ the sweep wrote, inside the MCAP logs' compressed chunks and zip archives too.
 from __future__ import annotations
 
 import io
-import os
-import pwd
 import secrets
 import shutil
 import subprocess
 import sys
-import tempfile
 import zipfile
 from pathlib import Path
 
 import pytest
 from omegaconf import OmegaConf
-from test_sweep import STUDY, TINY, _env, _free_port, _postgres_bindir, _skip_or_fail
+from test_sweep import STUDY, TINY, _env, _free_port, postgres_root
 
 from pathrl.errors import ConfigError
 from pathrl.sweep.storage import check_no_password, check_storage_key
@@ -133,20 +130,7 @@ def test_a_sweep_with_a_literal_password_or_an_unset_variable_writes_nothing(tmp
 def password_server():
     """A throwaway PostgreSQL server on 127.0.0.1 whose TCP logins need a password (scram-sha-256): role
     ``pathrl`` owning database ``pathrl``. Yields ``(url without password, password)``."""
-    bindir = _postgres_bindir()
-    if bindir is None:
-        _skip_or_fail("PostgreSQL server binaries (initdb, pg_ctl) not found: apt-get install -y postgresql")
-    pytest.importorskip("psycopg2", reason="psycopg2 (pip install psycopg2-binary) is needed for PostgreSQL")
-    as_user: list[str] = []
-    root = Path(tempfile.mkdtemp(prefix="pathrl-pgpw-"))
-    if os.geteuid() == 0:  # the server refuses to run as root
-        try:
-            pw = pwd.getpwnam("postgres")
-        except KeyError:
-            shutil.rmtree(root)
-            _skip_or_fail("running as root and there is no 'postgres' user to run the server")
-        os.chown(root, pw.pw_uid, pw.pw_gid)
-        as_user = ["runuser", "-u", "postgres", "--"]
+    bindir, root, as_user = postgres_root("pathrl-pgpw-")
     data, port, password = root / "data", _free_port(), "pw" + secrets.token_hex(12)
 
     def run(*cmd):
