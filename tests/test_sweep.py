@@ -560,13 +560,18 @@ def postgres_url():
         run(bindir / "createdb", "-h", "127.0.0.1", "-p", port, "-U", "postgres", "pathrl")
         yield f"postgresql+psycopg2://postgres@127.0.0.1:{port}/pathrl"
     finally:
-        if started:
-            subprocess.run(
-                [*as_user, str(bindir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"],
-                capture_output=True,
-                timeout=60,
-            )
-        shutil.rmtree(root, ignore_errors=True)
+        postgres_stop(bindir, root, data, as_user, started)
+
+
+def postgres_stop(bindir: Path, root: Path, data: Path, as_user: list[str], started: bool) -> None:
+    """Stop a server :func:`postgres_root` made (when it started) and remove its directory."""
+    if started:
+        subprocess.run(
+            [*as_user, str(bindir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"],
+            capture_output=True,
+            timeout=60,
+        )
+    shutil.rmtree(root, ignore_errors=True)
 
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it)

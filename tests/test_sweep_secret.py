@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import io
 import secrets
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -20,7 +19,7 @@ from pathlib import Path
 
 import pytest
 from omegaconf import OmegaConf
-from test_sweep import STUDY, TINY, _env, _free_port, postgres_root
+from test_sweep import STUDY, TINY, _env, _free_port, postgres_root, postgres_stop
 
 from pathrl.errors import ConfigError
 from pathrl.sweep.storage import check_no_password, check_storage_key
@@ -149,13 +148,7 @@ def password_server():
         run(bindir / "createdb", "-h", root, "-p", port, "-U", "postgres", "-O", "pathrl", "pathrl")
         yield f"postgresql+psycopg2://pathrl@127.0.0.1:{port}/pathrl", password
     finally:
-        if started:
-            subprocess.run(
-                [*as_user, str(bindir / "pg_ctl"), "-D", str(data), "-m", "immediate", "-w", "stop"],
-                capture_output=True,
-                timeout=60,
-            )
-        shutil.rmtree(root, ignore_errors=True)
+        postgres_stop(bindir, root, data, as_user, started)
 
 
 def _contents(path: Path):
