@@ -18,8 +18,11 @@ normalised time. The NLP (CasADi ``nlpsol`` with IPOPT, exact Hessian) is built
 initial heading) enter as fixed variable bounds (IPOPT removes fixed variables,
 so they act as parameters), the zone radii as NLP parameters. Positions are
 scaled by 1/100 and time by 1/10. IPOPT converges to the homotopy class of its
-initial guess, so every solve is seeded from the tangent-graph path (resampled
-at the nodes, headings from its direction, ``T = length / V``).
+initial guess; the seed (``solve(..., seed=)``) is by default the tangent-graph
+path (resampled at the nodes, headings from its direction, ``T = length / V``),
+else the straight line to the destination (``seed="line"``) or a given path
+(:class:`Seed`: e.g. a policy's flown path with its headings and time,
+:func:`pathrl.plan.refine`), resampled at the nodes by arc length.
 
 Between nodes the polyline is a chord, which could cut into a circle by up to
 ``s^2 / (8 r)`` (node spacing ``s``, ~0.2 units for 120 nodes over 1300 units
@@ -65,11 +68,30 @@ from pathrl.errors import ConfigError
 from pathrl.geometry import segment_hits_circle
 from pathrl.scenario import Scenario
 
-__all__ = ["PlannerResult", "PseudoSpectralPlanner"]
+__all__ = ["PlannerResult", "PseudoSpectralPlanner", "Seed", "SEEDS"]
 
 POS_SCALE = 100.0  # units per scaled unit
 TIME_SCALE = 10.0  # seconds per scaled unit
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+SEEDS = ("tangent", "line")  # the seeds solve() makes itself; a Seed is a given path
+
+
+@dataclass
+class Seed:
+    """A given initial guess: a path from the start to the destination, resampled at the nodes by arc length.
+
+    Args:
+        points: ``[M, 2]`` positions, the first the start; the last is replaced by the destination when it is
+            not already there (a flown path ends inside the goal disc: the straight rest is appended).
+        headings: ``[M]`` heading at each point, rad (default: from the path's direction); unwrapped here.
+        final_time: the seed's ``T``, seconds (default: its length / ``V``, the appended rest included).
+        name: a label for the result (``"policy"``).
+    """
+
+    points: np.ndarray
+    headings: np.ndarray | None = None
+    final_time: float | None = None
+    name: str = "path"
 
 
 @dataclass
@@ -89,11 +111,12 @@ class PlannerResult:
         ipopt_time_s: wall time of the IPOPT call alone, seconds.
         status: IPOPT's return status (``Solve_Succeeded``, ...), or why no solve ran.
         iterations: IPOPT iterations.
-        guess_length: the tangent-graph length that seeded the solve (the lower bound).
+        guess_length: the tangent-graph length (the lower bound; the default seed's length).
         enters_zone: the dense check found the path inside a zone.
         resim_error: distance from the destination of the end point of a fine
             re-simulation of the controls from the start (a discretisation check), units.
         margin: radius inflation used in the keep-out constraints, units.
+        seed: the initial guess: ``tangent``, ``line`` or the given :class:`Seed`'s name.
     """
 
     success: bool
@@ -111,6 +134,7 @@ class PlannerResult:
     enters_zone: bool = False
     resim_error: float = math.nan
     margin: float = 0.0
+    seed: str = "tangent"
 
 
 class PseudoSpectralPlanner:
@@ -212,6 +236,42 @@ class PseudoSpectralPlanner:
         self.builds += 1
 
     # ----------------------------------------------------------------- helpers
+    def _seed_guess(self, seed: Seed) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """A given path resampled at the nodes by arc length: positions, unwrapped headings, rates, ``T``, length."""
+        n = self.nodes
+        pts = np.asarray(seed.points, dtype=np.float64).reshape(-1, 2)
+        heads = None if seed.headings is None else np.unwrap(np.asarray(seed.headings, dtype=np.float64).reshape(-1))
+        goal = np.asarray(self.scenario.goal, dtype=np.float64)
+        rest = float(np.hypot(*(goal - pts[-1])))
+        if rest > 1e-9:  # the straight rest to the destination point
+            pts = np.vstack((pts, goal))
+            if heads is not None:
+                last = math.atan2(goal[1] - pts[-2, 1], goal[0] - pts[-2, 0])
+                heads = np.append(heads, heads[-1] + math.remainder(last - heads[-1], 2 * math.pi))
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=-1)
+        keep = np.concatenate(([True], seg > 1e-9))
+        pts = pts[keep]
+        heads = None if heads is None else heads[keep]
+        cum = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=-1))))
+        length = float(cum[-1])
+        if length <= 0.0:
+            pos = np.repeat(pts[:1], n, axis=0)
+            phi = np.zeros(n) if heads is None else np.full(n, heads[0])
+        else:
+            s = np.linspace(0.0, length, n)
+            pos = np.stack((np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])), -1)
+            if heads is None:
+                d = np.gradient(pos, axis=0)
+                phi = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+            else:
+                phi = np.interp(s, cum, heads)
+        t_final = seed.final_time if seed.final_time is not None else length / self.speed
+        if seed.final_time is not None and rest > 1e-9:
+            t_final += rest / self.speed
+        t_final = max(float(t_final), 1e-6)
+        rate = np.clip(np.gradient(phi) / (t_final / (n - 1)), -self.max_rate, self.max_rate)
+        return pos, phi, rate, t_final, length
+
     def _guess(self, waypoints: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """Tangent-graph path resampled at the nodes: positions, unwrapped headings, rates, ``T``."""
         n = self.nodes
@@ -266,12 +326,16 @@ class PseudoSpectralPlanner:
         return p
 
     # ----------------------------------------------------------------- the query
-    def solve(self, start: Sequence[float], heading0: float | None = None) -> PlannerResult:
+    def solve(
+        self, start: Sequence[float], heading0: float | None = None, seed: str | Seed = "tangent"
+    ) -> PlannerResult:
         """Minimum-time path from ``start`` to the destination.
 
         Args:
             start: ``(x, y)`` outside every zone.
             heading0: initial heading (rad); ``None`` (default) leaves it free.
+            seed: the initial guess: ``"tangent"`` (the tangent-graph path), ``"line"`` (the straight line to
+                the destination) or a :class:`Seed` (a given path, its first point ``start``).
 
         Returns:
             A :class:`PlannerResult`.
@@ -300,8 +364,18 @@ class PseudoSpectralPlanner:
                 0.0,
                 "no_path_in_tangent_graph",
                 guess_length=math.inf,
+                seed=seed.name if isinstance(seed, Seed) else str(seed),
             )
-        pos, phi, rate, t_guess = self._guess(ref.waypoints, ref.length)
+        if isinstance(seed, Seed):
+            pos, phi, rate, t_guess, _ = self._seed_guess(seed)
+            pos[0] = s  # the start, exactly
+        elif seed == "tangent":
+            pos, phi, rate, t_guess = self._guess(ref.waypoints, ref.length)
+        elif seed == "line":
+            line = np.stack((s, self.graph.goal))
+            pos, phi, rate, t_guess = self._guess(line, float(np.linalg.norm(line[1] - line[0])))
+        else:
+            raise ConfigError(f"seed must be one of {', '.join(SEEDS)} or a Seed, got {seed!r}")
         if heading0 is not None:
             h0 = float(heading0)
             h0 += 2 * math.pi * round((phi[0] - h0) / (2 * math.pi))  # the branch nearest the guess
@@ -321,7 +395,7 @@ class PseudoSpectralPlanner:
         lbg = np.zeros(self._ng)
         ubg = np.concatenate((np.zeros(self._ng_dyn), np.full(self._ng - self._ng_dyn, inf)))
 
-        spacing = ref.length / (n - 1)
+        spacing = ref.length / (n - 1)  # the same NLP whatever the seed
         radii = self.graph.radii
         margin = float(1.5 * spacing**2 / (8.0 * radii.min())) + 1e-6 * float(radii.max()) if radii.size else 0.0
         ipopt_time = 0.0
@@ -369,4 +443,5 @@ class PseudoSpectralPlanner:
             enters_zone=bool(enters),
             resim_error=float(np.hypot(end[0] - gx, end[1] - gy)),
             margin=margin,
+            seed=seed.name if isinstance(seed, Seed) else seed,
         )

@@ -20,25 +20,34 @@ The initial heading is the env's (:func:`pathrl.dynamics.initial_headings`). Flo
 last segment enters the goal disc, and the ratio divides them by the exact shortest length to that disc
 (:mod:`pathrl.metrics`, :class:`~pathrl.baselines.tangent_graph.TangentGraph`, SPEC section 8).
 
+``refine="ocp"`` (:mod:`pathrl.plan.refine`, :meth:`Planner.refine`) flies the policy, then solves the
+minimum-time problem (:class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`) with the initial heading
+fixed, seeded with the flown path; where the solve fails the policy's path is returned and the failure said.
+
 Modules: :mod:`~pathrl.plan.result` (:class:`Plan`), :mod:`~pathrl.plan.planner` (:class:`Planner`,
-:func:`plan`), :mod:`~pathrl.plan.backends` (where each backend's policy comes from), :mod:`~pathrl.plan.cli`
-(the command line). The figure is :func:`pathrl.plots.plot_plan`.
+:func:`plan`), :mod:`~pathrl.plan.refine` (:class:`Refined`), :mod:`~pathrl.plan.backends` (where each backend's
+policy comes from), :mod:`~pathrl.plan.cli` (the command line). The figure is :func:`pathrl.plots.plot_plan`.
 
 Examples:
     >>> p = plan("logs/runs/<run>", [[400, 400], [-300, 100]])            # doctest: +SKIP
     >>> p.outcomes, p.steps, p.ratio                                        # doctest: +SKIP
+    >>> r = plan("logs/runs/<run>", [400, 400], headings0=0.5, refine="ocp")  # doctest: +SKIP
+    >>> r.lengths, r.bounds, r.status, r.seconds                            # doctest: +SKIP
 """
 
 from pathrl.metrics import lengths_to_goal_disc, optimum_lengths, path_ratios  # the planner's path metrics
 from pathrl.plan.backends import BACKENDS, onnx_policy
 from pathrl.plan.cli import main
 from pathrl.plan.planner import Planner, plan
+from pathrl.plan.refine import Refined, refine_plan
 from pathrl.plan.result import Plan
 
 __all__ = [
     "Plan",
     "Planner",
     "plan",
+    "Refined",
+    "refine_plan",
     "lengths_to_goal_disc",
     "optimum_lengths",
     "path_ratios",

@@ -3,6 +3,7 @@
     python -m pathrl.plan run=logs/runs/<run> start=[400,400]
     python -m pathrl.plan run=logs/runs/<run> starts=[[400,400],[-300,100]] plot=paths.png json=plan.json
     python -m pathrl.plan logs/runs/<run> start=[400,400] backend=onnx max_steps=400
+    python -m pathrl.plan run=logs/runs/<run> start=[400,400] refine=ocp heading0=-90
 
 Arguments (``key=value``, :mod:`pathrl.cli`; the bare first word is ``run``): ``run`` (a finished
 run directory), ``start`` (one ``[x, y]``) or ``starts`` (``[[x, y], ...]``), ``max_steps``
@@ -11,9 +12,13 @@ run directory), ``start`` (one ``[x, y]``) or ``starts`` (``[[x, y], ...]``), ``
 ``policy.pt2``; ``onnx``: its ``policy.onnx`` with onnxruntime, :mod:`pathrl.export`; ``numpy``:
 ``policy.pt2``'s weights in numpy and each path flown alone in Python scalars, :mod:`pathrl.scalar`; ``c``:
 the same rules in C, compiled on first use with the system's C compiler, :mod:`pathrl.native`: the fastest
-for one or a few starts).
+for one or a few starts), ``heading0`` (the initial heading in degrees, one for every start; default the run's:
+the smart heading), ``refine`` (``ocp``: each flown path seeds the minimum-time solve with the initial heading
+fixed, :mod:`pathrl.plan.refine`; ``seeds`` the guesses tried in order, default ``[policy,tangent]``;
+``pick`` ``first`` or ``shortest``; ``workers`` processes solving in parallel).
 
-Prints each path's outcome, steps, flown length and its ratio to the exact optimum.
+Prints each path's outcome, steps, flown length and its ratio to the exact optimum; with ``refine=ocp`` the
+refined length beside the flown one and the tangent-graph bound, the seed used, the solve's status and time.
 
 Examples:
     >>> _start("400, -300"), _backend("c")
@@ -28,6 +33,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from pathrl.cli import Arg, parse, positive_int, usage, wants_help
@@ -81,6 +87,38 @@ def _backend(text: str) -> str:
     return text
 
 
+def _refine(text: str) -> str:
+    """ocp"""
+    if text != "ocp":
+        raise ValueError("")
+    return text
+
+
+def _heading(text: str) -> float:
+    """an angle in degrees"""
+    v = float(text)
+    if not math.isfinite(v):
+        raise ValueError("")
+    return v
+
+
+def _seeds(text: str) -> list[str]:
+    """a list of policy, tangent, line"""
+    from pathrl.plan.refine import REFINE_SEEDS
+
+    v = _numbers(text)
+    if not (isinstance(v, list) and v and all(isinstance(c, str) and c in REFINE_SEEDS for c in v)):
+        raise ValueError("")
+    return v
+
+
+def _pick(text: str) -> str:
+    """first or shortest"""
+    if text not in ("first", "shortest"):
+        raise ValueError("")
+    return text
+
+
 ARGS = (
     Arg("run", str, help="a finished run directory (also the bare first word)"),
     Arg("start", _start, None, help="one start [x, y]"),
@@ -95,6 +133,11 @@ ARGS = (
         help="torch (policy.pt2), onnx (policy.onnx, onnxruntime), numpy (one path at a time) or c (the same in C, "
         "compiled on first use: fastest for a few)",
     ),
+    Arg("heading0", _heading, None, help="initial heading, degrees (default the run's: the smart heading)"),
+    Arg("refine", _refine, None, help="ocp: refine each flown path with the minimum-time solve it seeds"),
+    Arg("seeds", _seeds, ["policy", "tangent"], help="with refine=ocp: the guesses tried in order"),
+    Arg("pick", _pick, "first", help="with refine=ocp: first (successful solve) or shortest (of every seed)"),
+    Arg("workers", positive_int, 1, help="with refine=ocp: processes solving in parallel"),
 )
 
 
@@ -122,7 +165,16 @@ def main(argv: Sequence[str] | None = None) -> None:
             check_writable(Path(args[name]).parent, name)
     torch.set_num_threads(int(cfg.threads))
     planner = Planner.from_run(rd, max_steps=args["max_steps"], backend=args["backend"])
-    result = planner(args[key], key=key)
+    headings0 = None if args["heading0"] is None else math.radians(args["heading0"])
+    refined = None
+    if args["refine"] == "ocp":
+        refined = planner.refine(
+            args[key], headings0=headings0, key=key, seeds=tuple(args["seeds"]), pick=args["pick"],
+            workers=args["workers"],
+        )  # fmt: skip
+        result = refined.plan
+    else:
+        result = planner(args[key], headings0=headings0, key=key)
     print(result.table())
     ok = int(result.success.sum())
     loop = "flown one at a time" if args["backend"] in ONE_BY_ONE else "of the batched loop"
@@ -130,8 +182,21 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"{ok}/{len(result)} success; {result.decisions} decisions {loop} in "
         f"{result.seconds * 1e3:.1f} ms ({args['backend']})"
     )
+    if refined is not None:
+        print(refined.table())
+        solved = int(refined.success.sum())
+        print(
+            f"refine=ocp: {solved}/{len(refined)} solved ({', '.join(args['seeds'])}, pick {args['pick']}) in "
+            f"{refined.wall_s * 1e3:.1f} ms, {refined.workers} worker(s)"
+        )
+        for i in np.flatnonzero(~refined.success):
+            xy = [float(f"{v:.6g}") for v in refined.plan.starts[i]]
+            print(f"start {xy}: the policy's path is returned ({refined.status[i]})")
     if args["json"]:
-        out = atomic_write(Path(args["json"]), json.dumps({"run": str(rd.path), **result.to_json()}))
+        doc = {"run": str(rd.path), **result.to_json()}
+        if refined is not None:
+            doc["refined"] = refined.to_json()
+        out = atomic_write(Path(args["json"]), json.dumps(doc))
         print(f"wrote {out}")
     if args["plot"]:
         from pathrl.plots import plot_plan

@@ -79,6 +79,7 @@ class Planner:
             raise ConfigError(f"max_steps must be a positive integer, got {max_steps!r}")
         self.scenario = scenario
         self.policy = policy
+        self.speed, self.dt = float(speed), float(dt)
         self.step_length = float(speed) * float(dt)
         self.max_turn = math.radians(float(max_turn_deg))
         self.max_steps = int(max_steps)
@@ -97,6 +98,7 @@ class Planner:
 
             self._world = World(scenario)
         self._graph = None
+        self._ocp = {}  # nodes -> the PseudoSpectralPlanner of this world and vehicle (refine)
 
     @classmethod
     def from_run(cls, run, *, max_steps: int | None = None, backend: str = "torch", threads: int | None = 1):
@@ -236,6 +238,23 @@ class Planner:
             self._graph = TangentGraph(self.scenario)
         return optimum_lengths(self._graph, starts)
 
+    def pseudo_spectral(self, nodes: int = 121):
+        """The :class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner` of this world and vehicle (built
+        once per ``nodes``)."""
+        if nodes not in self._ocp:
+            from pathrl.baselines.pseudo_spectral import PseudoSpectralPlanner
+
+            kw = dict(speed=self.speed, max_turn_deg=math.degrees(self.max_turn), dt=self.dt, nodes=int(nodes))
+            self._ocp[nodes] = PseudoSpectralPlanner(self.scenario, **kw)
+        return self._ocp[nodes]
+
+    def refine(self, starts: Any, **kwargs):
+        """Fly the policy from ``starts``, then refine each path with the minimum-time solve seeded by it
+        (:func:`pathrl.plan.refine.refine_plan`: ``headings0``, ``seeds``, ``workers``, ``nodes``, ``key``)."""
+        from pathrl.plan.refine import refine_plan
+
+        return refine_plan(self, starts, **kwargs)
+
     def __call__(self, starts: Any, *, headings0: Any = None, key: str = "start", reference: bool = True) -> Plan:
         """Plan from ``starts`` (``[x, y]`` or ``[[x, y], ...]``).
 
@@ -291,7 +310,9 @@ def plan(
     headings0=None,
     key: str = "start",
     reference: bool = True,
-) -> Plan:
+    refine: str | None = None,
+    workers: int = 1,
+):
     """Plan paths from ``starts`` with the finished run ``run``'s policy (module docstring).
 
     Args:
@@ -305,13 +326,24 @@ def plan(
         headings0: initial headings, rad (default the run's).
         key: the name a bad start's error gives it.
         reference: compute the exact optimum (the tangent graph) and the ratio.
+        refine: ``None`` (a :class:`Plan`) or ``"ocp"``: each flown path refined by the minimum-time solve
+            it seeds, the initial heading fixed (a :class:`~pathrl.plan.refine.Refined`, :mod:`pathrl.plan.refine`).
+        workers: with ``refine="ocp"``, processes solving in parallel.
+
+    Returns:
+        A :class:`Plan`, or with ``refine="ocp"`` a :class:`~pathrl.plan.refine.Refined` (its ``plan`` the flight).
 
     Raises:
-        ConfigError: not a finished run, a bad start (naming ``key``), a bad ``max_steps`` or ``backend``.
+        ConfigError: not a finished run, a bad start (naming ``key``), a bad ``max_steps``, ``backend`` or
+            ``refine``.
 
     Examples:
         >>> p = plan("logs/runs/<run>", [[400, 400], [-300, 100]])            # doctest: +SKIP
         >>> p.outcomes, p.steps, p.ratio                                        # doctest: +SKIP
     """
+    if refine not in (None, "ocp"):
+        raise ConfigError(f"refine must be ocp or null, got {refine!r}")
     planner = Planner.from_run(run, max_steps=max_steps, backend=backend)
+    if refine == "ocp":
+        return planner.refine(starts, headings0=headings0, key=key, workers=workers)
     return planner(starts, headings0=headings0, key=key, reference=reference)
