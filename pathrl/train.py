@@ -20,7 +20,7 @@ import logging
 import math
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -92,10 +92,16 @@ def _train(cfg: DictConfig, run_dir: str | Path, checked: Checked | None = None)
     lock_run(run.path, key)
     p = build(cfg, run, checked, t_start)
     state, schedule = p.state, p.schedule
+    if _MAIN_AT:  # the command line (main()): the interpreter and imports, then its check and Hydra's start
+        p.timing["import"], p.timing["precheck"] = _MAIN_AT[0], t_start - _MAIN_AT[1]
+        _MAIN_AT.clear()  # once: a multirun's later jobs have neither
+    p.timing["setup"] = p.clock.t - t_start  # time/setup_s: validation and the builders
 
     # --- the loop: collect, extend the buffer, update, evaluate and keep the best, checkpoint
     stop = None
     for data in p.collector:
+        if "first_batch" not in p.timing:  # time/first_batch_s (part of the training time): the collector's start
+            p.timing["first_batch"] = time.perf_counter() - p.clock.t
         data = data.reshape(-1) if data.ndim > 1 else data
         state.frames += data.numel()
         transitions = data.select(*TRANSITION_KEYS)
@@ -124,7 +130,9 @@ def _train(cfg: DictConfig, run_dir: str | Path, checked: Checked | None = None)
         if p.checkpoints.due(state.frames):
             p.clock.lap()
             p.checkpoints.save(cfg, state, p.agent, p.env, p.collector, p.stats, p.mcap)
+    t_end = time.perf_counter()
     end_training(cfg, p, stop)
+    p.timing["end_training"] = time.perf_counter() - t_end
 
     # --- finish: the feasible set of the best evaluated policy on the full grid, the artifacts, policy.pt2 last
     return finish(cfg, run, p, t_start)
@@ -180,6 +188,7 @@ class Parts:
     collector: Any
     progress: Progress
     clock: Clock
+    timing: dict[str, float] = field(default_factory=dict)  # seconds by part: the time/*_s metrics of the end
 
 
 def build(cfg: DictConfig, run: RunDir, checked: Checked, t_start: float) -> Parts:
@@ -281,7 +290,7 @@ def evaluate_and_keep(cfg: DictConfig, p: Parts) -> str | None:
     p.log(metrics | {"eval/path_ratio": ratio}, state.frames)
     p.clock.lap(elapsed)
     p.progress.evaluation(state, fs.coverage, elapsed, stage.name)
-    message = p.schedule.after_evaluation(state, fs.coverage, ratio)
+    message = p.schedule.after_evaluation(state, p.grid_ratio.reachable_coverage(fs), ratio)
     if message:
         p.progress.write(message)
         set_sigma(p.noise, p.schedule.stage(state).sigma_deg)
@@ -315,20 +324,26 @@ def finish(cfg: DictConfig, run: RunDir, p: Parts, t_start: float) -> float:
     from pathrl.feasible_set import evaluate_policy
 
     state, mcap, scenario = p.state, p.mcap, p.scenario
+    lap = _Laps(p.timing, "finish/")  # time/finish/<part>_s
     p.agent.policy.load_state_dict(state.best["actor"])
     cpu_policy = deepcopy(p.agent.policy).cpu()  # the exported programs run on the CPU, whatever cfg.device
     program = run.stage_policy(cpu_policy)  # policy.pt2's program, not yet under its name
+    lap("stage_policy")
     onnx_job = None
     if cfg.logging.onnx:  # policy.onnx beside policy.pt2 (the onnx extra; skipped without it), in a forked
         from pathrl.export import start_export_onnx  # process while this one evaluates the full grid
 
         onnx_job = start_export_onnx(program, run.path / "policy.onnx", inline=p.device.type != "cpu")
+        lap("onnx_start")
     try:
         fs = evaluate_policy(p.agent.policy, p.grid_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
+        lap("grid")
         if mcap is not None:
             mcap.log_rollout(fs.rollout, "grid", info={"frames": state.frames, "best_from_frame": state.best["frames"]})
             mcap.close()
+            lap("mcap_grid")
         run.save_feasible_set(fs)
+        lap("feasible_set_json")
         heading = "on" if cfg.env.smart_heading else "off"
         plot_feasible_set(
             fs,
@@ -337,6 +352,7 @@ def finish(cfg: DictConfig, run: RunDir, p: Parts, t_start: float) -> float:
             examples=int(cfg.evaluation.examples),
             title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%",
         )
+        lap("figure")
         total_s = time.perf_counter() - t_start
         p.log(
             {"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
@@ -345,9 +361,11 @@ def finish(cfg: DictConfig, run: RunDir, p: Parts, t_start: float) -> float:
         if onnx_job is not None:
             onnx_job.wait()  # its RunFault names policy.onnx
             onnx_job = None
+            lap("onnx_wait")
     finally:
         if onnx_job is not None:  # the finish failed or was interrupted: no export left running
             onnx_job.cancel()
+    p.log({f"time/{k}_s": v for k, v in p.timing.items()}, state.frames)  # docs/metrics.md, "time/"
     run.commit_policy()  # last: a run with policy.pt2 is finished
     print(
         f"feasible set: coverage {fs.coverage:.2f}% ({fs.counts()}), feasible_area {fs.feasible_area:,.0f}; "
@@ -358,6 +376,31 @@ def finish(cfg: DictConfig, run: RunDir, p: Parts, t_start: float) -> float:
 
 
 # ----------------------------------------------------------------------------- the loop's pieces
+class _Laps:
+    """``timing[prefix + name]`` = the seconds since the previous lap (or since it was made), at each call."""
+
+    def __init__(self, timing: dict[str, float], prefix: str = "") -> None:
+        self.timing, self.prefix, self.t = timing, prefix, time.perf_counter()
+
+    def __call__(self, name: str) -> None:
+        now = time.perf_counter()
+        self.timing[self.prefix + name] = self.timing.get(self.prefix + name, 0.0) + now - self.t
+        self.t = now
+
+
+def _process_age() -> float | None:
+    """Seconds since this process started (Linux: /proc, to 0.01 s), else None."""
+    import os
+
+    try:
+        with open("/proc/self/stat") as f:
+            started = int(f.read().rsplit(")", 1)[1].split()[19]) / os.sysconf("SC_CLK_TCK")
+        with open("/proc/uptime") as f:
+            return float(f.read().split()[0]) - started
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 class Clock:
     """Training time, ``state.elapsed_s``: the collection, the updates and the periodic evaluations'
     rollouts (the logging, the path-ratio metric and the checkpoints between laps not counted)."""
@@ -626,6 +669,7 @@ def task(cfg: DictConfig) -> Any:
 
 
 # ----------------------------------------------------------------------------- the command line
+_MAIN_AT: list[float] = []  # main()'s start: the process's age then, time.perf_counter() (time/import_s)
 _EXISTING: set[Path] = set()  # directories that existed before this command (never removed by _discard_stub)
 _CHECKED: dict[str | None, Checked] = {}  # each prechecked job's check_run, by _config_key (task() takes it)
 _CHECKED_FLAGS = ("-m", "--multirun", "-r", "--run")  # with other flags (--help, --cfg, -cn, ...) Hydra checks
@@ -780,6 +824,9 @@ def main() -> None:
     ``error: ...`` in one line on stderr: exit status 2 for bad input, 1 for a fault met while running;
     ``PATHRL_TRACEBACK=1`` or ``HYDRA_FULL_ERROR=1`` shows the traceback instead (docs/errors.md).
     """
+    age = _process_age()
+    if age is not None:
+        _MAIN_AT[:] = [age, time.perf_counter()]
     try:
         precheck(sys.argv[1:])
     except (ConfigError, RunFault, OSError) as err:
