@@ -243,7 +243,17 @@ class Checkpointer:
                 **agent.state_dict(),
                 "counters": state.counters(),
                 "state": {
-                    k: getattr(state, k) for k in ("next_eval", "done", "init_random", "loss", "paths_wait_from")
+                    k: getattr(state, k)
+                    for k in (
+                        "next_eval",
+                        "done",
+                        "init_random",
+                        "loss",
+                        "paths_wait_from",
+                        "plateau_coverage",
+                        "plateau_path",
+                        "plateau_since",
+                    )
                 },
                 "best": state.best,
                 "stats": {

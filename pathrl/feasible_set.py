@@ -238,6 +238,16 @@ class GridPathRatio:
             self._starts = starts.clone()
         return self._optimum
 
+    def reachable_coverage(self, fs: FeasibleSet) -> float:
+        """The coverage of the starts the tangent graph finds a path from (all of them on a map without an
+        enclosed pocket), in percent: the coverage ``training.until_coverage`` and ``training.plateau_evals``
+        judge, since no policy reaches a start that has no path."""
+        reachable = torch.from_numpy(np.isfinite(self.optimum(fs.starts.cpu())))
+        n = int(reachable.sum())
+        if n == len(fs.starts):
+            return fs.coverage
+        return 100.0 * float((fs.feasible.cpu() & reachable).sum()) / n if n else 0.0
+
     def __call__(self, fs: FeasibleSet) -> float:
         if fs.paths is None or len(fs.starts) == 0:
             raise ValueError("GridPathRatio needs an evaluation with its paths (keep_paths=True)")

@@ -108,6 +108,9 @@ class TrainState:
     done: bool = False  # training is over (the last stage ended, or a time limit)
     init_random: int = 0  # frames of uniform random actions at the start of the run
     paths_wait_from: int = -1  # frames of the first evaluation whose coverage would end training but paths did not
+    plateau_coverage: float = -1.0  # training.plateau_evals: the best periodic coverage so far (%)
+    plateau_path: float = math.inf  # ... the shortest median path at that coverage
+    plateau_since: int = 0  # ... frames of the evaluation that last improved on them
     best: dict[str, Any] = field(default_factory=dict)  # the keeper's best: coverage, score, frames, actor
     loss: dict[str, float] = field(default_factory=lambda: {"loss/actor": math.nan, "loss/value": math.nan})
 
@@ -125,6 +128,8 @@ class Schedule:
         until_coverage: float | None = None,
         until_path_ratio: float | None = None,
         path_wait_frames: int | None = None,
+        plateau_evals: int | None = None,
+        plateau_coverage: float = 0.0,
     ) -> None:
         if not stages:
             raise ConfigError("training.stages must list at least one stage {name, frames, sigma_deg}")
@@ -133,6 +138,8 @@ class Schedule:
         self.until_coverage = None if until_coverage is None else float(until_coverage)
         self.until_path_ratio = None if until_path_ratio is None else float(until_path_ratio)
         self.path_wait_frames = None if path_wait_frames is None else int(path_wait_frames)
+        self.plateau_evals = None if plateau_evals is None else int(plateau_evals)
+        self.plateau_coverage = float(plateau_coverage)
 
     @classmethod
     def from_config(cls, cfg) -> Schedule:
@@ -157,6 +164,8 @@ class Schedule:
             cfg.training.get("until_coverage"),
             cfg.training.get("until_path_ratio"),
             cfg.training.get("path_wait_frames"),
+            cfg.training.get("plateau_evals"),
+            cfg.training.get("plateau_coverage") or 0.0,
         )
 
     def stage(self, state: TrainState) -> Stage:
@@ -212,6 +221,10 @@ class Schedule:
                     f"; the median path {ratio} > training.until_path_ratio {self.until_path_ratio:g} after "
                     f"training.path_wait_frames {self.path_wait_frames} (from frame {state.paths_wait_from})"
                 )
+        plateau = self._plateau(state, coverage, path_ratio)
+        if plateau and not (run_stop and short):
+            state.done = True
+            return f"training ends at frame {state.frames}: {plateau}"
         if run_stop and short:
             state.done = True
             if waited:
@@ -237,6 +250,30 @@ class Schedule:
             state.stage += 1
             state.stage_start = state.frames
         return message
+
+    def _plateau(self, state: TrainState, coverage: float, path_ratio: float | None) -> str | None:
+        """``training.plateau_evals``: track the best coverage and, at it, the shortest median path (a
+        shorter path counts only while the best's is above ``training.until_path_ratio``); the reason the
+        training ends when none of the last ``plateau_evals`` evaluations improved on them and the best
+        coverage is at least ``training.plateau_coverage``, else None."""
+        if self.plateau_evals is None:
+            return None
+        path = math.inf if path_ratio is None else float(path_ratio)
+        target = 1.0 if self.until_path_ratio is None else self.until_path_ratio
+        better = coverage > state.plateau_coverage or (
+            coverage == state.plateau_coverage and path < state.plateau_path and state.plateau_path > target
+        )
+        if better:
+            state.plateau_coverage, state.plateau_path, state.plateau_since = coverage, path, state.frames
+            return None
+        evals = (state.frames - state.plateau_since) // self.every_frames
+        if evals < self.plateau_evals or state.plateau_coverage < self.plateau_coverage:
+            return None
+        return (
+            f"no better periodic coverage or path in {evals} evaluations (training.plateau_evals "
+            f"{self.plateau_evals}) since frame {state.plateau_since}: coverage {state.plateau_coverage:.1f}% "
+            f">= training.plateau_coverage {self.plateau_coverage:g}, median path {state.plateau_path:.4f}"
+        )
 
 
 class BestKeeper:

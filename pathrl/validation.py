@@ -234,6 +234,10 @@ SCHEMA: dict[str, Key] = {
     "training.checkpoint_every_s": POSITIVE,
     "training.checkpoint_every_frames": Int(1, null=True),
     # evaluation (SPEC section 7)
+    "training.plateau_evals": Int(1, null=True, says="a positive integer or null (off)"),
+    "training.plateau_coverage": Num(0, 100),
+    "training.plateau_evals": Int(1, null=True, says="a positive integer or null (off)"),
+    "training.plateau_coverage": Num(0, 100),
     "evaluation.grid": Int(2),
     "evaluation.periodic_grid": Int(2),
     "evaluation.every_frames": Int(1),

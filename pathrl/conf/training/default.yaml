@@ -21,6 +21,11 @@ until_path_ratio: 1.018     # with until_coverage: the training ends only where 
 path_wait_frames: 98304     # ... but waits for the paths at most this many frames after the first evaluation with the
                             # coverage: an integer >= 0; null: no limit. The keeper (evaluation.keep_best) has the best
                             # evaluated policy
+plateau_evals: 3            # or the training ends where this many periodic evaluations in a row found neither a higher
+                            # coverage nor, at the best coverage, a shorter median path (while above until_path_ratio):
+                            # maps whose coarse grid does not reach until_coverage (starts on a zone's edge). An
+                            # integer >= 1; null: off
+plateau_coverage: 99.0      # ... once the best periodic coverage is at least this, %, in [0, 100]
 focus_failures: 0.0         # the share of the training env's random starts drawn near the failing grid starts of the
                             # last periodic evaluation: in [0, 1); 0: uniform only
 focus_spread: 33.0          # ... uniformly within this of one of them: the half-width of a square, world units, > 0
