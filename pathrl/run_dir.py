@@ -32,6 +32,7 @@ import copy
 import json
 import os
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +43,7 @@ from pathrl.errors import ConfigError, RunFault, check_writable, one_line
 from pathrl.program import load_policy
 
 __all__ = [
+    "ForkedWrite",
     "RunDir",
     "atomic_write",
     "check_writable",
@@ -270,6 +272,111 @@ class RunDir:
         """The staged program renamed ``policy.pt2`` (atomic): last, a run with ``policy.pt2`` is finished."""
         self.staged_policy_path.replace(self.policy_path)
         return self.policy_path
+
+    def start_policy_files(self, policy_net: torch.nn.Module, onnx: bool, inline: bool = False) -> ForkedWrite:
+        """:meth:`stage_policy`, then with ``onnx`` ``policy.onnx`` from its program (:mod:`pathrl.export`; none
+        without the onnx extra), in a forked child while the finish evaluates the full grid (:class:`ForkedWrite`;
+        ``inline``: at :meth:`ForkedWrite.wait`). :meth:`commit_policy` after its ``wait``."""
+        net = copy.deepcopy(policy_net).cpu().eval()
+        return ForkedWrite(lambda: self._policy_files(net, onnx), self.policy_path, inline=inline)
+
+    def _policy_files(self, net: torch.nn.Module, onnx: bool) -> None:
+        program = self.stage_policy(net)
+        if not onnx:
+            return
+        from pathrl.export import ONNX_NAME, start_export_onnx
+
+        path = self.path / ONNX_NAME
+        job = start_export_onnx(program, path, inline=True)  # in this process (the forked child's)
+        if job is None:  # no onnx extra: no file
+            return
+        try:
+            job.wait()
+        except RunFault:
+            raise
+        except Exception as err:  # the exporter's error: one line naming the file
+            raise RunFault(f"{path}: cannot write it ({one_line(err)[:300]})") from err
+
+
+class ForkedWrite:
+    """``write()`` (a part of a run's finish that writes files) in a forked child process, started now; its
+    error at :meth:`wait`, a :class:`RunFault` (the child's own, or one naming ``path``).
+
+    On Linux the child is forked (it inherits the imports and the objects ``write`` uses, and runs on the other
+    core while this process goes on); elsewhere, inside a daemonic process (a ``multiprocessing.Pool`` worker may
+    have no children), or with ``inline=True`` (a CUDA process must not fork), ``write`` runs in :meth:`wait`.
+    :meth:`cancel` stops the child (a finish that fails leaves nothing running). The child ends with ``os._exit``:
+    the parent's exit handlers (the MCAP log's close) never run in it.
+    """
+
+    def __init__(self, write, path: Path, inline: bool = False) -> None:
+        import multiprocessing as mp
+
+        self.path = Path(path)
+        self._write = write
+        self._proc = self._conn = None
+        if inline or "fork" not in mp.get_all_start_methods() or sys.platform == "darwin":
+            return
+        if mp.current_process().daemon:
+            return
+        ctx = mp.get_context("fork")
+        for stream in (sys.stdout, sys.stderr):  # nothing buffered for the child to write again
+            if stream is not None:
+                stream.flush()
+        self._conn, child_end = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_forked_child, args=(write, child_end), daemon=True)
+        self._proc.start()
+        child_end.close()
+        self._write = None
+
+    def wait(self) -> None:
+        if self._proc is None:
+            if self._write is not None:
+                write, self._write = self._write, None
+                write()
+            return
+        try:
+            answer = self._conn.recv() if self._conn.poll(None) else (False, "no answer")
+        except EOFError:
+            answer = None
+        finally:
+            self._proc.join()
+        code = self._proc.exitcode
+        self._close()
+        if answer is None and code != 0:
+            answer = (False, f"the process ended with status {code}")
+        if answer is not None:
+            own, message = answer
+            raise RunFault(message if own else f"{self.path}: cannot write it ({message[:300]})")
+
+    def cancel(self) -> None:
+        if self._proc is not None and self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
+        self._close()
+        self._write = None
+
+    def _close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        self._proc = None
+
+
+def _forked_child(write, conn) -> None:
+    """:class:`ForkedWrite`'s child: ``write()``, then its error to the parent (nothing on success)."""
+    answer = None
+    try:
+        write()
+    except RunFault as err:
+        answer = (True, one_line(err))
+    except BaseException as err:  # noqa: BLE001 (one line for the parent's RunFault)
+        answer = (False, one_line(err) or type(err).__name__)
+    try:
+        if answer is not None:
+            conn.send(answer)
+    finally:
+        conn.close()
 
 
 @contextlib.contextmanager

@@ -58,7 +58,7 @@ from pathrl.errors import (  # noqa: E402
 from pathrl.lock import RunLocked, holds_run, lock_run, release_run  # noqa: E402
 from pathrl.outcomes import Outcome  # noqa: E402
 from pathrl.plots import plot_feasible_set  # noqa: E402
-from pathrl.run_dir import RunDir, check_writable, register_resolvers  # noqa: E402
+from pathrl.run_dir import ForkedWrite, RunDir, check_writable, register_resolvers  # noqa: E402
 from pathrl.schedule import BestKeeper, CheckpointMinutes, EpisodeStats, Schedule, TrainState  # noqa: E402
 from pathrl.validation import SCHEMA, validate_cfg  # noqa: E402
 
@@ -318,53 +318,54 @@ def end_training(cfg: DictConfig, p: Parts, stop: str | None) -> None:
 def finish(cfg: DictConfig, run: RunDir, p: Parts, t_start: float) -> float:
     """The feasible set of the best evaluated policy on the full grid (``evaluation.grid``): the MCAP grid
     rollout, ``feasible_set.json`` and its figure, the final metrics, ``policy.onnx`` (``logging.onnx``)
-    and ``policy.pt2`` last (a run with it is finished); returns ``feasible_area``."""
-    from copy import deepcopy
+    and ``policy.pt2`` last (a run with it is finished); returns ``feasible_area``.
 
+    The program's export (and ``policy.onnx`` from it) and the figure are written by forked processes
+    (:class:`~pathrl.run_dir.ForkedWrite`) while this one evaluates the grid and writes its MCAP paths."""
     from pathrl.feasible_set import evaluate_policy
 
     state, mcap, scenario = p.state, p.mcap, p.scenario
     lap = _Laps(p.timing, "finish/")  # time/finish/<part>_s
     p.agent.policy.load_state_dict(state.best["actor"])
-    cpu_policy = deepcopy(p.agent.policy).cpu()  # the exported programs run on the CPU, whatever cfg.device
-    program = run.stage_policy(cpu_policy)  # policy.pt2's program, not yet under its name
-    lap("stage_policy")
-    onnx_job = None
-    if cfg.logging.onnx:  # policy.onnx beside policy.pt2 (the onnx extra; skipped without it), in a forked
-        from pathrl.export import start_export_onnx  # process while this one evaluates the full grid
-
-        onnx_job = start_export_onnx(program, run.path / "policy.onnx", inline=p.device.type != "cpu")
-        lap("onnx_start")
+    inline = p.device.type != "cpu"  # a CUDA process does not fork: each part in turn, at its wait
+    # policy.pt2's program (not yet under its name), then policy.onnx (logging.onnx; skipped without the onnx
+    # extra); the exported programs run on the CPU, whatever cfg.device
+    files = run.start_policy_files(p.agent.policy, bool(cfg.logging.onnx), inline=inline)
+    figure = None
+    lap("start_export")
     try:
         fs = evaluate_policy(p.agent.policy, p.grid_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
         lap("grid")
+        heading = "on" if cfg.env.smart_heading else "off"
+        title = f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%"
+        examples = int(cfg.evaluation.examples)
+        figure = ForkedWrite(
+            lambda: plot_feasible_set(fs, scenario, run.figure_path, examples=examples, title=title),
+            run.figure_path,
+            inline=inline,
+        )
+        lap("start_figure")
         if mcap is not None:
             mcap.log_rollout(fs.rollout, "grid", info={"frames": state.frames, "best_from_frame": state.best["frames"]})
             mcap.close()
             lap("mcap_grid")
         run.save_feasible_set(fs)
         lap("feasible_set_json")
-        heading = "on" if cfg.env.smart_heading else "off"
-        plot_feasible_set(
-            fs,
-            scenario,
-            run.figure_path,
-            examples=int(cfg.evaluation.examples),
-            title=f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%",
-        )
-        lap("figure")
+        figure.wait()  # its RunFault names feasible_set.png
+        figure = None
+        lap("figure_wait")
         total_s = time.perf_counter() - t_start
         p.log(
             {"eval/final_coverage": fs.coverage, "eval/feasible_area": fs.feasible_area, "time/total_s": total_s},
             state.frames,
         )
-        if onnx_job is not None:
-            onnx_job.wait()  # its RunFault names policy.onnx
-            onnx_job = None
-            lap("onnx_wait")
+        files.wait()  # its RunFault names policy.pt2 or policy.onnx
+        files = None
+        lap("export_wait")
     finally:
-        if onnx_job is not None:  # the finish failed or was interrupted: no export left running
-            onnx_job.cancel()
+        for job in (figure, files):  # the finish failed or was interrupted: nothing left running
+            if job is not None:
+                job.cancel()
     p.log({f"time/{k}_s": v for k, v in p.timing.items()}, state.frames)  # docs/metrics.md, "time/"
     run.commit_policy()  # last: a run with policy.pt2 is finished
     print(
@@ -846,5 +847,25 @@ def main() -> None:
         sys.exit(1)
 
 
+def _exit_now() -> None:
+    """The command's end without the interpreter's teardown of torch's and TorchRL's modules (2-5 s of one core
+    on a loaded 2-core machine, measured by benchmarks/fixed_cost.py): the exit handlers run (logging's, the
+    MCAP log's), the streams are flushed, then ``os._exit(0)``. Not while another thread runs (it would be cut)."""
+    import atexit
+    import os
+    import threading
+
+    if threading.active_count() > 1:
+        return
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):  # no stream, a closed one
+            pass
+    os._exit(0)
+
+
 if __name__ == "__main__":
     main()
+    _exit_now()  # main() returned: the command succeeded (its errors exit through sys.exit)

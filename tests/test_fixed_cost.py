@@ -1,0 +1,75 @@
+"""The parts of a run's finish written by forked processes (pathrl.run_dir.ForkedWrite) and the command's end."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import pytest
+
+from pathrl.errors import RunFault
+from pathrl.run_dir import ForkedWrite, RunDir
+
+pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="the finish forks on Linux only")
+
+
+def test_a_forked_write_runs_in_a_child_and_inline_in_wait(tmp_path):
+    def write(name):
+        return lambda: (tmp_path / name).write_text(str(os.getpid()))
+
+    job = ForkedWrite(write("forked"), tmp_path / "forked")
+    job.wait()
+    assert int((tmp_path / "forked").read_text()) != os.getpid()  # another process wrote it
+    job = ForkedWrite(write("inline"), tmp_path / "inline", inline=True)
+    assert not (tmp_path / "inline").exists()  # not before wait
+    job.wait()
+    assert int((tmp_path / "inline").read_text()) == os.getpid()
+
+
+def test_a_forked_write_that_fails_is_a_run_fault_naming_its_file(tmp_path):
+    def fails():
+        raise ValueError("no room\nsecond line")
+
+    def own_fault():
+        raise RunFault(f"{tmp_path / 'x.pt2'}: cannot write it (Disk quota exceeded)")
+
+    for inline in (False, True):
+        with pytest.raises((RunFault, ValueError)) as err:
+            ForkedWrite(fails, tmp_path / "figure.png", inline=inline).wait()
+        if not inline:  # the child's error in one line, naming the file
+            assert str(err.value) == f"{tmp_path / 'figure.png'}: cannot write it (no room; second line)"
+    with pytest.raises(RunFault) as err:
+        ForkedWrite(own_fault, tmp_path / "policy.pt2").wait()
+    assert str(err.value) == f"{tmp_path / 'x.pt2'}: cannot write it (Disk quota exceeded)"  # passed on as it is
+
+
+def test_a_cancelled_forked_write_is_stopped(tmp_path):
+    job = ForkedWrite(lambda: (time.sleep(30), (tmp_path / "late").write_text("x")), tmp_path / "late")
+    t = time.perf_counter()
+    job.cancel()
+    assert time.perf_counter() - t < 10 and not (tmp_path / "late").exists()
+
+
+def test_the_policy_files_of_a_forked_export_are_the_inline_ones(tmp_path):
+    # policy.pt2's program staged by a child: the same program (weights and outputs) as the one staged inline
+    import torch
+
+    class Net(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.body = torch.nn.Sequential(torch.nn.Linear(4, 8), torch.nn.Tanh(), torch.nn.Linear(8, 1))
+
+        def forward(self, obs):
+            return self.body(obs)
+
+    net = Net()
+    runs = [RunDir(tmp_path / "forked"), RunDir(tmp_path / "inline")]
+    for run, inline in zip(runs, (False, True)):
+        run.path.mkdir()
+        run.start_policy_files(net, onnx=False, inline=inline).wait()
+        run.commit_policy()
+    obs = torch.randn(7, 4)
+    a, b = (torch.export.load(str(r.policy_path)) for r in runs)
+    assert torch.equal(a.module()(obs), b.module()(obs)) and torch.equal(a.module()(obs), net(obs))
+    assert not (tmp_path / "forked" / ".policy.tmp.pt2").exists()
