@@ -2,6 +2,10 @@
 
 A :class:`Scenario` is a plain, validated description (SPEC sections 1-3 and 9).
 Hydra configs build it with :meth:`Scenario.from_config`; tests build it directly.
+:func:`random_layout` draws a map (zones and goal) from a seed: ``scenario=random`` in the
+configs (``scenario.n_zones``, ``scenario.layout_seed``, ``scenario.radius_range``,
+``scenario.min_gap``). ``python -m pathrl.scenario N_ZONES LAYOUT_SEED`` prints one as a scenario
+file to edit.
 """
 
 from __future__ import annotations
@@ -11,11 +15,20 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import torch
 
 from pathrl.errors import ConfigError
 
-__all__ = ["Scenario"]
+__all__ = ["Scenario", "random_layout", "LAYOUT_KEYS"]
+
+#: The ``scenario`` keys of a generated layout (:func:`random_layout`); a map without them is the one its
+#: ``zones`` and ``goal`` give.
+LAYOUT_KEYS = ("n_zones", "layout_seed", "radius_range", "min_gap")
+#: Points per side of the grid over ``start_region`` that checks it has free starts (and a random layout's share).
+CHECK_GRID = 41
+#: Points per side of the grid over ``start_region`` whose free starts :meth:`Scenario.check_reachable` tries.
+REACH_GRID = 21
 
 
 def _pair(value: Any, key: str) -> tuple[float, float]:
@@ -87,20 +100,56 @@ class Scenario:
         object.__setattr__(self, "_radii", torch.tensor([z[2] for z in zones], dtype=torch.float32).reshape(-1))
         gx, gy = self.goal
         for i, (cx, cy, r) in enumerate(zones):
-            if math.hypot(gx - cx, gy - cy) < r:
+            d = math.hypot(gx - cx, gy - cy)
+            if d < r:
                 raise ConfigError(
                     f"scenario.goal {[gx, gy]} lies inside scenario.zones[{i}] (center [{cx}, {cy}], radius {r})"
+                )
+            if d <= r * (1.0 + 1e-9):
+                raise ConfigError(
+                    f"scenario.goal {[gx, gy]} lies on the edge of scenario.zones[{i}] (center [{cx}, {cy}], "
+                    f"radius {r}): the goal must lie outside every zone"
                 )
         (wx0, wx1), (wy0, wy1) = self.world
         if not (wx0 <= gx <= wx1 and wy0 <= gy <= wy1):
             raise ConfigError(f"scenario.goal {[gx, gy]} lies outside scenario.world {self.world}")
+        for i, (cx, cy, r) in enumerate(zones):
+            if math.hypot(cx - min(max(cx, wx0), wx1), cy - min(max(cy, wy0), wy1)) >= r:
+                raise ConfigError(
+                    f"scenario.zones[{i}] (center [{cx}, {cy}], radius {r}) lies entirely outside scenario.world "
+                    f"{self.world}"
+                )
+        (x0, x1), (y0, y1) = self.start_region
+        if not (wx0 <= x0 and x1 <= wx1 and wy0 <= y0 and y1 <= wy1):
+            raise ConfigError(f"scenario.start_region {self.start_region} must lie inside scenario.world {self.world}")
+        if zones and bool(self.inside_zone(_grid(self.start_region, CHECK_GRID)).all()):
+            raise ConfigError(
+                f"scenario.start_region {self.start_region} lies entirely inside scenario.zones (no free start)"
+            )
         if self.start is not None:
             self.check_starts(torch.tensor([self.start], dtype=torch.float32), key="scenario.start")
 
     # ------------------------------------------------------------------ builders
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Scenario:
-        """Build from the ``scenario`` config group (SPEC section 9 key names)."""
+        """Build from the ``scenario`` config group (SPEC section 9 key names) and check that its goal can be
+        reached (:meth:`check_reachable`).
+
+        With ``n_zones`` set (``scenario=random``) the zones and the goal are :func:`random_layout`'s for
+        ``layout_seed``, ``radius_range`` and ``min_gap``, and ``zones`` and ``goal`` must be null: a saved
+        run's config rebuilds the same map.
+        """
+        if cfg.get("n_zones") is not None:
+            return _layout_from_config(cfg)
+        for key in LAYOUT_KEYS[1:]:
+            if cfg.get(key) is not None:
+                raise ConfigError(f"scenario.{key} is set but scenario.n_zones is null (a random layout needs both)")
+        scenario = cls._from_config(cfg)
+        scenario.check_reachable()
+        return scenario
+
+    @classmethod
+    def _from_config(cls, cfg: Mapping[str, Any]) -> Scenario:
         zones = []
         for i, z in enumerate(cfg.get("zones") or []):
             try:
@@ -113,16 +162,36 @@ class Scenario:
             except (TypeError, ValueError):
                 raise ConfigError(f"scenario.zones[{i}].radius must be a number, got {radius!r}") from None
             zones.append((cx, cy, radius))
-        start = cfg.get("start")
         return cls(
             name=str(cfg.get("name", "custom")),
             zones=zones,
-            goal=_pair(cfg["goal"], "scenario.goal"),
-            goal_radius=float(cfg.get("goal_radius", 20.0)),
-            start_region=_box(cfg.get("start_region", ((-500, 500), (-500, 500))), "scenario.start_region"),
-            world=_box(cfg.get("world", ((-750, 750), (-750, 750))), "scenario.world"),
-            start=None if start is None else _pair(start, "scenario.start"),
-            start_spread=float(cfg.get("start_spread", 0.0) or 0.0),
+            goal=_pair(cfg.get("goal"), "scenario.goal"),
+            **_common_keys(cfg),
+        )
+
+    def check_reachable(self) -> None:
+        """Raise :class:`ConfigError` when no path around the zones reaches the goal from the fixed ``start``
+        (when set), or from any free point of a :data:`REACH_GRID` x :data:`REACH_GRID` grid over
+        ``start_region`` (the zones wall the goal in), by the tangent graph
+        (:class:`~pathrl.baselines.tangent_graph.TangentGraph`, which ignores the world's edge). Parts of the
+        start region walled off from the goal are allowed: their starts fail and coverage counts them."""
+        if not self.zones:
+            return
+        from pathrl.baselines.tangent_graph import TangentGraph
+
+        graph = TangentGraph(self)
+        if self.start is not None and not graph.query(self.start).feasible:
+            raise ConfigError(
+                f"scenario.goal {list(self.goal)} cannot be reached from scenario.start {list(self.start)}: "
+                "the zones wall one of them in"
+            )
+        pts = _grid(self.start_region, REACH_GRID)
+        for p in pts[~self.inside_zone(pts)].double().tolist():
+            if graph.query(p).feasible:
+                return
+        raise ConfigError(
+            f"scenario.goal {list(self.goal)} cannot be reached from scenario.start_region: the zones wall it in "
+            f"(no free start of a {REACH_GRID} x {REACH_GRID} grid reaches it)"
         )
 
     # ------------------------------------------------------------------ tensors
@@ -244,6 +313,35 @@ class Scenario:
         return box * free
 
 
+def _grid(box, n: int) -> torch.Tensor:
+    """``[n * n, 2]`` float32: the ``n x n`` grid over ``box`` (its corners included)."""
+    (x0, x1), (y0, y1) = box
+    xs = torch.linspace(x0, x1, n, dtype=torch.float64)
+    ys = torch.linspace(y0, y1, n, dtype=torch.float64)
+    gx, gy = torch.meshgrid(xs, ys, indexing="xy")
+    return torch.stack((gx.reshape(-1), gy.reshape(-1)), -1).float()
+
+
+def _common_keys(cfg: Mapping[str, Any]) -> dict:
+    """The keys of a fixed map and a random layout alike, as :class:`Scenario`'s arguments."""
+    start = cfg.get("start")
+    try:
+        goal_radius = float(cfg.get("goal_radius", 20.0))
+    except (TypeError, ValueError):
+        raise ConfigError(f"scenario.goal_radius must be a number > 0, got {cfg.get('goal_radius')!r}") from None
+    try:
+        spread = float(cfg.get("start_spread", 0.0) or 0.0)
+    except (TypeError, ValueError):
+        raise ConfigError(f"scenario.start_spread must be a number >= 0, got {cfg.get('start_spread')!r}") from None
+    return {
+        "goal_radius": goal_radius,
+        "start_region": _box(cfg.get("start_region", ((-500, 500), (-500, 500))), "scenario.start_region"),
+        "world": _box(cfg.get("world", ((-750, 750), (-750, 750))), "scenario.world"),
+        "start": None if start is None else _pair(start, "scenario.start"),
+        "start_spread": spread,
+    }
+
+
 def _zones_overlap(zones) -> bool:
     for i in range(len(zones)):
         for j in range(i + 1, len(zones)):
@@ -251,3 +349,199 @@ def _zones_overlap(zones) -> bool:
             if math.hypot(ax - bx, ay - by) < ar + br:
                 return True
     return False
+
+
+# ----------------------------------------------------------------------------- random layouts
+#: A random layout keeps its zones within this share of ``start_region`` (on the check grid), at most.
+MAX_ZONE_SHARE = 0.5
+#: The goal of a random layout is at least this many ``goal_radius`` from every zone's edge.
+GOAL_CLEARANCE = 2.0
+#: Layouts drawn before :func:`random_layout` gives up, and draws of each zone (or the goal) in one.
+LAYOUT_TRIES, PLACE_TRIES = 200, 200
+
+
+class _Uniform:
+    """``U[0, 1)`` doubles from a PCG64 bit generator's raw 64-bit words (the top 53 bits): a stream fixed by
+    the seed on every machine and every numpy version (numpy keeps its bit generators' streams; the
+    :class:`numpy.random.Generator` methods may change theirs)."""
+
+    def __init__(self, rng: Any) -> None:
+        if isinstance(rng, np.random.Generator):
+            self.bits = rng.bit_generator
+        elif isinstance(rng, np.random.BitGenerator):
+            self.bits = rng
+        else:
+            self.bits = np.random.PCG64(int(rng))
+
+    def __call__(self, low: float, high: float) -> float:
+        word = int(self.bits.random_raw())
+        return low + (high - low) * ((word >> 11) * 2.0**-53)
+
+
+def random_layout(
+    rng: Any,
+    n_zones: int,
+    *,
+    radius_range: tuple[float, float] = (60.0, 240.0),
+    min_gap: float = 20.0,
+    name: str | None = None,
+    goal_radius: float = 20.0,
+    start_region: tuple[tuple[float, float], tuple[float, float]] = ((-500.0, 500.0), (-500.0, 500.0)),
+    world: tuple[tuple[float, float], tuple[float, float]] = ((-750.0, 750.0), (-750.0, 750.0)),
+    start: tuple[float, float] | None = None,
+    start_spread: float = 0.0,
+) -> Scenario:
+    """A random map: ``n_zones`` circular zones and a goal drawn from ``rng``, valid and with a reachable goal.
+
+    Each layout draws the zones one after the other, each centre uniform in ``start_region`` and each
+    radius uniform in ``radius_range``, rounded to whole units; a zone that breaks a rule below is drawn
+    again (:data:`PLACE_TRIES` times, then the whole layout is), then the goal, uniform in
+    ``start_region``. The same ``rng`` (a seed) gives the same map on every machine (:class:`_Uniform`).
+
+    Guarantees (each layout that breaks one is redrawn; :data:`LAYOUT_TRIES` layouts, then a
+    :class:`ConfigError`):
+
+    * ``n_zones`` zones, radii in ``radius_range``, centres in ``start_region``, each zone's edge at least
+      ``max(min_gap, 1)`` inside ``world``'s edge;
+    * every two zones' edges at least ``min_gap`` apart (a negative ``min_gap`` lets zones overlap by up to
+      ``-min_gap``). Gaps narrower than the vehicle's turn diameter (76 units with the default env) are
+      allowed: it flies through them straight; the tangent graph's paths do not see the turn bound;
+    * with ``min_gap <= 0``, no ring of overlapping or touching zones (a cycle in the graph of such
+      pairs, which may enclose a pocket), so the zones' union has no hole;
+    * so the free part of ``world`` is connected: **the goal is reachable from every free start**
+      (disjoint discs, or overlapping ones without a ring, strictly inside a box leave its rest
+      connected), and the shortest path around the zones stays inside ``world`` (it lies in the convex
+      hull of the start, the goal and the zones); tests/test_scenario.py checks it with the tangent graph;
+    * the goal in ``start_region`` and at least ``GOAL_CLEARANCE * goal_radius`` from every zone's edge
+      (its disc touches no zone, so the tangent graph's length to the disc is exact);
+    * the zones cover at most :data:`MAX_ZONE_SHARE` of ``start_region`` (on the check grid);
+    * a fixed ``start`` (when given) at least ``sqrt(2) * start_spread + 1`` from every zone's edge.
+
+    Args:
+        rng: the layout seed (an int >= 0), or a :class:`numpy.random.Generator` / ``BitGenerator``
+            (advanced by the draws).
+        n_zones: zones, >= 1.
+        radius_range: ``(min, max)`` radii, ``0 < min <= max``.
+        min_gap: the least distance between two zones' edges (see above).
+        name: the scenario's name; default ``random<n_zones>_s<seed>`` (``random<n_zones>`` for a generator).
+        goal_radius, start_region, world, start, start_spread: as :class:`Scenario`'s.
+
+    Examples:
+        >>> a, b = random_layout(7, 4), random_layout(7, 4)
+        >>> a == b, a.name, len(a.zones)
+        (True, 'random4_s7', 4)
+    """
+    if not (isinstance(n_zones, int) and not isinstance(n_zones, bool) and n_zones >= 1):
+        raise ConfigError(f"scenario.n_zones must be an integer >= 1 or null, got {n_zones!r}")
+    try:
+        r_lo, r_hi = (float(v) for v in radius_range)
+    except (TypeError, ValueError):
+        raise ConfigError(f"scenario.radius_range must be [min, max], got {radius_range!r}") from None
+    if not (math.isfinite(r_lo) and math.isfinite(r_hi) and 0 < r_lo <= r_hi):
+        raise ConfigError(f"scenario.radius_range must be [min, max] with 0 < min <= max, got {[r_lo, r_hi]}")
+    if isinstance(min_gap, bool) or not isinstance(min_gap, (int, float)) or not math.isfinite(min_gap):
+        raise ConfigError(f"scenario.min_gap must be a finite number, got {min_gap!r}")
+    seed = None if isinstance(rng, (np.random.Generator, np.random.BitGenerator)) else rng
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise ConfigError(f"scenario.layout_seed must be an integer >= 0, got {seed!r}")
+    if name is None:
+        name = f"random{n_zones}" + ("" if seed is None else f"_s{seed}")
+    (x0, x1), (y0, y1) = _box(start_region, "scenario.start_region")
+    (wx0, wx1), (wy0, wy1) = _box(world, "scenario.world")
+    uniform = _Uniform(rng)
+    wall = max(min_gap, 1.0)
+    goal_gap = GOAL_CLEARANCE * goal_radius
+    start_gap = math.sqrt(2.0) * start_spread + 1.0
+    grid = _grid(((x0, x1), (y0, y1)), CHECK_GRID).double().numpy()
+
+    def whole(v: float, lo: float, hi: float) -> float:
+        return float(min(max(round(v), lo), hi)) if math.ceil(lo) <= math.floor(hi) else v
+
+    def fits(z: tuple[float, float, float], zones: list) -> bool:
+        cx, cy, r = z
+        if min(cx - r - wx0, wx1 - cx - r, cy - r - wy0, wy1 - cy - r) < wall:
+            return False
+        if start is not None and math.hypot(start[0] - cx, start[1] - cy) - r < start_gap:
+            return False
+        return all(math.hypot(cx - ox, cy - oy) - r - orad >= min_gap for ox, oy, orad in zones)
+
+    for _ in range(LAYOUT_TRIES):
+        zones: list[tuple[float, float, float]] = []
+        for _k in range(n_zones):
+            for _t in range(PLACE_TRIES):
+                cx, cy = whole(uniform(x0, x1), x0, x1), whole(uniform(y0, y1), y0, y1)
+                z = (cx, cy, whole(uniform(r_lo, r_hi), r_lo, r_hi))
+                if fits(z, zones):
+                    zones.append(z)
+                    break
+            else:
+                break
+        if len(zones) < n_zones or (min_gap <= 0 and _has_ring(zones)):
+            continue
+        arr = np.asarray(zones)
+        dist = np.hypot(grid[:, None, 0] - arr[:, 0], grid[:, None, 1] - arr[:, 1])
+        if (dist < arr[:, 2]).any(-1).mean() > MAX_ZONE_SHARE:
+            continue
+        for _t in range(PLACE_TRIES):
+            goal = (whole(uniform(x0, x1), x0, x1), whole(uniform(y0, y1), y0, y1))
+            if all(math.hypot(goal[0] - cx, goal[1] - cy) - r >= goal_gap for cx, cy, r in zones):
+                break
+        else:
+            continue
+        return Scenario(
+            name=name,
+            zones=zones,
+            goal=goal,
+            goal_radius=goal_radius,
+            start_region=((x0, x1), (y0, y1)),
+            world=((wx0, wx1), (wy0, wy1)),
+            start=start,
+            start_spread=start_spread,
+        )
+    raise ConfigError(
+        f"scenario.n_zones={n_zones}: no layout with radii in {[r_lo, r_hi]} and min_gap {min_gap:g} fits in "
+        f"scenario.start_region after {LAYOUT_TRIES} layouts (fewer zones, a smaller scenario.radius_range or "
+        "scenario.min_gap)"
+    )
+
+
+def _has_ring(zones: Sequence[tuple[float, float, float]]) -> bool:
+    """The graph of overlapping or touching zone pairs has a cycle (union-find over its edges)."""
+    parent = list(range(len(zones)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(len(zones)):
+        for j in range(i + 1, len(zones)):
+            (ax, ay, ar), (bx, by, br) = zones[i], zones[j]
+            if math.hypot(ax - bx, ay - by) <= ar + br:
+                a, b = root(i), root(j)
+                if a == b:
+                    return True
+                parent[a] = b
+    return False
+
+
+def _layout_from_config(cfg: Mapping[str, Any]) -> Scenario:
+    """:func:`random_layout` for a ``scenario`` group with ``n_zones`` set (``conf/scenario/random.yaml``)."""
+    for key in ("zones", "goal"):
+        if cfg.get(key) not in (None, []):
+            raise ConfigError(
+                f"scenario.{key} must be null with scenario.n_zones set (the layout is drawn from "
+                f"scenario.layout_seed), got {cfg.get(key)!r}"
+            )
+    if cfg.get("layout_seed") is None:
+        raise ConfigError("scenario.layout_seed must be an integer >= 0 with scenario.n_zones set, got None")
+    name = cfg.get("name")
+    return random_layout(
+        cfg["layout_seed"],
+        cfg["n_zones"],
+        radius_range=cfg.get("radius_range", (60.0, 240.0)),
+        min_gap=cfg.get("min_gap", 20.0),
+        name=None if name is None else str(name),
+        **_common_keys(cfg),
+    )

@@ -59,7 +59,7 @@ class Key:
     ``path``, ``owned``), its bounds, null allowed or not, and the words of the error message.
 
     ``owned`` keys are checked by their core object (their rule is ``says``); ``only`` names the
-    ``agent.name`` the key belongs to (TD3's keys).
+    ``agent.name`` the key belongs to (TD3's keys); an ``optional`` key may be left out of its group.
     """
 
     kind: str
@@ -71,6 +71,7 @@ class Key:
     choices: tuple = ()
     says: str = ""
     only: str | None = None
+    optional: bool = False
 
     @property
     def rule(self) -> str:
@@ -171,13 +172,18 @@ SCHEMA: dict[str, Key] = {
     "device": Key("owned", says="auto, cpu, cuda or cuda:<index> (pathrl.build.resolve_device)"),
     # scenario (SPEC section 2): the deeper rules (a goal or fixed start inside a zone, boxes) are Scenario's
     "scenario.name": Key("str"),
-    "scenario.zones": Key("owned", says="a list of {center: [x, y], radius: r > 0}"),
-    "scenario.goal": Key("owned", says="a point [x, y] outside every zone, inside scenario.world"),
+    "scenario.zones": Key("owned", says="a list of {center: [x, y], radius: r > 0} (null with scenario.n_zones)"),
+    "scenario.goal": Key("owned", says="a point [x, y] outside every zone, inside scenario.world (null with n_zones)"),
     "scenario.goal_radius": Num(0, low_open=True, says="a number > 0"),
-    "scenario.start_region": Key("owned", says="a box [[xmin, xmax], [ymin, ymax]]"),
+    "scenario.start_region": Key("owned", says="a box [[xmin, xmax], [ymin, ymax]] inside scenario.world"),
     "scenario.world": Key("owned", says="a box [[xmin, xmax], [ymin, ymax]] around the goal"),
     "scenario.start": Key("owned", says="null or a point [x, y] outside every zone, inside scenario.world"),
     "scenario.start_spread": Num(0, says="a number >= 0"),
+    # a random layout's keys (scenario=random; pathrl.scenario.random_layout), in no other map
+    "scenario.n_zones": Key("int", 1, null=True, optional=True, says="an integer >= 1 (zones drawn) or null"),
+    "scenario.layout_seed": Key("int", 0, 2**63 - 1, null=True, optional=True, says="an integer >= 0 or null"),
+    "scenario.radius_range": Key("numbers", 0, low_open=True, optional=True, says="[min, max] with 0 < min <= max"),
+    "scenario.min_gap": Key("finite", optional=True),
     # reward (SPEC section 4): APFReward checks every term (finite numbers, covariances)
     "reward.name": Key("choice", choices=("apf_delta", "apf_static", "apf_multi")),
     "reward.w1": FINITE,
@@ -268,7 +274,7 @@ def schema_table() -> str:
     """:data:`SCHEMA` as a markdown table (key, rule), the one in docs/errors.md."""
     rows = ["| key | must be |", "|---|---|"]
     for key, rule in SCHEMA.items():
-        only = f" (agent.name={rule.only} only)" if rule.only else ""
+        only = f" (agent.name={rule.only} only)" if rule.only else " (optional)" if rule.optional else ""
         rows.append(f"| `{key}` | {rule.rule}{only} |")
     for key, rule in STAGE_SCHEMA.items():
         rows.append(f"| `training.stages[i].{key}` | {rule.rule}{' (optional)' if key == 'until_coverage' else ''} |")
@@ -383,7 +389,7 @@ def _check_group(group: str, values: Mapping, saved: bool = False) -> None:
     for name, rule in known.items():
         key = f"{group}.{name}"
         if name not in values:
-            if (rule.only is not None and agent != rule.only) or group in OWNER_KEYS_CHECKED or saved:
+            if (rule.only is not None and agent != rule.only) or group in OWNER_KEYS_CHECKED or saved or rule.optional:
                 continue
             hint = f" (agent.name={agent} needs it: choose the agent with agent={agent})" if rule.only else ""
             raise ConfigError(f"{key} is missing{hint}")
@@ -441,9 +447,9 @@ def _check_objects(c: dict, wanted: set | None) -> Built:
     if wanted is not None and "scenario" not in wanted:
         return Built()
     zones = c["scenario"]["zones"]
-    if not isinstance(zones, list):
+    if not isinstance(zones, list) and not (zones is None and c["scenario"].get("n_zones") is not None):
         raise ConfigError(f"scenario.zones must be a list of {{center: [x, y], radius: r}}, got {_show(zones)}")
-    for i, zone in enumerate(zones):
+    for i, zone in enumerate(zones or []):
         extra = sorted(set(zone) - {"center", "radius"}) if isinstance(zone, Mapping) else []
         if extra:
             raise ConfigError(f"scenario.zones[{i}].{extra[0]} is not a zone key (center, radius)")

@@ -106,6 +106,7 @@ COMPOSITIONS = [
     ["agent=td3"],
     ["reward=apf_static", "env.smart_heading=false"],
     ["scenario=triple", "reward=apf_multi"],
+    ["scenario=random", "scenario.n_zones=5", "scenario.layout_seed=3"],
     *[[f"experiment={p.stem}"] for p in sorted((CONF_DIR / "experiment").glob("*.yaml"))],
 ]
 
