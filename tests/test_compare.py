@@ -55,6 +55,7 @@ def test_compare_runs_end_to_end_on_a_smoke_run(comparison):
         "ddpg_batched",
         "pseudo_spectral",
         "pseudo_spectral_heading",
+        "refined_policy",
         "tangent_graph",
         "policy_decision",
         "replan_decision",
@@ -84,6 +85,14 @@ def test_compare_runs_end_to_end_on_a_smoke_run(comparison):
     tg = cmp.methods["tangent_graph"]
     assert [float(s["tg_length"]) for s in starts] == pytest.approx(tg.lengths.tolist(), abs=1e-4)
     assert (tg.lengths_to_disc <= tg.lengths).all()
+    # the refined policy: a solve seeded with the policy's path where it reached the goal, never shorter than
+    # the exact optimum to the point
+    ref = cmp.methods["refined_policy"]
+    for i, s in enumerate(starts):
+        assert (ref.seeds[i] == "policy") <= (s["ddpg_outcome"] == "success")
+        if ref.success[i]:
+            assert ref.lengths[i] >= tg.lengths[i] * (1 - 1e-4)
+    assert "Refined policy (refine=ocp)" in md
 
 
 STARTS_COLUMNS = (
@@ -106,6 +115,11 @@ STARTS_COLUMNS = (
     "psh_length",
     "psh_ratio",
     "psh_ms",
+    "ref_success",
+    "ref_length",
+    "ref_ratio",
+    "ref_ms",
+    "ref_seed",
     "tg_ms",
 )
 

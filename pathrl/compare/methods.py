@@ -23,6 +23,7 @@ __all__ = [
     "fly_tangent_graph",
     "fly_pseudo_spectral",
     "fly_references",
+    "fly_refined",
     "decision_times",
     "replan_states",
 ]
@@ -245,6 +246,48 @@ def fly_references(
     if headings0 is not None:
         out["pseudo_spectral_heading"] = fly_pseudo_spectral(planner, starts, headings0, build_s=build_s)
     return out, planner
+
+
+def fly_refined(planner, ddpg: MethodResult, scenario) -> MethodResult:
+    """The policy's paths refined (``refine=ocp``, :mod:`pathrl.plan.refine`): each successful flight of
+    ``ddpg`` seeds the minimum-time solve with its initial heading fixed; the tangent-graph seed where the
+    policy did not reach the goal or its seed's solve failed.
+
+    ``seconds`` is each path's flight (``ddpg``'s per-path time) plus its solves; ``lengths`` ``V T``.
+    """
+    from pathrl.plan.refine import policy_seed
+
+    ok, ln, sec, cpu, paths, used = [], [], [], [], [], []
+    for i, s in enumerate(ddpg.paths):
+        h0 = float(ddpg.headings0[i])
+        start = np.asarray(s[0], dtype=np.float64)
+        seeds = ["tangent"]
+        if int(ddpg.outcomes[i]) == Outcome.SUCCESS:
+            seeds.insert(0, policy_seed(s, h0, scenario.goal, scenario.goal_radius))
+        c0, wall = time.process_time(), float(ddpg.seconds[i])
+        r = None
+        for seed in seeds:
+            r = planner.solve(start, heading0=h0, seed=seed)
+            wall += r.solve_time_s
+            if r.success:
+                break
+        cpu.append(time.process_time() - c0 + float(ddpg.cpu_seconds[i]))
+        ok.append(r.success)
+        ln.append(r.length if r.success else math.nan)
+        sec.append(wall)
+        paths.append(r.path if r.success else np.asarray(s))
+        used.append(r.seed if r.success else "none")
+    sec, cpu = np.asarray(sec), np.asarray(cpu)
+    return MethodResult(
+        success=np.asarray(ok, dtype=bool),
+        lengths=np.asarray(ln),
+        seconds=sec,
+        cpu_seconds=cpu,
+        paths=paths,
+        wall_s=float(np.sum(sec)),
+        cpu_s=float(np.sum(cpu)),
+        seeds=used,
+    )
 
 
 # ----------------------------------------------------------------------------- time per decision

@@ -106,6 +106,13 @@ def markdown_table(cmp: Comparison) -> str:
         f"({s['ps_over_batched_cpu']:.0f} x in CPU time; the policy one path at a time: "
         f"{s['ddpg_single_ms']:.1f} ms wall).",
     ]
+    ref = cmp.methods.get("refined_policy")
+    if ref is not None and ref.seeds is not None:
+        counts = {k: ref.seeds.count(k) for k in ("policy", "tangent", "none")}
+        lines.append(
+            f"Refined policy (refine=ocp): seeded with the policy's path {counts['policy']}, with the tangent-graph "
+            f"path {counts['tangent']} (the policy failed, or its seed's solve did), unsolved {counts['none']}."
+        )
     return "\n".join(lines)
 
 
@@ -152,6 +159,8 @@ def _start_cell(column: str, m: Method, res: MethodResult, optimum: np.ndarray |
         return f"{res.lengths[i] / optimum[i]:.6f}" if optimum[i] > 0 else "nan"
     if column == "ms":
         return f"{1e3 * res.seconds[i]:.{m.ms_digits}f}"
+    if column == "seed":
+        return res.seeds[i]
     raise ValueError(f"{column!r} is not a compare_starts.csv column")
 
 
@@ -240,6 +249,7 @@ REFERENCE_STYLE = {
     "tangent_graph": dict(color="black", ls="--", lw=1.0, label="shortest path (tangent graph)"),
     "pseudo_spectral": dict(color="#1f77b4", lw=1.3, label="pseudo-spectral"),
     "pseudo_spectral_heading": dict(color="#17becf", lw=0.9, ls="-.", label="pseudo-spectral, the policy's heading"),
+    "refined_policy": dict(color="#9467bd", lw=1.0, ls=":", label="policy refined (refine=ocp)"),
 }
 
 

@@ -37,6 +37,7 @@ class MethodResult:
         outcomes, steps, headings0: DDPG only: ``[N]`` :class:`~pathrl.outcomes.Outcome` codes,
             steps and initial headings (rad), as tensors.
         lengths_to_disc: tangent graph only: ``[N]`` the optimum to the goal disc.
+        seeds: refined policy only: ``[N]`` the seed of each solve (``policy``, ``tangent``; ``none``: unsolved).
         build_s: the method's one-off build time (graph, NLP), seconds.
     """
 
@@ -52,6 +53,7 @@ class MethodResult:
     headings0: torch.Tensor | None = None
     lengths_to_disc: np.ndarray | None = None
     build_s: float = 0.0
+    seeds: list[str] | None = None
 
     def success_percent(self) -> float:
         """Successes, % of the starts (NaN without starts)."""
@@ -108,6 +110,13 @@ METHODS: dict[str, Method] = {
     ),
     "pseudo_spectral_heading": Method(
         "pseudo-spectral, initial heading = the policy's", "psh", "point", "median solve (NLP built once)", _PS_COLUMNS
+    ),
+    "refined_policy": Method(
+        "policy refined: minimum-time solve seeded with its path, the policy's heading (refine=ocp)",
+        "ref",
+        "point",
+        "median flight + solve (NLP built once)",
+        _PS_COLUMNS + ("seed",),
     ),
     "tangent_graph": Method(
         "tangent graph (exact, no turn bound)", "tg", "itself", "median query (graph built once)", ("ms",), ms_digits=4
@@ -216,6 +225,8 @@ class Comparison:
             "ps_ratio_median": ps["ratio_median"],
             "ps_ratio_max": ps["ratio_max"],
             "psh_success": by.get("pseudo_spectral_heading", {}).get("success", math.nan),
+            "ref_success": by.get("refined_policy", {}).get("success", math.nan),
+            "ref_ratio_median": by.get("refined_policy", {}).get("ratio_median", math.nan),
             "ddpg_single_ms": one["ms_per_path"],
             "ddpg_single_cpu_ms": one["cpu_ms_per_path"],
             "ddpg_batched_ms": b["ms_per_path"],

@@ -21,6 +21,9 @@ method (:data:`METHODS`) flies from every start and gives one :class:`MethodResu
   :class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`): minimum time with the
   turn bound; once with the initial heading free, once fixed at the heading the DDPG agent
   starts with.
+* **the refined policy** (``refined_policy``; ``refine=ocp``, :mod:`pathrl.plan.refine`): each batched flight
+  that reached the goal seeds the same minimum-time solve with the policy's initial heading fixed (the
+  tangent-graph seed where the policy failed or its seed's solve did); its time is the flight's plus the solves'.
 * **tangent graph** (``tangent_graph``; :class:`~pathrl.baselines.tangent_graph.TangentGraph`):
   the exact shortest path (no turn bound), the lower bound of every length.
 
@@ -55,7 +58,7 @@ from pathlib import Path
 import torch
 
 from pathrl.cli import Arg, parse, usage, wants_help
-from pathrl.compare.methods import decision_times, fly_ddpg, fly_references, replan_states
+from pathrl.compare.methods import decision_times, fly_ddpg, fly_references, fly_refined, replan_states
 from pathrl.compare.report import markdown_table, write_outputs, write_seed_table
 from pathrl.compare.results import Comparison
 from pathrl.compare.starts import random_starts
@@ -109,6 +112,7 @@ def compare_run(
     batched = fly_ddpg(policy, env_factory, pts, batched=True)
     single = fly_ddpg(policy, env_factory, pts, batched=False)
     refs, planner = fly_references(cfg, scenario, pts, batched.headings0)
+    refs["refined_policy"] = fly_refined(planner, batched, scenario)
     decision = decision_times(policy, planner, replan_states(batched, decisions), repeats=repeats)
     methods = {"ddpg_single": single, "ddpg_batched": batched, **refs}
     cmp = Comparison(run, pts, methods, decision, seed, tuple(overrides))
