@@ -4,13 +4,18 @@ A :class:`Scenario` is a plain, validated description (SPEC sections 1-3 and 9).
 Hydra configs build it with :meth:`Scenario.from_config`; tests build it directly.
 :func:`random_layout` draws a map (zones and goal) from a seed: ``scenario=random`` in the
 configs (``scenario.n_zones``, ``scenario.layout_seed``, ``scenario.radius_range``,
-``scenario.min_gap``). ``python -m pathrl.scenario N_ZONES LAYOUT_SEED`` prints one as a scenario
-file to edit.
+``scenario.min_gap``). ``python -m pathrl.scenario OVERRIDES`` writes the map that config overrides
+select as a scenario file, its zones and goal as numbers (:meth:`Scenario.to_yaml`), to edit::
+
+    python -m pathrl.scenario scenario=random scenario.n_zones=4 scenario.layout_seed=7 > conf/scenario/my_map.yaml
 """
 
 from __future__ import annotations
 
+import json
 import math
+import re
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -18,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from pathrl.errors import ConfigError
+from pathrl.errors import ConfigError, from_hydra, one_line_errors
 
 __all__ = ["Scenario", "random_layout", "LAYOUT_KEYS"]
 
@@ -193,6 +198,41 @@ class Scenario:
             f"scenario.goal {list(self.goal)} cannot be reached from scenario.start_region: the zones wall it in "
             f"(no free start of a {REACH_GRID} x {REACH_GRID} grid reaches it)"
         )
+
+    def to_yaml(self) -> str:
+        """The map as a scenario file (``conf/scenario/<name>.yaml``: every key, the zones and goal as numbers).
+
+        Examples:
+            >>> print(Scenario(name="one", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.5)).to_yaml())
+            name: one
+            zones:
+              - {center: [0, 0], radius: 240}
+            goal: [-200, -400.5]
+            goal_radius: 20
+            start_region: [[-500, 500], [-500, 500]]
+            world: [[-750, 750], [-750, 750]]
+            start: null
+            start_spread: 0
+        """
+
+        def num(v: float) -> str:
+            return str(int(v)) if float(v).is_integer() else repr(float(v))
+
+        def pair(p) -> str:
+            return f"[{num(p[0])}, {num(p[1])}]"
+
+        name = self.name if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", self.name) else json.dumps(self.name)
+        lines = [f"name: {name}", "zones:" if self.zones else "zones: []"]
+        lines += [f"  - {{center: {pair(z[:2])}, radius: {num(z[2])}}}" for z in self.zones]
+        lines += [
+            f"goal: {pair(self.goal)}",
+            f"goal_radius: {num(self.goal_radius)}",
+            f"start_region: [{pair(self.start_region[0])}, {pair(self.start_region[1])}]",
+            f"world: [{pair(self.world[0])}, {pair(self.world[1])}]",
+            f"start: {'null' if self.start is None else pair(self.start)}",
+            f"start_spread: {num(self.start_spread)}",
+        ]
+        return "\n".join(lines)
 
     # ------------------------------------------------------------------ tensors
     @property
@@ -545,3 +585,31 @@ def _layout_from_config(cfg: Mapping[str, Any]) -> Scenario:
         name=None if name is None else str(name),
         **_common_keys(cfg),
     )
+
+
+@one_line_errors
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m pathrl.scenario OVERRIDES``: the map of ``python -m pathrl.train OVERRIDES`` on stdout, as a
+    scenario file (:meth:`Scenario.to_yaml`), e.g. ``scenario=random scenario.n_zones=4 scenario.layout_seed=7``."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if any(a in ("-h", "--help", "help") for a in argv):
+        print(__doc__.strip())
+        return 0
+    from pathrl.config import compose
+    from pathrl.validation import validate_cfg
+
+    try:
+        cfg = compose(argv)
+    except Exception as err:
+        converted = from_hydra(err)
+        if converted is None:
+            raise
+        raise converted from None
+    scenario = validate_cfg(cfg, groups=("scenario",)).scenario
+    print(f"# python -m pathrl.scenario {' '.join(argv)}".rstrip())
+    print(scenario.to_yaml())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -277,6 +277,21 @@ def test_a_users_scenario_file_is_found_before_the_packaged_one(tmp_path, monkey
     assert compose(["scenario=single"]).scenario.name == "single"
 
 
+def test_a_printed_random_map_is_a_scenario_file_that_trains_the_same_map(tmp_path, monkeypatch, capsys):
+    """python -m pathrl.scenario ... > conf/scenario/my_map.yaml, then scenario=my_map: the same zones and goal."""
+    from pathrl.scenario import main
+
+    assert main(["scenario=random", "scenario.n_zones=5", "scenario.layout_seed=42"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("# python -m pathrl.scenario scenario=random")
+    (tmp_path / "conf" / "scenario").mkdir(parents=True)
+    (tmp_path / "conf" / "scenario" / "my_map.yaml").write_text(text)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("PATHRL_CONFIG_DIR", raising=False)
+    sc = validate_cfg(compose(["scenario=my_map"])).scenario
+    assert sc == random_layout(42, 5) and "n_zones" not in compose(["scenario=my_map"]).scenario
+
+
 # ----------------------------------------------------------------------------- what a run draws
 def test_a_four_zone_maps_mcap_scene_and_figure_hold_its_four_zones(tmp_path):
     import matplotlib
