@@ -26,11 +26,10 @@ def overlay_cfg(name: str, *overrides: str):
 def test_overlay_composes_the_triple_scenario(name):
     cfg = overlay_cfg(name)
     assert cfg.scenario.name == "triple" and len(cfg.scenario.zones) == 3
-    assert cfg.reward.name == "apf_multi"
-    if name == "triple_generalist":
-        assert cfg.scenario.start is None
+    if name == "triple_generalist":  # the default on the three zones
+        assert cfg == full_cfg("scenario=triple", "logging.mcap=false")
     else:
-        assert list(cfg.scenario.start) == [400, 400]
+        assert cfg.reward.name == "apf_multi" and list(cfg.scenario.start) == [400, 400]
 
 
 @pytest.mark.parametrize("name", OVERLAYS)
