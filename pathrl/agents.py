@@ -32,6 +32,7 @@ __all__ = [
     "make_actor",
     "make_critic",
     "FastSoftUpdate",
+    "FastTD3Loss",
     "FirstCriticTD3Loss",
     "features_of",
     "network_scales",
@@ -86,6 +87,108 @@ class FirstCriticTD3Loss(TD3Loss):
             "target_qvalue_network_params",
         )
         return loss_actor, {"state_action_value_actor": q1.detach()}
+
+
+class FastTD3Loss(FirstCriticTD3Loss):
+    """:class:`FirstCriticTD3Loss` whose ``value_loss`` runs TorchRL's operations on plain tensors.
+
+    ``TD3Loss.value_loss`` evaluates the twin critics (and their targets) with ``torch.vmap`` over a TensorDict:
+    the vmap of TensorDict's ``to_module`` and of the TensorDictModule's key lookups, the batch dimension added
+    to and removed from every entry, ``step_mdp`` and a shallow clone of the batch cost about as much as the
+    critics' own arithmetic (``python -m pathrl.bench updates`` on a 2-core CPU). Here the same
+    ``torch.vmap`` (the same in_dims, ``vmap_randomness`` and expanded inputs, so the same batched kernels: the
+    values and gradients are bitwise TorchRL's, tests/test_td3.py) runs ``torch.func.functional_call`` of the
+    critic's ``nn.Module`` on the stacked parameters; the target actor is a ``functional_call`` too; the target
+    is TorchRL's ``TD0Estimator`` formula, ``r + gamma * (1 - terminated) * min(Q1', Q2')``, and the loss its
+    ``distance_loss`` summed over the twins and reduced by ``_reduce_loss``. The noise is drawn at the same
+    point of torch's random stream. Another value estimator, averaged rewards or ``steps_to_next_obs`` in the
+    batch: TorchRL's own ``value_loss``.
+    """
+
+    _names: dict | None = None
+
+    def _functional(self, name: str, prefix: str = "module"):
+        """The loss's ``name`` (a TensorDict of a module's parameters and buffers) as ``functional_call``'s dict;
+        None where its keys are not the module's (``prefix.<path>``)."""
+        params = getattr(self, name)
+        if self._names is None:
+            self._names = {}
+        key = name
+        if key not in self._names:
+            keys = list(params.keys(True, True))
+            if any(k[0] != prefix for k in keys):
+                return None
+            self._names[key] = (keys, [".".join(k[1:]) for k in keys])
+        keys, names = self._names[key]
+        return {n: params.get(k) for k, n in zip(keys, names)}
+
+    def _twin_values(self, params, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """``[n, B]``: each critic of ``params`` (stacked ``[n, ...]``) at ``(obs, action)``, as TorchRL's vmap."""
+        from torch.func import functional_call
+
+        module = self.qvalue_network.module
+        n = self.num_qvalue_nets
+
+        def one(p, o, a):
+            return functional_call(module, p, (o, a))
+
+        batched = torch.vmap(one, (0, 0, 0), randomness=self.vmap_randomness)
+        return batched(params, obs.expand(n, *obs.shape), action.expand(n, *action.shape)).squeeze(-1)
+
+    def value_loss(self, tensordict) -> tuple[torch.Tensor, dict]:
+        from torchrl.objectives.utils import distance_loss
+        from torchrl.objectives.value import TD0Estimator
+
+        est = self.value_estimator
+        ek, keys = est.tensor_keys, self.tensor_keys
+        target_q = self._functional("target_qvalue_network_params")
+        q = self._functional("qvalue_network_params")
+        target_actor = self._functional("target_actor_network_params")
+        if (
+            type(est) is not TD0Estimator
+            or est.average_rewards
+            or None in (target_q, q, target_actor)
+            or tuple(self.actor_network.in_keys) != ("observation",)
+            or tuple(self.qvalue_network.in_keys) != ("observation", keys.action)
+            or ek.steps_to_next_obs in tensordict.keys()
+        ):
+            return super().value_loss(tensordict)
+        from torch.func import functional_call
+
+        weights = self._maybe_get_priority_weight(tensordict)
+        act = tensordict.get(keys.action)
+        obs = tensordict.get("observation")
+        nxt = tensordict.get("next")
+        noise = (torch.randn_like(act) * self.policy_noise).clamp(-self.noise_clip, self.noise_clip)  # TorchRL's order
+        with torch.no_grad():
+            next_obs = nxt.get("observation")
+            next_action = functional_call(self.actor_network.module, target_actor, (next_obs,))
+            next_action = (next_action + noise).clamp(self.min_action, self.max_action)
+            next_target_q1q2 = self._twin_values(target_q, next_obs, next_action)
+        next_target_qvalue = next_target_q1q2.min(0)[0]
+        current_qvalue = self._twin_values(q, obs, act)
+        reward = nxt.get(ek.reward)
+        gamma = est.gamma
+        if gamma.device != reward.device:
+            est.gamma = gamma = gamma.to(reward.device)
+        done = nxt.get(ek.done)
+        terminated = nxt.get(ek.terminated, default=done)
+        next_value = next_target_qvalue.unsqueeze(-1)
+        if not (next_value.shape == reward.shape == terminated.shape):
+            return super().value_loss(tensordict)
+        target_value = (reward + gamma * (~terminated).int() * next_value).squeeze(-1)  # td0_return_estimate
+        td_error = (current_qvalue - target_value).pow(2)
+        loss_qval = distance_loss(
+            current_qvalue, target_value.expand_as(current_qvalue), loss_function=self.loss_function
+        ).sum(0)
+        metadata = {
+            "td_error": td_error,
+            "next_state_value": next_target_qvalue.detach(),
+            "pred_value": current_qvalue.detach(),
+            "target_value": target_value.detach(),
+        }
+        loss_qval = self._reduce_loss(loss_qval, tensordict=tensordict, weights=weights)
+        return loss_qval, metadata
 
 
 class FastSoftUpdate(SoftUpdate):

@@ -18,7 +18,7 @@ Examples:
     >>> env = make_env(cfg, scenario, make_reward(cfg, scenario))
     >>> agent = make_agent(cfg.agent, env)  # agent=td3, the default
     >>> type(agent.loss).__name__, env.batch_size[0] == cfg.env.num_envs
-    ('FirstCriticTD3Loss', True)
+    ('FastTD3Loss', True)
     >>> type(make_agent(compose(["debug=smoke", "agent=ddpg"]).agent, env).loss).__name__
     'DDPGLoss'
 """
@@ -312,7 +312,7 @@ def make_agent(agent_cfg, env) -> Agent:
     rule (with ``agent.compile``: on the loss compiled by :func:`compile_loss`)."""
     from torchrl.objectives import DDPGLoss, ValueEstimators
 
-    from pathrl.agents import FastSoftUpdate, FirstCriticTD3Loss, feature_kwargs, make_actor, make_critic
+    from pathrl.agents import FastSoftUpdate, FastTD3Loss, FirstCriticTD3Loss, feature_kwargs, make_actor, make_critic
 
     compiled = compile_options(agent_cfg)
     hidden = list(agent_cfg.hidden)
@@ -327,8 +327,9 @@ def make_agent(agent_cfg, env) -> Agent:
         policy_delay = agent_cfg.policy_delay
         if isinstance(policy_delay, bool) or not isinstance(policy_delay, int) or policy_delay < 1:
             raise ConfigError(f"agent.policy_delay must be a positive integer, got {policy_delay!r}")
-        # TorchRL's TD3Loss, its actor loss on the first critic only (pathrl.agents.FirstCriticTD3Loss)
-        loss = FirstCriticTD3Loss(
+        # TorchRL's TD3Loss, its actor loss on the first critic only (pathrl.agents.FirstCriticTD3Loss), its value
+        # loss on plain tensors (FastTD3Loss: the same values bitwise; compiled, TorchRL's own is compiled)
+        loss = (FirstCriticTD3Loss if compiled else FastTD3Loss)(
             actor,
             critic,
             # one agent's bound: the env's spec is batched ([N, 1]), the loss clamps [B, 1] target actions

@@ -164,3 +164,25 @@ def test_the_table_reports_time_to_coverage_and_medians():
     assert "| sb3-td3 | 2 | 20.0 | 40.0 | > 3 | > 3 | — | 200 | 3200 |" in table
     assert "| sb3-td3 | 0 | 96.0 | 100.0 | 1 | 1.5 | 53 | 200 | 3200 |" in table
     assert math.isclose(med["updates_per_s"], 200.0)
+
+
+def test_the_updates_benchmark_fills_both_buffers_alike_and_counts_each_gradient_step():
+    # python -m pathrl.bench updates: SB3's replay buffer holds the transitions pathrl's holds (SB3's actions in
+    # [-1, 1], terminations as dones), each call is training.updates_per_batch gradient steps of both libraries
+    from pathrl.peers import updates
+
+    overrides = ["debug=smoke", "agent.hidden=[16]", "training.updates_per_batch=3"]
+    calls = updates.build_updaters(("td3",), overrides, fill=400)
+    assert list(calls) == ["pathrl-td3", "sb3-td3"]
+    assert calls["pathrl-td3"]() == 3 and calls["sb3-td3"]() == 3
+    sb3 = calls["sb3-td3"].__closure__  # the model is in the closure: its counter moved by 3 per call
+    model = next(c.cell_contents for c in sb3 if hasattr(c.cell_contents, "_n_updates"))
+    assert model._n_updates == 3
+    rb = model.replay_buffer
+    rows = rb.pos
+    assert rows * rb.n_envs <= 400 and rows > 0
+    assert np.abs(rb.actions[:rows]).max() <= 1.0 + 1e-6
+    rates = updates.measure_updates(calls, seconds=0.2, rounds=2)
+    assert {m: len(v) for m, v in rates.items()} == {"pathrl-td3": 2, "sb3-td3": 2}
+    table = updates.updates_table(rates)
+    assert table.count("\n| ") == 2 and "| pathrl-td3 |" in table

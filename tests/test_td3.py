@@ -181,3 +181,53 @@ def test_first_critic_actor_loss_is_torchrl_td3_actor_loss():
     obs = data["observation"]
     expected = -q1_net(obs, pi_net(obs)).mean()
     torch.testing.assert_close(l_o, expected, rtol=1e-5, atol=1e-6)
+
+
+def test_fast_value_loss_is_torchrl_td3_value_loss_bitwise():
+    # pathrl.agents.FastTD3Loss runs TD3Loss.value_loss's operations on plain tensors: the same loss, metadata and
+    # gradients bit for bit, with the same noise from torch's generator; terminal transitions (no bootstrap) and
+    # twins made to differ are in the batch. Checked independently: the target is r + gamma (1 - terminated) min Q'.
+    import math
+
+    from torchrl.objectives import TD3Loss, ValueEstimators
+
+    from pathrl.agents import FastTD3Loss, make_actor, make_critic
+    from pathrl.build import make_env, make_reward, make_scenario
+
+    cfg = smoke_cfg("agent=td3", "agent.hidden=[16]")
+    scenario = make_scenario(cfg)
+    env = make_env(cfg, scenario, make_reward(cfg, scenario), seed=0)
+    torch.manual_seed(0)
+    data = env.rollout(40, break_when_any_done=False).reshape(-1)
+    terminated = data["next", "terminated"].squeeze(-1)
+    assert terminated.any() and not terminated.all()
+    actor, critic = make_actor(env, [16]), make_critic(env, [16])
+    spec = env.action_spec[(0,) * (len(env.action_spec.shape) - 1)]
+    kw = dict(action_spec=spec, num_qvalue_nets=2, policy_noise=math.radians(3), noise_clip=math.radians(7.5))
+    theirs, ours = TD3Loss(actor, critic, **kw), FastTD3Loss(actor, critic, **kw)
+    for loss in (theirs, ours):
+        loss.make_value_estimator(ValueEstimators.TD0, gamma=0.9)
+    with torch.no_grad():
+        theirs.qvalue_network_params.apply_(lambda p: p.copy_(torch.randn_like(p)))
+        theirs.target_qvalue_network_params.apply_(lambda p: p.copy_(torch.randn_like(p)))
+        theirs.target_actor_network_params.apply_(lambda p: p.copy_(torch.randn_like(p)))
+    ours.load_state_dict(theirs.state_dict())
+
+    def run(loss):
+        torch.manual_seed(7)
+        value, meta = loss.value_loss(data.clone())
+        params = [p for p in loss.qvalue_network_params.flatten_keys().values() if p.requires_grad]
+        return value, meta, torch.autograd.grad(value, params), torch.rand(1)
+
+    from unittest import mock
+
+    l_t, m_t, g_t, r_t = run(theirs)
+    with mock.patch.object(TD3Loss, "value_loss", side_effect=AssertionError("TorchRL's value_loss ran")):
+        l_o, m_o, g_o, r_o = run(ours)  # its own path, not the fallback
+    assert torch.equal(l_o, l_t) and torch.equal(r_o, r_t)  # the same random stream after it
+    assert set(m_o) == set(m_t) and all(torch.equal(m_o[k], m_t[k]) for k in m_t)
+    assert all(torch.equal(a, b) for a, b in zip(g_o, g_t))
+    q = m_t["next_state_value"]  # min over the target twins
+    expected = data["next", "reward"].squeeze(-1) + 0.9 * (~terminated).float() * q
+    torch.testing.assert_close(m_o["target_value"], expected, rtol=1e-6, atol=1e-5)
+    assert not torch.equal(m_o["pred_value"][0], m_o["pred_value"][1])

@@ -660,6 +660,46 @@ RUN_ARGS = (
 )
 
 
+def _algos(text: str) -> list[str]:
+    """td3 and/or ddpg, comma-separated"""
+    out = [v.strip() for v in text.split(",") if v.strip()]
+    if not out or any(v not in ("td3", "ddpg") for v in out):
+        raise ValueError(text)
+    return out
+
+
+UPDATES_ARGS = (
+    Arg("algos", _algos, ["td3", "ddpg"], "td3 and/or ddpg, comma-separated"),
+    Arg("seconds", _positive_float, 6.0, "seconds a method, split over rounds"),
+    Arg("rounds", positive_int, 6, "rounds (the methods take turns in each)"),
+    Arg("fill", positive_int, 20_000, "transitions in the replay buffers"),
+)
+
+
+def _updates(argv) -> None:
+    """``python -m pathrl.bench updates``: :mod:`pathrl.peers.updates`."""
+    from pathrl.peers import updates
+
+    if wants_help(argv):
+        print(updates.__doc__)
+        print(usage("pathrl.bench updates", UPDATES_ARGS))
+        return
+    values, overrides = parse(argv, UPDATES_ARGS, tool="pathrl.bench updates", overrides=True)
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        raise ConfigError("pathrl.bench updates: needs the bench extra: pip install -e .[bench]") from None
+    _check_configs([f"pathrl-{a}" for a in values["algos"]], 0, overrides, False, ".")
+    loads = os.getloadavg()
+    updaters = updates.build_updaters(values["algos"], overrides, values["fill"])
+    rates = updates.measure_updates(updaters, values["seconds"], values["rounds"])
+    print(updates.updates_table(rates))
+    print(
+        f"\n1-min load average {loads[0]:.2f} before, {os.getloadavg()[0]:.2f} after; "
+        f"torch threads {torch.get_num_threads()}"
+    )
+
+
 def _check_configs(methods, seed: int, overrides, quick: bool, out) -> None:
     """Before any run starts: every method's composed config with the overrides, validated as a run would
     validate it (docs/errors.md), and a writable ``out``."""
@@ -704,8 +744,11 @@ def main(argv=None) -> None:
             args["method"], args["seed"], Path(args["out"]), args["minutes"], args["grid"], overrides, args["quick"]
         )
         return
+    if cmd == "updates":
+        _updates(argv)
+        return
     if cmd != "peers":
-        raise ConfigError(f"pathrl.bench: {cmd!r} is not a command (peers)")
+        raise ConfigError(f"pathrl.bench: {cmd!r} is not a command (peers, updates)")
     values, overrides = parse(argv, PEERS_ARGS, tool="pathrl.bench peers", overrides=True)
     args = SimpleNamespace(**values, overrides=overrides)
     if args.minutes is None:
