@@ -4,10 +4,8 @@ A :class:`Scenario` is a plain, validated description (SPEC sections 1-3 and 9).
 Hydra configs build it with :meth:`Scenario.from_config`; tests build it directly.
 :func:`random_layout` draws a map (zones and goal) from a seed: ``scenario=random`` in the
 configs (``scenario.n_zones``, ``scenario.layout_seed``, ``scenario.radius_range``,
-``scenario.min_gap``). ``python -m pathrl.scenario OVERRIDES`` writes the map that config overrides
-select as a scenario file, its zones and goal as numbers (:meth:`Scenario.to_yaml`), to edit::
-
-    python -m pathrl.scenario scenario=random scenario.n_zones=4 scenario.layout_seed=7 > conf/scenario/my_map.yaml
+``scenario.min_gap``). :mod:`pathrl.maps` checks that a map's goal can be reached and writes a map out
+as a scenario file (:meth:`Scenario.to_yaml`).
 """
 
 from __future__ import annotations
@@ -15,7 +13,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,7 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from pathrl.errors import ConfigError, from_hydra, one_line_errors
+from pathrl.errors import ConfigError
 
 __all__ = ["Scenario", "random_layout", "LAYOUT_KEYS"]
 
@@ -32,8 +29,6 @@ __all__ = ["Scenario", "random_layout", "LAYOUT_KEYS"]
 LAYOUT_KEYS = ("n_zones", "layout_seed", "radius_range", "min_gap")
 #: Points per side of the grid over ``start_region`` that checks it has free starts (and a random layout's share).
 CHECK_GRID = 41
-#: Points per side of the grid over ``start_region`` whose free starts :meth:`Scenario.check_reachable` tries.
-REACH_GRID = 21
 
 
 def _pair(value: Any, key: str) -> tuple[float, float]:
@@ -137,8 +132,8 @@ class Scenario:
     # ------------------------------------------------------------------ builders
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Scenario:
-        """Build from the ``scenario`` config group (SPEC section 9 key names) and check that its goal can be
-        reached (:meth:`check_reachable`).
+        """Build from the ``scenario`` config group (SPEC section 9 key names). Whether a fixed map's goal can
+        be reached is :func:`pathrl.maps.check_reachable`'s (the config's validation calls it).
 
         With ``n_zones`` set (``scenario=random``) the zones and the goal are :func:`random_layout`'s for
         ``layout_seed``, ``radius_range`` and ``min_gap``, and ``zones`` and ``goal`` must be null: a saved
@@ -149,9 +144,7 @@ class Scenario:
         for key in LAYOUT_KEYS[1:]:
             if cfg.get(key) is not None:
                 raise ConfigError(f"scenario.{key} is set but scenario.n_zones is null (a random layout needs both)")
-        scenario = cls._from_config(cfg)
-        scenario.check_reachable()
-        return scenario
+        return cls._from_config(cfg)
 
     @classmethod
     def _from_config(cls, cfg: Mapping[str, Any]) -> Scenario:
@@ -172,31 +165,6 @@ class Scenario:
             zones=zones,
             goal=_pair(cfg.get("goal"), "scenario.goal"),
             **_common_keys(cfg),
-        )
-
-    def check_reachable(self) -> None:
-        """Raise :class:`ConfigError` when no path around the zones reaches the goal from the fixed ``start``
-        (when set), or from any free point of a :data:`REACH_GRID` x :data:`REACH_GRID` grid over
-        ``start_region`` (the zones wall the goal in), by the tangent graph
-        (:class:`~pathrl.baselines.tangent_graph.TangentGraph`, which ignores the world's edge). Parts of the
-        start region walled off from the goal are allowed: their starts fail and coverage counts them."""
-        if not self.zones:
-            return
-        from pathrl.baselines.tangent_graph import TangentGraph
-
-        graph = TangentGraph(self)
-        if self.start is not None and not graph.query(self.start).feasible:
-            raise ConfigError(
-                f"scenario.goal {list(self.goal)} cannot be reached from scenario.start {list(self.start)}: "
-                "the zones wall one of them in"
-            )
-        pts = _grid(self.start_region, REACH_GRID)
-        for p in pts[~self.inside_zone(pts)].double().tolist():
-            if graph.query(p).feasible:
-                return
-        raise ConfigError(
-            f"scenario.goal {list(self.goal)} cannot be reached from scenario.start_region: the zones wall it in "
-            f"(no free start of a {REACH_GRID} x {REACH_GRID} grid reaches it)"
         )
 
     def to_yaml(self) -> str:
@@ -585,31 +553,3 @@ def _layout_from_config(cfg: Mapping[str, Any]) -> Scenario:
         name=None if name is None else str(name),
         **_common_keys(cfg),
     )
-
-
-@one_line_errors
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m pathrl.scenario OVERRIDES``: the map of ``python -m pathrl.train OVERRIDES`` on stdout, as a
-    scenario file (:meth:`Scenario.to_yaml`), e.g. ``scenario=random scenario.n_zones=4 scenario.layout_seed=7``."""
-    argv = sys.argv[1:] if argv is None else list(argv)
-    if any(a in ("-h", "--help", "help") for a in argv):
-        print(__doc__.strip())
-        return 0
-    from pathrl.config import compose
-    from pathrl.validation import validate_cfg
-
-    try:
-        cfg = compose(argv)
-    except Exception as err:
-        converted = from_hydra(err)
-        if converted is None:
-            raise
-        raise converted from None
-    scenario = validate_cfg(cfg, groups=("scenario",)).scenario
-    print(f"# python -m pathrl.scenario {' '.join(argv)}".rstrip())
-    print(scenario.to_yaml())
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

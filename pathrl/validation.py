@@ -455,6 +455,10 @@ def _check_objects(c: dict, wanted: set | None) -> Built:
             raise ConfigError(f"scenario.zones[{i}].{extra[0]} is not a zone key (center, radius)")
     cfg = OmegaConf.create({k: c[k] for k in ("scenario", "reward") if k in c})
     scenario, reward = make_scenario(cfg), None
+    if c["scenario"].get("n_zones") is None:  # a random layout's goal is reachable by construction
+        from pathrl.maps import check_reachable
+
+        check_reachable(scenario)
     if wanted is None or "reward" in wanted:
         for key in ("S1", "S2"):
             if key in c["reward"]:

@@ -16,6 +16,7 @@ import torch
 from pathrl.baselines.tangent_graph import TangentGraph
 from pathrl.config import compose, load_group
 from pathrl.errors import ConfigError
+from pathrl.maps import check_reachable
 from pathrl.scenario import Scenario, random_layout
 from pathrl.validation import validate_cfg
 
@@ -228,26 +229,35 @@ def fixed_map(zones, goal, **keys):
     ],
 )
 def test_a_map_that_cannot_work_is_one_line_naming_the_key(zones, goal, keys, words):
+    """Scenario's own checks, then the reachability check the validation adds (pathrl.maps.check_reachable)."""
     with pytest.raises(ConfigError) as info:
-        Scenario.from_config(fixed_map(zones, goal, **keys))
+        check_reachable(Scenario.from_config(fixed_map(zones, goal, **keys)))
     assert str(info.value).startswith(words) and "\n" not in str(info.value), str(info.value)
 
 
 def test_maps_that_work_pass():
-    # a zone partly outside the world (a wall), a goal whose disc overlaps a zone, a goal 1 unit off a zone
-    Scenario.from_config(fixed_map([(0, 0, 240), (760, 0, 100)], (-200, -400)))
-    Scenario.from_config(fixed_map([(0, 0, 240)], (0, -250)))
+    # a zone partly outside the world (a wall), a goal whose disc overlaps a zone
+    check_reachable(Scenario.from_config(fixed_map([(0, 0, 240), (760, 0, 100)], (-200, -400))))
+    check_reachable(Scenario.from_config(fixed_map([(0, 0, 240)], (0, -250))))
     # a pocket walled off inside the start square (its starts fail; the goal is reached from the rest)
-    Scenario.from_config(fixed_map(RING, (-450, -450)))
+    check_reachable(Scenario.from_config(fixed_map(RING, (-450, -450))))
     for name in ("single", "triple"):
-        Scenario.from_config(load_group("scenario", name))
+        check_reachable(Scenario.from_config(load_group("scenario", name)))
+
+
+def test_the_validation_checks_that_the_goal_can_be_reached():
+    zones = ",".join(f"{{center:[{x:.3f},{y:.3f}],radius:{r:g}}}" for x, y, r in RING)
+    overrides = [f"scenario.zones=[{zones}]", "scenario.goal=[-450,-450]", "scenario.start=[0,0]"]
+    with pytest.raises(ConfigError, match=r"^scenario.goal \[-450.0, -450.0\] cannot be reached from scenario.start "):
+        validate_cfg(compose(overrides))
 
 
 def test_the_example_user_map_passes():
     root = Path(__file__).resolve().parents[1]
     from omegaconf import OmegaConf
 
-    Scenario.from_config(OmegaConf.to_container(OmegaConf.load(root / "conf" / "scenario" / "four_zones.yaml")))
+    sc = Scenario.from_config(OmegaConf.to_container(OmegaConf.load(root / "conf" / "scenario" / "four_zones.yaml")))
+    check_reachable(sc)
 
 
 # ----------------------------------------------------------------------------- a user's own scenario file
@@ -278,12 +288,12 @@ def test_a_users_scenario_file_is_found_before_the_packaged_one(tmp_path, monkey
 
 
 def test_a_printed_random_map_is_a_scenario_file_that_trains_the_same_map(tmp_path, monkeypatch, capsys):
-    """python -m pathrl.scenario ... > conf/scenario/my_map.yaml, then scenario=my_map: the same zones and goal."""
-    from pathrl.scenario import main
+    """python -m pathrl.maps ... > conf/scenario/my_map.yaml, then scenario=my_map: the same zones and goal."""
+    from pathrl.maps import main
 
     assert main(["scenario=random", "scenario.n_zones=5", "scenario.layout_seed=42"]) == 0
     text = capsys.readouterr().out
-    assert text.startswith("# python -m pathrl.scenario scenario=random")
+    assert text.startswith("# python -m pathrl.maps scenario=random")
     (tmp_path / "conf" / "scenario").mkdir(parents=True)
     (tmp_path / "conf" / "scenario" / "my_map.yaml").write_text(text)
     monkeypatch.chdir(tmp_path)

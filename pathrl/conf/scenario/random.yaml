@@ -3,7 +3,8 @@
 #   python -m pathrl.train scenario=random scenario.n_zones=4 scenario.layout_seed=7
 # Every layout is valid and its goal reachable from every free start: zones inside the world, the goal in the
 # start square at least 2 goal_radius from every zone, at most half the start square covered.
-# `python -m pathrl.scenario 4 7` prints the map as a scenario file (zones and goal written out) to edit.
+# `python -m pathrl.maps scenario=random scenario.n_zones=4 scenario.layout_seed=7` writes the map out as a scenario
+# file (its zones and goal as numbers) to keep and edit in conf/scenario/.
 name: random${.n_zones}_s${.layout_seed}   # a non-empty string (in run directory names): random4_s7
 n_zones: 4                  # zones drawn, an integer >= 1 (about 8 or fewer fit with the default radii)
 layout_seed: 0              # the layout's seed, an integer >= 0 (independent of the run's seed)
