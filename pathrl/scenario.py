@@ -460,7 +460,8 @@ def random_layout(
     wall = max(min_gap, 1.0)
     goal_gap = GOAL_CLEARANCE * goal_radius
     start_gap = math.sqrt(2.0) * start_spread + 1.0
-    grid = _grid(((x0, x1), (y0, y1)), CHECK_GRID).double().numpy()
+    gx, gy = np.meshgrid(np.linspace(x0, x1, CHECK_GRID), np.linspace(y0, y1, CHECK_GRID))
+    grid = np.stack((gx.reshape(-1), gy.reshape(-1)), -1)  # float64, as the draws: the same on every machine
 
     def whole(v: float, lo: float, hi: float) -> float:
         return float(min(max(round(v), lo), hi)) if math.ceil(lo) <= math.floor(hi) else v
