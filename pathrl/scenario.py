@@ -58,11 +58,13 @@ class Scenario:
     Args:
         name: a label (``single``, ``triple``) stored with checkpoints.
         zones: ``[(cx, cy, r), ...]`` circular no-go zones.
-        goal: the destination ``(x, y)``.
+        goal: the destination ``(x, y)``, outside every zone and not on a zone's edge (its ``goal_radius`` disc
+            may overlap a zone: a step that comes that close from outside succeeds), inside ``world``.
         goal_radius: an episode succeeds when a step comes this close to the goal.
         start_region: ``((xmin, xmax), (ymin, ymax))``, where random starts are drawn
-            and where the feasible set is measured.
-        world: ``((xmin, xmax), (ymin, ymax))``; leaving it ends the episode as a failure.
+            and where the feasible set is measured; inside ``world``, not entirely inside the zones.
+        world: ``((xmin, xmax), (ymin, ymax))``; leaving it ends the episode as a failure. A zone may reach
+            outside it (a wall), not lie entirely outside it.
         start: optional fixed start ``(x, y)`` (the specialised agent); random starts are
             then drawn uniformly within ``start_spread`` of it (in each coordinate).
         start_spread: half-width of the box around ``start`` that starts are drawn from.

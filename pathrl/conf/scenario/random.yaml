@@ -6,7 +6,7 @@
 # `python -m pathrl.maps scenario=random scenario.n_zones=4 scenario.layout_seed=7` writes the map out as a scenario
 # file (its zones and goal as numbers) to keep and edit in conf/scenario/.
 name: random${.n_zones}_s${.layout_seed}   # a non-empty string (in run directory names): random4_s7
-n_zones: 4                  # zones drawn, an integer >= 1 (about 8 or fewer fit with the default radii)
+n_zones: 4                  # zones drawn, an integer >= 1 (18 fit with the default keys; crowded maps get smaller radii)
 layout_seed: 0              # the layout's seed, an integer >= 0 (independent of the run's seed)
 radius_range: [60, 240]     # [min, max] zone radius, world units, 0 < min <= max (the turn radius is 38.2)
 min_gap: 20                 # the least distance between two zones' edges (and 1 or more from the world's edge),
