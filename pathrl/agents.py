@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
-from torchrl.objectives import SoftUpdate, TD3Loss
+from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
 
 from pathrl.errors import ConfigError
 
@@ -31,6 +31,7 @@ __all__ = [
     "feature_kwargs",
     "make_actor",
     "make_critic",
+    "FastDDPGLoss",
     "FastSoftUpdate",
     "FastTD3Loss",
     "FirstCriticTD3Loss",
@@ -107,20 +108,23 @@ class FastTD3Loss(FirstCriticTD3Loss):
 
     _names: dict | None = None
 
-    def _functional(self, name: str, prefix: str = "module"):
-        """The loss's ``name`` (a TensorDict of a module's parameters and buffers) as ``functional_call``'s dict;
-        None where its keys are not the module's (``prefix.<path>``)."""
-        params = getattr(self, name)
-        if self._names is None:
-            self._names = {}
-        key = name
-        if key not in self._names:
-            keys = list(params.keys(True, True))
-            if any(k[0] != prefix for k in keys):
-                return None
-            self._names[key] = (keys, [".".join(k[1:]) for k in keys])
-        keys, names = self._names[key]
-        return {n: params.get(k) for k, n in zip(keys, names)}
+    def _functional(self, name: str, index: int | None = None):
+        return _functional(self, name, index)
+
+    def actor_loss(self, tensordict) -> tuple[torch.Tensor, dict]:
+        """:class:`FirstCriticTD3Loss`'s, with ``functional_call`` for ``to_module`` (bitwise the same)."""
+        actor = self._functional("actor_network_params")
+        q1_params = self._functional("_cached_detach_qvalue_network_params", 0)
+        if None in (actor, q1_params) or not _plain_keys(self, self.tensor_keys.action):
+            return super().actor_loss(tensordict)
+        from torch.func import functional_call
+
+        weights = self._maybe_get_priority_weight(tensordict)
+        obs = tensordict.get("observation")
+        action = functional_call(self.actor_network.module, actor, (obs,))
+        q1 = functional_call(self.qvalue_network.module, q1_params, (obs, action)).squeeze(-1)
+        loss_actor = self._reduce_loss(-q1, tensordict=tensordict, weights=weights)
+        return loss_actor, {"state_action_value_actor": q1.detach()}
 
     def _twin_values(self, params, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``[n, B]``: each critic of ``params`` (stacked ``[n, ...]``) at ``(obs, action)``, as TorchRL's vmap."""
@@ -148,8 +152,7 @@ class FastTD3Loss(FirstCriticTD3Loss):
             type(est) is not TD0Estimator
             or est.average_rewards
             or None in (target_q, q, target_actor)
-            or tuple(self.actor_network.in_keys) != ("observation",)
-            or tuple(self.qvalue_network.in_keys) != ("observation", keys.action)
+            or not _plain_keys(self, keys.action)
             or ek.steps_to_next_obs in tensordict.keys()
         ):
             return super().value_loss(tensordict)
@@ -189,6 +192,132 @@ class FastTD3Loss(FirstCriticTD3Loss):
         }
         loss_qval = self._reduce_loss(loss_qval, tensordict=tensordict, weights=weights)
         return loss_qval, metadata
+
+
+def _functional(loss, name: str, index: int | None = None, prefix: str = "module"):
+    """``getattr(loss, name)`` (a TensorDict of a module's parameters and buffers; ``[index]`` of stacked ones) as
+    ``torch.func.functional_call``'s dict, its keys found once a loss; None where they are not the module's
+    (``prefix.<path>``)."""
+    params = getattr(loss, name)
+    if index is not None:
+        params = params[index]
+    if loss._names is None:
+        loss._names = {}
+    if name not in loss._names:
+        keys = list(params.keys(True, True))
+        loss._names[name] = None if any(k[0] != prefix for k in keys) else (keys, [".".join(k[1:]) for k in keys])
+    if loss._names[name] is None:
+        return None
+    keys, names = loss._names[name]
+    return {n: params.get(k) for k, n in zip(keys, names)}
+
+
+def _plain_keys(loss, action_key) -> bool:
+    """pathrl's networks' keys: the actor reads ``observation``, the critic ``observation`` and the action."""
+    critic = loss.qvalue_network if hasattr(loss, "qvalue_network") else loss.value_network
+    return (
+        tuple(loss.actor_network.in_keys) == ("observation",)
+        and tuple(loss.actor_network.out_keys) == (action_key,)
+        and tuple(critic.in_keys) == ("observation", action_key)
+    )
+
+
+class FastDDPGLoss(DDPGLoss):
+    """TorchRL's ``DDPGLoss`` with its ``loss_value`` and ``loss_actor`` on plain tensors: the networks'
+    ``nn.Module`` through ``torch.func.functional_call`` on the loss's (target) parameters instead of TensorDict's
+    ``to_module`` and ``step_mdp``; the target is its ``TD0Estimator`` formula ``r + gamma (1 - terminated)
+    Q'(s', pi'(s'))`` (no gradient), the loss its ``distance_loss`` reduced by ``_reduce_loss``, the priority
+    written into the batch as TorchRL does. The same operations on the same tensors: bitwise TorchRL's losses and
+    gradients (tests/test_td3.py). Another value estimator, averaged rewards, ``steps_to_next_obs`` or other keys:
+    TorchRL's own.
+    """
+
+    _names: dict | None = None
+
+    _PARAMS = (
+        "value_network_params",
+        "target_value_network_params",
+        "target_actor_network_params",
+        "actor_network_params",
+        "_cached_detached_value_params",
+    )
+
+    def _fast(self, tensordict) -> bool:
+        from torchrl.objectives.value import TD0Estimator
+
+        est = self.value_estimator
+        if self._names is None or len(self._names) < len(self._PARAMS):  # the networks' keys, once
+            for name in self._PARAMS:
+                _functional(self, name)
+        return (
+            type(est) is TD0Estimator
+            and not est.average_rewards
+            and all(self._names[name] is not None for name in self._PARAMS)
+            and _plain_keys(self, "action")
+            and est.tensor_keys.steps_to_next_obs not in tensordict.keys()
+        )
+
+    def loss_value(self, tensordict) -> tuple[torch.Tensor, dict]:
+        if not self._fast(tensordict):
+            return super().loss_value(tensordict)
+        from torch.func import functional_call
+        from torchrl.objectives.utils import distance_loss
+
+        est, keys = self.value_estimator, self.tensor_keys
+        ek = est.tensor_keys
+        weights = self._maybe_get_priority_weight(tensordict)
+        obs = tensordict.get("observation").detach()
+        act = tensordict.get("action").detach()
+        critic = self.value_network.module
+        pred_val = functional_call(critic, _functional(self, "value_network_params"), (obs, act)).squeeze(-1)
+        nxt = tensordict.get("next")
+        reward = nxt.get(ek.reward)
+        with torch.no_grad():
+            next_obs = nxt.get("observation")
+            next_action = functional_call(
+                self.actor_network.module, _functional(self, "target_actor_network_params"), (next_obs,)
+            )
+            next_value = functional_call(
+                critic, _functional(self, "target_value_network_params"), (next_obs, next_action)
+            )
+            gamma = est.gamma
+            if gamma.device != reward.device:
+                est.gamma = gamma = gamma.to(reward.device)
+            done = nxt.get(ek.done)
+            terminated = nxt.get(ek.terminated, default=done)
+            if not (next_value.shape == reward.shape == terminated.shape):
+                return super().loss_value(tensordict)
+            target_value = (reward + gamma * (~terminated).int() * next_value).squeeze(-1)  # td0_return_estimate
+        loss_value = distance_loss(pred_val, target_value, loss_function=self.loss_function)
+        td_error = (pred_val - target_value).pow(2)
+        td_error = td_error.detach()
+        if tensordict.device is not None:
+            td_error = td_error.to(tensordict.device)
+        tensordict.set(keys.priority, td_error, inplace=True)
+        with torch.no_grad():
+            metadata = {
+                "td_error": td_error,
+                "pred_value": pred_val,
+                "target_value": target_value,
+                "target_value_max": target_value.max(),
+                "pred_value_max": pred_val.max(),
+            }
+        loss_value = self._reduce_loss(loss_value, tensordict=tensordict, weights=weights)
+        return loss_value, metadata
+
+    def loss_actor(self, tensordict) -> tuple[torch.Tensor, dict]:
+        if not self._fast(tensordict):
+            return super().loss_actor(tensordict)
+        from torch.func import functional_call
+
+        weights = self._maybe_get_priority_weight(tensordict)
+        obs = tensordict.get("observation").detach()
+        action = functional_call(self.actor_network.module, _functional(self, "actor_network_params"), (obs,))
+        q = functional_call(
+            self.value_network.module, _functional(self, "_cached_detached_value_params"), (obs, action)
+        )
+        loss_actor = self._reduce_loss(-q.squeeze(-1), tensordict=tensordict, weights=weights)
+        return loss_actor, {}
 
 
 class FastSoftUpdate(SoftUpdate):

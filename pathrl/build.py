@@ -20,7 +20,7 @@ Examples:
     >>> type(agent.loss).__name__, env.batch_size[0] == cfg.env.num_envs
     ('FastTD3Loss', True)
     >>> type(make_agent(compose(["debug=smoke", "agent=ddpg"]).agent, env).loss).__name__
-    'DDPGLoss'
+    'FastDDPGLoss'
 """
 
 from __future__ import annotations
@@ -312,7 +312,15 @@ def make_agent(agent_cfg, env) -> Agent:
     rule (with ``agent.compile``: on the loss compiled by :func:`compile_loss`)."""
     from torchrl.objectives import DDPGLoss, ValueEstimators
 
-    from pathrl.agents import FastSoftUpdate, FastTD3Loss, FirstCriticTD3Loss, feature_kwargs, make_actor, make_critic
+    from pathrl.agents import (
+        FastDDPGLoss,
+        FastSoftUpdate,
+        FastTD3Loss,
+        FirstCriticTD3Loss,
+        feature_kwargs,
+        make_actor,
+        make_critic,
+    )
 
     compiled = compile_options(agent_cfg)
     hidden = list(agent_cfg.hidden)
@@ -321,7 +329,10 @@ def make_agent(agent_cfg, env) -> Agent:
     critic = make_critic(env, hidden, **features).to(env.device)
     name = agent_cfg.name
     if name == "ddpg":
-        loss = DDPGLoss(actor, critic, loss_function=agent_cfg.loss_function, delay_actor=True, delay_value=True)
+        # TorchRL's DDPGLoss, its losses on plain tensors (FastDDPGLoss: the same values bitwise; compiled: its own)
+        loss = (DDPGLoss if compiled else FastDDPGLoss)(
+            actor, critic, loss_function=agent_cfg.loss_function, delay_actor=True, delay_value=True
+        )
         critic_params = loss.value_network_params
     elif name == "td3":
         policy_delay = agent_cfg.policy_delay

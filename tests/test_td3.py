@@ -231,3 +231,68 @@ def test_fast_value_loss_is_torchrl_td3_value_loss_bitwise():
     expected = data["next", "reward"].squeeze(-1) + 0.9 * (~terminated).float() * q
     torch.testing.assert_close(m_o["target_value"], expected, rtol=1e-6, atol=1e-5)
     assert not torch.equal(m_o["pred_value"][0], m_o["pred_value"][1])
+
+
+def _fast_loss_batch():
+    from pathrl.build import make_env, make_reward, make_scenario
+
+    cfg = smoke_cfg("agent.hidden=[16]")
+    scenario = make_scenario(cfg)
+    env = make_env(cfg, scenario, make_reward(cfg, scenario), seed=0)
+    torch.manual_seed(0)
+    data = env.rollout(40, break_when_any_done=False).reshape(-1)
+    assert data["next", "terminated"].any() and not data["next", "terminated"].all()
+    return env, data
+
+
+def test_fast_td3_actor_loss_and_fast_ddpg_losses_are_torchrl_bitwise():
+    # FastTD3Loss.actor_loss (FirstCriticTD3Loss's, functional_call for to_module) and FastDDPGLoss's two losses: the
+    # same losses, metadata, priorities and gradients bit for bit as TorchRL's DDPGLoss (and FirstCriticTD3Loss),
+    # through their own paths (TorchRL's methods patched to fail)
+    import math
+    from unittest import mock
+
+    from torchrl.objectives import DDPGLoss, ValueEstimators
+
+    from pathrl.agents import FastDDPGLoss, FastTD3Loss, FirstCriticTD3Loss, make_actor, make_critic
+
+    env, data = _fast_loss_batch()
+    actor, critic = make_actor(env, [16]), make_critic(env, [16])
+    spec = env.action_spec[(0,) * (len(env.action_spec.shape) - 1)]
+    kw = dict(action_spec=spec, num_qvalue_nets=2, policy_noise=math.radians(3), noise_clip=math.radians(7.5))
+    pairs = [
+        (FirstCriticTD3Loss(actor, critic, **kw), FastTD3Loss(actor, critic, **kw), ["actor_loss"], FirstCriticTD3Loss),
+        (
+            DDPGLoss(actor, critic, delay_actor=True, delay_value=True),
+            FastDDPGLoss(actor, critic, delay_actor=True, delay_value=True),
+            ["loss_value", "loss_actor"],
+            DDPGLoss,
+        ),
+    ]
+    for theirs, ours, methods, base in pairs:
+        for loss in (theirs, ours):
+            loss.make_value_estimator(ValueEstimators.TD0, gamma=0.9)
+        with torch.no_grad():  # targets unlike the online networks, so that mixing them up would show
+            state = theirs.state_dict()  # tensors sharing the loss's storage
+            targets = [k for k in state if "target" in k and state[k].is_floating_point()]
+            assert targets
+            for key in targets:
+                state[key].copy_(torch.randn_like(state[key]))
+        ours.load_state_dict(theirs.state_dict())
+        for method in methods:
+
+            def run(loss, method=method):
+                batch = data.clone()
+                value, meta = getattr(loss, method)(batch)
+                ps = [p for p in loss.parameters() if p.requires_grad]
+                grads = torch.autograd.grad(value, ps, allow_unused=True)
+                return value, meta, grads, batch.get("td_error", None)
+
+            l_t, m_t, g_t, p_t = run(theirs)
+            with mock.patch.object(base, method, side_effect=AssertionError(f"TorchRL's {method} ran")):
+                l_o, m_o, g_o, p_o = run(ours)
+            assert torch.equal(l_o, l_t), (type(ours).__name__, method)
+            assert set(m_o) == set(m_t) and all(torch.equal(m_o[k], m_t[k]) for k in m_t)
+            assert len(g_o) == len(g_t) and any(g is not None for g in g_o)
+            assert all((a is None and b is None) or torch.equal(a, b) for a, b in zip(g_o, g_t))
+            assert (p_o is None and p_t is None) or torch.equal(p_o, p_t)
