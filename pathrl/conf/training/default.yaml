@@ -25,7 +25,7 @@ plateau_evals: 3            # or the training ends where this many periodic eval
                             # coverage nor, at the best coverage, a shorter median path (while above until_path_ratio):
                             # maps whose coarse grid does not reach until_coverage (starts on a zone's edge). An
                             # integer >= 1; null: off
-plateau_coverage: 99.0      # ... once the best periodic coverage is at least this, %, in [0, 100]
+plateau_coverage: 95.0      # ... once the best periodic coverage is at least this, %, in [0, 100]
 focus_failures: 0.0         # the share of the training env's random starts drawn near the failing grid starts of the
                             # last periodic evaluation: in [0, 1); 0: uniform only
 focus_spread: 33.0          # ... uniformly within this of one of them: the half-width of a square, world units, > 0
