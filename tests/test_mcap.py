@@ -1079,3 +1079,29 @@ def test_path_scene_is_the_bytes_json_dumps_would_write():
     bad = np.array([[1.0, 2.0], [np.nan, np.inf]])  # not finite: json.dumps's NaN and Infinity, as before
     want = json.dumps(path_update(5, 9, summary, bad, 3), separators=(",", ":")).encode()
     assert path_update_bytes(5, 9, summary, bad, 3) == want and b"NaN" in want
+
+
+def test_long_path_scenes_by_table_are_the_bytes_json_dumps_would_write():
+    # paths of more than 8 points format their rounded coordinates from a table of k / 100 (pathrl.mcap.scene):
+    # the bytes of json.dumps of path_update's message, with negative zeros, halves of a hundredth, float32
+    # values, the table's edges and values beyond it (each then formatted)
+    from pathrl.mcap import scene
+    from pathrl.mcap.scene import path_update, path_update_bytes
+
+    rng = np.random.default_rng(2)
+    summary = {"episode": 3, "stage": "eval", "start": [10.0, -20.0], "outcome": "collision", "steps": 9}
+    summary["return"] = -2.0
+    halves = np.arange(-50, 50) / 100 + 0.005
+    paths = [
+        np.column_stack([halves, -halves]),
+        np.array([[-0.004, 0.0]] * 5 + [[-0.0, -0.001]] * 5),  # negative zeros after rounding
+        rng.uniform(-1000, 1000, size=(300, 2)).astype(np.float32),
+        np.array([[999.994, -999.995]] * 9 + [[1000.0, -1000.0]]),  # the table's edges
+        np.array([[0.0, 1.0]] * 9 + [[1000.006, 5e6]]),  # beyond it
+    ]
+    for xy in paths:
+        want = json.dumps(path_update(1, 2, summary, xy, 2), separators=(",", ":")).encode()
+        assert path_update_bytes(1, 2, summary, xy, 2, table=True) == want
+        assert path_update_bytes(1, 2, summary, xy, 2) == want
+    assert scene._rounded_text(np.array([[1000.006, 0.0]])) is None
+    assert scene._rounded_text(np.array([[-0.001, 0.125]])) == ["-0.0", "0.12"]  # numpy rounds half to even

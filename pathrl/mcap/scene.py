@@ -140,6 +140,28 @@ def path_update(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int) -
 
 
 _POINT = '{"x":%r,"y":%r,"z":0.0}'
+_POINT_TEXT = '{"x":%s,"y":%s,"z":0.0}'
+_HUNDREDTHS = 100_000  # the table below covers -1000.00 ... 1000.00 (the world box and a step beyond it)
+_TEXT: list = []  # repr(k / 100) for k in -_HUNDREDTHS ... _HUNDREDTHS, built at the first path
+
+
+def _rounded_text(pts: np.ndarray) -> list[str] | None:
+    """``repr`` of each value of ``np.round(pts, 2)`` (float64), flat, by table: numpy rounds as
+    ``rint(x * 100) / 100``, and that float is ``k / 100`` for the integer ``k = rint(x * 100)``, so its ``repr`` is
+    the table's (``-0.0`` where ``k`` is a negative zero). None where a value is beyond the table (then each is
+    formatted)."""
+    k = np.rint(pts.ravel() * 100.0)
+    if k.size and float(np.abs(k).max()) > _HUNDREDTHS:
+        return None
+    if not _TEXT:
+        _TEXT.append(np.array([repr(i / 100) for i in range(-_HUNDREDTHS, _HUNDREDTHS + 1)], dtype=object))
+    out = _TEXT[0][k.astype(np.int64) + _HUNDREDTHS]
+    negative_zero = (k == 0) & np.signbit(k)
+    if negative_zero.any():
+        out[negative_zero] = "-0.0"
+    return out.tolist()
+
+
 # sentinels for the template of path_update's message: digits that no colour or constant of it contains
 _SENTINELS = {
     "sec": ('"sec":192837465564,"nsec":837465529', '"sec":%(sec)d,"nsec":%(nsec)d'),
@@ -183,14 +205,16 @@ def _path_template(stage: str, outcome_name: str, outcome: int) -> str | None:
     return _TEMPLATES[key]
 
 
-def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int) -> bytes:
+def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int, table: bool = False) -> bytes:
     """``json.dumps(path_update(...))`` as the log writes it (compact): the same bytes, sooner.
 
     One template per stage and outcome (:func:`path_update`'s own message, with placeholders), the path's
     points formatted in one operation (``float.__repr__`` is what ``json`` writes for a finite float). A
     message with a NaN or infinite coordinate, or fields of other types, goes through ``json.dumps`` whole.
     The final grid's 8,412 paths took 6.7 s of a run's finish through ``json.dumps`` of a dict per point, 4.0 s
-    this way (benchmarks/finish_cost.py; docs/results.md, "The finish after training").
+    this way (benchmarks/finish_cost.py; docs/results.md, "The finish after training"). With ``table`` (the
+    writer's ``grid`` episodes, thousands at once) a path of more than 8 points takes its coordinates' text from a
+    table of ``repr(k / 100)`` (:func:`_rounded_text`, built once a process, ~0.1 s), not one ``repr`` a value.
     """
     pts = np.asarray(xy)
     sx, sy = summary["start"]
@@ -200,8 +224,13 @@ def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: 
     finite = tmpl is not None and pts.ndim == 2 and pts.shape[-1] == 2 and bool(np.isfinite(pts).all())
     if not (finite and math.isfinite(float(sx)) and math.isfinite(float(sy))):
         return json.dumps(path_update(ns, lifetime_ns, summary, xy, outcome), **JSON).encode()
-    pts = np.round(pts.astype(np.float64), 2)
-    points = ",".join([_POINT] * len(pts)) % tuple(pts.ravel().tolist()) if len(pts) else ""
+    pts = pts.astype(np.float64)
+    text = _rounded_text(pts) if table and len(pts) > 8 else None  # short paths: formatting them is as quick
+    if text is not None:
+        points = ",".join([_POINT_TEXT] * len(pts)) % tuple(text)
+    else:
+        pts = np.round(pts, 2)
+        points = ",".join([_POINT] * len(pts)) % tuple(pts.ravel().tolist()) if len(pts) else ""
     values = {
         "sec": ns // NS,
         "nsec": ns % NS,

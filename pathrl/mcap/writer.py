@@ -428,12 +428,15 @@ class EpisodeLogger:
         else:
             ids = self._log_first_episodes(batch, stage, info, steps)
         if ids:
-            self._writer.flush()  # closes the chunk of steps and scenes
-            # summaries get chunks of their own: the inspector reads them without the steps
-            for ns, data in self._summaries:
-                self._writer.add_message(self._ch["episode"], ns, data, ns)
-            self._summaries.clear()
-            self._writer.flush()
+            try:
+                self._writer.flush()  # closes the chunk of steps and scenes
+                # summaries get chunks of their own: the inspector reads them without the steps
+                for ns, data in self._summaries:
+                    self._writer.add_message(self._ch["episode"], ns, data, ns)
+                self._summaries.clear()
+                self._writer.flush()
+            except OSError as err:  # a full disk: the file named (the writer's OSError names none)
+                raise RunFault(f"{self.path}: cannot write it ({err.strerror or err})") from None
         self.seconds += time.perf_counter() - t0
         return ids
 
@@ -624,7 +627,8 @@ class EpisodeLogger:
         if lifetime is None:  # a window of its own: the world, then the path for the episode's duration
             self._world(window)
             lifetime = t_end + dt_ns - window
-        w.add_message(self._ch["scene"], window, path_update_bytes(window, lifetime, summary, xy, outcome), window)
+        scene = path_update_bytes(window, lifetime, summary, xy, outcome, table=stage == "grid")
+        w.add_message(self._ch["scene"], window, scene, window)
         if with_steps:
             ch = self._ch["step"]
             act = ep["action"]
