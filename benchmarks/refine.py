@@ -5,13 +5,16 @@ For each map (a finished run: its world and its policy) and each initial-heading
 zone and the goal disc) are flown by the policy (backend c) and solved by
 :class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner` with the heading fixed, once per seed. A start is
 *feasible* when the policy reaches the goal or any seed's solve succeeds (no dense search over the first turns
-here). Per seed: the share of feasible starts solved (the policy seed counts a start the policy did not finish
-as a failure), the median solve seconds, the refined length against the tangent-graph bound (which ignores the
-turn) and against the shortest successful solve of the three; the last columns are ``refine=ocp``'s default
-(policy, then tangent) and ``pick=shortest`` over the three.
+here). Per seed: the share of feasible starts solved (``ok%``; the policy seed counts a start the policy did not
+finish as a failure), the median solve milliseconds, the median refined length above the tangent-graph bound
+(``+bnd%``, the bound ignores the turn) and the share of its solves within 0.1 % of the shortest successful solve of
+the three (``best%``). Then: ``pol>ok%`` the policy seed's solves where the policy reached the goal;
+``p|t``: the policy and the tangent seeds both solved, the shorter kept (``refine=ocp pick=shortest
+seeds=[policy,tangent]``): its share solved, its share within 0.1 % of the best of three, its median time (the two
+solves); ``any ok%``: any seed solved.
 
     .venv/bin/python benchmarks/refine.py maps=single:logs/refine/single_s0,triple:logs/refine/triple_s0 n=500
-    .venv/bin/python benchmarks/refine.py table=logs/refine/bench.json   # the table and figure again
+    .venv/bin/python benchmarks/refine.py table=logs/refine/a.json,logs/refine/b.json  # the table and figure again
 
 Writes ``out`` (JSON, every start's numbers, rewritten after each map) and ``figure`` (the starts where the seeds
 differ: a seed fails where another solves, or a length more than 0.1 % above the shortest).
@@ -119,8 +122,12 @@ def summarise(res: dict) -> list[dict]:
                 line[f"{s}_best_of_feasible"] = 100 * float(
                     (succ[s] & (lens[s] <= best * (1 + WITHIN)))[feasible].mean()
                 )
+            line["policy_ok_flown"] = 100 * succ["policy"][pol].mean() if pol.any() else math.nan
             combo = succ["policy"] | succ["tangent"]
             line["combo_ok"] = 100 * combo[feasible].mean()
+            both_best = np.fmin(lens["policy"], lens["tangent"])
+            line["combo_at_best"] = 100 * float((both_best[combo] <= best[combo] * (1 + WITHIN)).mean())
+            line["combo_ms"] = 1e3 * float(np.median(secs["policy"] + secs["tangent"]))
             line["any_ok"] = 100 * (succ["policy"] | succ["tangent"] | succ["line"])[feasible].mean()
             lines.append(line)
     return lines
@@ -130,7 +137,7 @@ def table(lines: list[dict]) -> str:
     head = (
         f"{'map':>9} {'heading':>7} {'n':>4} {'feas':>4} {'pol%':>6} | "
         + " | ".join(f"{s + ' ok%':>11} {'ms':>6} {'+bnd%':>6} {'best%':>6}" for s in SEEDS)
-        + f" | {'p->t ok%':>8} {'any ok%':>7}"
+        + f" | {'pol>ok%':>7} {'p|t ok%':>7} {'best%':>6} {'ms':>6} {'any ok%':>7}"
     )
     out = [head]
     for ln in lines:
@@ -140,7 +147,8 @@ def table(lines: list[dict]) -> str:
         )
         out.append(
             f"{ln['map']:>9} {ln['heading']:>7} {ln['n']:4d} {ln['feasible']:4d} {ln['policy_reaches']:6.1f} | "
-            f"{cells} | {ln['combo_ok']:8.2f} {ln['any_ok']:7.2f}"
+            f"{cells} | {ln['policy_ok_flown']:7.2f} {ln['combo_ok']:7.2f} {ln['combo_at_best']:6.1f} "
+            f"{ln['combo_ms']:6.1f} {ln['any_ok']:7.2f}"
         )
     return "\n".join(out)
 
@@ -161,6 +169,7 @@ def figure(res: dict, path: str) -> None:
     styles = {
         "policy only": ("o", "#d62728"),
         "tangent only": ("s", "#1f77b4"),
+        "tangent only, policy failed": ("s", "#c5b0d5"),
         "line only": ("^", "#2ca02c"),
         "policy shorter": ("o", "#ff9896"),
         "tangent shorter": ("s", "#aec7e8"),
@@ -184,7 +193,9 @@ def figure(res: dict, path: str) -> None:
             if ok["policy"] and not ok["tangent"]:
                 pts["policy only"].append(r["start"])
             elif ok["tangent"] and not ok["policy"]:
-                pts["tangent only"].append(r["start"])
+                pts["tangent only" if r["policy_outcome"] == "success" else "tangent only, policy failed"].append(
+                    r["start"]
+                )
             elif ok["line"] and not (ok["policy"] or ok["tangent"]):
                 pts["line only"].append(r["start"])
             elif at["policy"] and not at["tangent"]:
@@ -196,7 +207,8 @@ def figure(res: dict, path: str) -> None:
                 a = np.asarray(pts[k])
                 ax.plot(a[:, 0], a[:, 1], mk, color=col, ms=3.5, label=f"{k} ({len(a)})", ls="none")
         ax.set_title(f"{name}, {mode} heading", fontsize=9)
-        ax.legend(fontsize=6, loc="upper left")
+        if any(pts.values()):
+            ax.legend(fontsize=6, loc="upper left")
         (x0, x1), (y0, y1) = sc.start_region
         ax.set_xlim(x0 - 60, x1 + 60)
         ax.set_ylim(y0 - 60, y1 + 60)
@@ -235,7 +247,9 @@ def main(argv: list[str]) -> None:
     out = args.get("out", "logs/refine/bench.json")
     fig = args.get("figure", "logs/refine/seeds.png")
     if "table" in args:
-        res = json.loads(Path(args["table"]).read_text())
+        res = {}
+        for part in args["table"].split(","):  # several files: their maps together
+            res.update(json.loads(Path(part).read_text()))
     else:
         n = int(args.get("n", 500))
         res = json.loads(Path(out).read_text()) if Path(out).is_file() and args.get("append") == "1" else {}
@@ -249,7 +263,7 @@ def main(argv: list[str]) -> None:
             print(f"{name}: {res[name]['wall_s']:.0f} s, load {res[name]['load']:.1f}", flush=True)
     print(table(summarise(res)))
     figure(res, fig)
-    print(f"wrote {out}, {fig}")
+    print(f"wrote {fig}" if "table" in args else f"wrote {out}, {fig}")
     if "parallel" in args:
         run = args["parallel"]
         print(parallel(run, int(args.get("parallel_n", 100)), int(args.get("workers", 2))))
