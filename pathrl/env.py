@@ -68,6 +68,9 @@ class PathPlanningEnv(EnvBase):
         start_mix: with ``scenario.start`` set, the fraction of random starts drawn over
             ``scenario.start_region`` instead (0: all near the start, the paper's specialised
             agent). Not in the paper: early episodes near the goal teach the critic its value.
+        random_heading_share: the fraction of random starts (those :meth:`sample_starts` draws, not the
+            starts a reset is given) that begin at a heading drawn uniformly in ``(-pi, pi]`` instead of the
+            smart or default one (0: none, no draw). Not in the paper: a policy for any current heading.
         reward_terms: add the ``terms`` entry to every step's output.
         seed: seed of the private generator.
 
@@ -94,6 +97,7 @@ class PathPlanningEnv(EnvBase):
         initial_heading: Any = 0.0,
         heading_inflate: float = 1.05,
         start_mix: float = 0.0,
+        random_heading_share: float = 0.0,
         reward_terms: bool = False,
         seed: int | None = None,
         device: Any = "cpu",
@@ -111,6 +115,9 @@ class PathPlanningEnv(EnvBase):
         self.start_mix = float(start_mix)
         if not 0.0 <= self.start_mix <= 1.0:
             raise ConfigError(f"env.start_mix must be in [0, 1], got {start_mix!r}")
+        self.random_heading_share = float(random_heading_share)
+        if not 0.0 <= self.random_heading_share <= 1.0:
+            raise ConfigError(f"env.random_heading_share must be in [0, 1], got {random_heading_share!r}")
         self.reward_terms = bool(reward_terms)
         n = self.batch_size
         dev = self.device
@@ -193,6 +200,14 @@ class PathPlanningEnv(EnvBase):
             starts = self._near_focus(starts)
         return starts.to(self.device)
 
+    def _random_headings(self, phi0: torch.Tensor) -> torch.Tensor:
+        """``phi0`` with each heading replaced, with probability ``env.random_heading_share``, by one drawn
+        uniformly in ``(-pi, pi]`` (the private generator)."""
+        k, g = phi0.shape[0], self._rng
+        pick = torch.rand(k, generator=g) < self.random_heading_share
+        h = math.pi - torch.rand(k, generator=g, dtype=torch.float64) * (2 * math.pi)  # (-pi, pi]
+        return torch.where(pick.to(phi0.device), h.to(phi0.device, phi0.dtype), phi0)
+
     def set_focus(self, points: torch.Tensor | None, fraction: float, spread: float) -> None:
         """Draw ``fraction`` of later random starts within ``spread`` of ``points`` (``[K, 2]``; None or
         empty: uniform starts only): ``training.focus_failures``, the failing starts of a periodic
@@ -246,6 +261,7 @@ class PathPlanningEnv(EnvBase):
             mask = tensordict.get("_reset", None)
             starts = tensordict.get("start", None)
         rows = None  # None: every row; else the indices of the rows to reset
+        sampled = False  # the starts drawn here (env.random_heading_share applies to them only)
         if mask is not None and not bool(mask.all()):
             rows = mask.reshape(n).nonzero().squeeze(-1)
         if starts is not None:
@@ -255,9 +271,12 @@ class PathPlanningEnv(EnvBase):
             self.scenario.check_starts(starts.cpu(), key="start")
         else:
             starts = self.sample_starts(n if rows is None else rows.numel())
+            sampled = True
         if rows is None or rows.numel():
             x0, y0 = starts[:, 0].clone(), starts[:, 1].clone()
             phi0 = self.initial_headings(starts)
+            if sampled and self.random_heading_share > 0:
+                phi0 = self._random_headings(phi0)
             v0 = self.reward_fn.potentials(x0, y0)[1]
             if rows is None:
                 self._x, self._y, self._phi, self._v = x0, y0, phi0, v0

@@ -14,4 +14,5 @@ ENV_KEYS = (
     "initial_heading",
     "heading_inflate",
     "start_mix",
+    "random_heading_share",
 )  # the env group's keys, PathPlanningEnv's arguments (pathrl.build.make_env)
