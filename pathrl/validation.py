@@ -209,8 +209,8 @@ SCHEMA: dict[str, Key] = {
     "env.initial_heading": Key("owned", says="'goal' or an angle in degrees"),
     "env.heading_inflate": Num(1, says="a number >= 1"),
     "env.start_mix": Num(0, 1),
-    # agent (pathrl.build.make_agent)
     "env.random_heading_share": Num(0, 1),
+    # agent (pathrl.build.make_agent)
     "agent.name": Key("choice", choices=("ddpg", "td3")),
     "agent.hidden": Key("ints", 1),
     "agent.features": Key("choice", choices=("absolute", "relative")),
