@@ -1,4 +1,5 @@
-"""Time from start to the one-line error for bad command-line inputs of ``python -m pathrl.train``.
+"""Time from start to the one-line error for bad command-line inputs of ``python -m pathrl.train``,
+``python -m pathrl.evaluate`` and ``python -m pathrl.export``.
 
 Each input runs as a fresh process ``--repeats`` times; the table gives the median wall time,
 the exit status and the error line, for:
@@ -8,6 +9,10 @@ the exit status and the error line, for:
 - ``precheck only``: the same :func:`pathrl.train.main` called after a plain ``import pathrl.train``
   (the early check runs only when the module is ``__main__``): the time without the early check,
   with the same error line;
+
+then ``pathrl.evaluate`` and ``pathrl.export`` on a run directory made here (a smoke config and a stand-in
+``policy.pt2``: every error below comes before the policy is read): they check the run, its config and the
+overrides' keys and values before torch is imported (:func:`pathrl.evaluate.checked_config`);
 
 and the floors: Python itself, the imports the early check needs (Hydra, OmegaConf, pathrl.validation)
 and one composition of the config. An input the early check cannot decide (a scenario's deeper rule,
@@ -26,7 +31,9 @@ import platform
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 INPUTS = [
     ["nosuch.key=1"],
@@ -37,6 +44,16 @@ INPUTS = [
     ["agent=nosuch"],
     ["seed=1,2"],
     ["evaluation.keep_best=start"],  # a rule with the scenario: the core objects (torch)
+    ["-m", "seed=0,1", "env.num_envs=0"],  # a multirun of the basic sweeper: its first job
+]
+TOOL_INPUTS = [  # {run}: the run directory made by main()
+    ("evaluate", ["run={run}", "env.nosuch=1"]),
+    ("evaluate", ["run={run}", "env.num_envs=0"]),
+    ("evaluate", ["run={run}", "scenario=nosuch"]),
+    ("evaluate", ["run={run}/nope"]),
+    ("evaluate", []),
+    ("export", ["run={run}", "out={run}"]),
+    ("export", ["run={run}/nope"]),
 ]
 FLOORS = {
     "python -c pass": "pass",
@@ -76,6 +93,20 @@ def main() -> None:
         late, rc_late, line_late = timed([py, "-c", code], args.repeats)
         same = "" if (rc, line) == (rc_late, line_late) else f" (precheck only: {rc_late}, {line_late!r})"
         print(f"| `{' '.join(argv)}` | {early:.2f} | {late:.2f} | {rc} | {line[:90]}{same} |")
+    with tempfile.TemporaryDirectory() as tmp:
+        run = Path(tmp) / "run"
+        (run / ".hydra").mkdir(parents=True)
+        (run / "policy.pt2").write_bytes(b"a stand-in: no error below reads it")
+        saved = "from omegaconf import OmegaConf; from pathrl.config import compose; "
+        saved += f"OmegaConf.save(compose(['debug=smoke']), {str(run / '.hydra' / 'config.yaml')!r})"
+        subprocess.run([py, "-c", saved], check=True)
+        print("\n| tool input | s | exit | error line |")
+        print("|---|---|---|---|")
+        for tool, argv in TOOL_INPUTS:
+            argv = [a.replace("{run}", str(run)) for a in argv]
+            t, rc, line = timed([py, "-m", f"pathrl.{tool}", *argv], args.repeats)
+            shown = " ".join(a.replace(str(run), "RUN") for a in argv)
+            print(f"| `{tool} {shown}` | {t:.2f} | {rc} | {line.replace(str(run), 'RUN')[:90]} |")
     print("\n| floor | s |")
     print("|---|---|")
     for name, code in FLOORS.items():

@@ -33,7 +33,7 @@ from typing import Any
 import torch
 from omegaconf import OmegaConf
 
-from pathrl.errors import ConfigError
+from pathrl.errors import ConfigError, RunFault
 from pathrl.run_dir import RunDir
 
 __all__ = ["RESUMABLE_KEYS", "ResumePoint", "check_resume", "resumed_config", "first_difference", "Checkpointer"]
@@ -192,6 +192,22 @@ def _check_saved(run: RunDir, saved: dict) -> None:
             )
 
 
+def _check_room(path: Path, nbytes: int) -> None:
+    """The buffer chunk ``path`` of ``nbytes`` fits on its disk: tensordict writes it through memory maps, and a
+    write into a map beyond a full disk is a SIGBUS that kills the process without a word (tmpfs, quotas).
+
+    Raises:
+        RunFault: ``<path>: cannot write it (No space left on device: <n> bytes needed, <m> free)``.
+    """
+    import os
+
+    st = os.statvfs(path.parent)
+    free = st.f_bavail * st.f_frsize
+    need = nbytes + 64 * 1024  # the chunk's metadata files
+    if st.f_blocks and need > free:
+        raise RunFault(f"{path}: cannot write it (No space left on device: {need:,} bytes needed, {free:,} free)")
+
+
 class Checkpointer:
     """Takes the checkpoints of one run on their own clock and restores a resumed run from one."""
 
@@ -226,6 +242,7 @@ class Checkpointer:
         name = f"{self.stored:012d}-{self.stored + data.numel():012d}"
         tmp = self.buffer_dir / f".{name}.tmp"
         shutil.rmtree(tmp, ignore_errors=True)
+        _check_room(self.buffer_dir / name, sum(t.numel() * t.element_size() for t in data.values(True, True)))
         data.memmap(prefix=str(tmp))
         tmp.rename(self.buffer_dir / name)
         self.chunks.append(name)

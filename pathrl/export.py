@@ -32,10 +32,12 @@ import os
 import sys
 import warnings
 from pathlib import Path
-
-import torch
+from typing import TYPE_CHECKING
 
 from pathrl.errors import ConfigError, RunFault, check_writable, one_line, one_line_errors
+
+if TYPE_CHECKING:
+    import torch  # imported where it is used: python -m pathrl.export checks its arguments without it
 
 __all__ = [
     "ONNX_NAME",
@@ -84,6 +86,8 @@ def export_onnx(policy_net: torch.nn.Module, path: str | os.PathLike, *, missing
         if missing_ok:
             return None
         raise ConfigError(f'{path}: exporting ONNX needs the onnx extra (pip install -e ".[onnx]")')
+    import torch
+
     path = Path(path)
     net = copy.deepcopy(policy_net).cpu().eval()
     _write(net, path, ({0: torch.export.Dim("batch", min=1)},))
@@ -111,6 +115,8 @@ def export_program_onnx(program_path: str | os.PathLike, path: str | os.PathLike
 def _write(model, path: Path, dynamic_shapes) -> None:
     """``torch.onnx.export`` of a module (with ``dynamic_shapes``) or an ``ExportedProgram`` (None: its own)
     to ``path``, through a temporary file renamed at the end, the exporter's output silenced."""
+    import torch
+
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.onnx")
     # the exporter prints its progress on stdout and logs the operators it skips (torchvision's) as
@@ -212,6 +218,8 @@ class OnnxExport:
 
 def _export_child(program, path: Path, conn) -> None:
     """The forked child of :class:`OnnxExport`: the export, then its error (or None, on success) to the parent."""
+    import torch
+
     error = None
     try:
         torch.set_num_threads(1)
@@ -277,19 +285,37 @@ def main(argv: list[str] | None = None) -> None:
         Arg("run", str, help="the run directory"),
         Arg("out", str, None, help="the ONNX file (default: in the run)"),
     )
-    if not argv or wants_help(argv):
+    if wants_help(argv):
         print(main.__doc__)
         return
+    if not argv:
+        raise ConfigError("pathrl.export: run=... is required (python -m pathrl.export --help shows the arguments)")
     args, _ = parse(argv, spec, tool="pathrl.export")
     run = Path(args["run"])
     if not run.is_dir():
         raise ConfigError(f"run={run}: {'a file, not a' if run.exists() else 'no such'} run directory")
-    torch.set_num_threads(1)
     out = Path(args["out"] or run / ONNX_NAME)
     if out.is_dir():
         raise ConfigError(f"out={out}: a directory, not the ONNX file to write")
-    check_writable(out.parent, "out")  # a RunFault (exit 1) before the program is loaded and exported
-    out = export_program_onnx(run / "policy.pt2", out)
+    if not (run / "policy.pt2").is_file():  # before the exporter's imports
+        raise ConfigError(f"{run / 'policy.pt2'}: no such program (a run's policy.pt2)")
+    if not onnx_available():
+        raise ConfigError(f'{out}: exporting ONNX needs the onnx extra (pip install -e ".[onnx]")')
+    from pathrl.lock import lock_inside, release_run
+
+    locked = lock_inside(run, out)  # the ONNX file in the run: one writer (pathrl.lock), refused before any write
+    try:
+        try:
+            check_writable(out.parent, "out")  # a RunFault (exit 1) before the program is loaded and exported
+        except RunFault as err:  # named by the file given, out=<file>, not by its directory
+            raise RunFault(str(err).replace(f"out={out.parent}:", f"out={out}:", 1)) from None
+        import torch
+
+        torch.set_num_threads(1)
+        out = export_program_onnx(run / "policy.pt2", out)
+    finally:
+        if locked is not None:
+            release_run(locked, remove=True)
     print(f"-> {out}")
 
 

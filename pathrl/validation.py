@@ -34,6 +34,7 @@ from pathrl.keys import ENV_KEYS
 __all__ = ["SCHEMA", "Built", "Key", "TOOL_GROUPS", "groups_of", "check_keys", "validate_cfg", "schema_table"]
 
 FLOAT32_MAX = 3.4028234663852886e38
+MAX_STEPS = 100_000  # env.max_steps: a full grid's positions over so many steps take gigabytes
 KEEP_BEST = (
     "coverage",
     "coverage_then_steps",
@@ -204,7 +205,7 @@ SCHEMA: dict[str, Key] = {
     "env.speed": Num(0, low_open=True, says="a positive float"),
     "env.dt": Num(0, low_open=True, says="a positive float"),
     "env.max_turn_deg": Num(0, 180, low_open=True, says="a positive float <= 180"),
-    "env.max_steps": Int(1, says="a positive int"),
+    "env.max_steps": Int(1, MAX_STEPS, says=f"a positive int <= {MAX_STEPS} (an evaluation keeps every step)"),
     "env.smart_heading": BOOL,
     "env.initial_heading": Key("owned", says="'goal' or an angle in degrees"),
     "env.heading_inflate": Num(1, says="a number >= 1"),
@@ -228,7 +229,7 @@ SCHEMA: dict[str, Key] = {
     "agent.policy_delay": Key("int", 1, only="td3", says="a positive integer"),
     # training (SPEC section 6)
     "training.frames_per_batch": Int(1, says="a positive integer"),
-    "training.updates_per_batch": Int(0),
+    "training.updates_per_batch": Int(1, says="a positive integer (updates after each collected batch)"),
     "training.init_random_frames": Int(0),
     "training.buffer_size": Int(1, says="a positive integer"),
     "training.stages": Key("owned", says="a non-empty list of {name, frames, sigma_deg[, until_coverage]}"),
@@ -326,10 +327,11 @@ def validate_cfg(cfg, groups: Iterable[str] | None = None, saved: bool = False) 
     return built
 
 
-def check_keys(cfg: Mapping) -> None:
-    """:func:`validate_cfg`'s first pass over a whole config (every key's name, type and range), without the
-    core objects' checks and the rules between keys: no torch import (``python -m pathrl.train`` runs it
-    before importing torch). An error it raises is the one :func:`validate_cfg` raises first.
+def check_keys(cfg: Mapping, groups: Iterable[str] | None = None, saved: bool = False) -> None:
+    """:func:`validate_cfg`'s first pass over a config (every key's name, type and range; ``groups`` and
+    ``saved`` as there), without the core objects' checks and the rules between keys: no torch import
+    (``python -m pathrl.train`` and ``pathrl.evaluate`` run it before importing torch). An error it raises is
+    the one :func:`validate_cfg` raises first.
 
     Examples:
         >>> from pathrl.config import compose
@@ -338,7 +340,7 @@ def check_keys(cfg: Mapping) -> None:
         ...
         pathrl.errors.ConfigError: reward.scale must be a number > 0 (it multiplies every term), got 0
     """
-    _check_keys(_plain(cfg), None, False)
+    _check_keys(_plain(cfg), None if groups is None else set(groups), saved)
 
 
 def _check_keys(c: dict, wanted: set | None, saved: bool) -> None:
@@ -510,6 +512,18 @@ def _check_between(c: dict, wanted: set | None) -> None:
         if size < batch:
             raise ConfigError(
                 f"training.buffer_size ({size}) must be >= agent.batch_size ({batch}): the buffer must hold a batch"
+            )
+    if has("env", "scenario") and None not in (get("env.speed"), get("env.dt")):
+        step = float(get("env.speed")) * float(get("env.dt"))
+        try:
+            (x0, x1), (y0, y1) = c["scenario"]["world"]
+            diagonal = math.hypot(float(x1) - float(x0), float(y1) - float(y0))
+        except (KeyError, TypeError, ValueError):
+            diagonal = math.inf  # Scenario checked the world; a layout without one has no such bound
+        if step > diagonal:
+            raise ConfigError(
+                f"env.speed ({get('env.speed'):g}) x env.dt ({get('env.dt'):g}) is a step of {step:g} units, longer "
+                f"than the world's diagonal ({diagonal:g}): every episode would leave the world at its first step"
             )
     if has("logging") and get("logging.tensorboard"):
         import importlib.util

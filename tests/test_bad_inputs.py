@@ -32,11 +32,14 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SPAWN_ALL = os.environ.get("PATHRL_BAD_INPUTS_SPAWN", "") not in ("", "0")
 TIMEOUT = 300
+# a case fails before any work, within a few seconds even on the loaded 2-core machine: one that runs this long
+# has started work (a check that did not fire), and is killed (exit status -14, SIGALRM)
+CASE_TIMEOUT = 60
 
 # A fork server: imports what the tools import (no torch op runs, no thread starts), then forks one process a
 # request; the child runs the tool's __main__ as `python -m` would and exits with its exit status.
 SERVER = r"""
-import json, os, runpy, sys, traceback
+import json, os, runpy, signal, sys, traceback
 import torch, torchrl, tensordict, hydra, omegaconf, matplotlib  # noqa: F401 (the cost of an interpreter start)
 import pathrl.build, pathrl.train, pathrl.evaluate, pathrl.compare.run, pathrl.plan, pathrl.figures  # noqa: F401
 import pathrl.inspect, pathrl.peers.benchmark, pathrl.sweep._impl  # noqa: F401
@@ -48,6 +51,7 @@ for line in sys.stdin:
     pid = os.fork()
     if pid == 0:
         code = 1
+        signal.alarm(req["timeout"])  # a case that starts work instead of failing before it: killed (SIGALRM)
         try:
             os.chdir(req["cwd"])
             os.environ.clear()
@@ -93,9 +97,12 @@ class Forker:
         )
         assert self.proc.stdout.readline().strip() == "ready"
 
-    def run(self, module: str, args: list[str], cwd: Path, env: dict, tmp: Path) -> tuple[int, str, str]:
+    def run(
+        self, module: str, args: list[str], cwd: Path, env: dict, tmp: Path, timeout: int = CASE_TIMEOUT
+    ) -> tuple[int, str, str]:
         out, err = tmp.parent / f".{tmp.name}.out", tmp.parent / f".{tmp.name}.err"
         request = {"module": module, "args": args, "cwd": str(cwd), "env": env, "out": str(out), "err": str(err)}
+        request["timeout"] = timeout
         self.proc.stdin.write(json.dumps(request) + "\n")
         self.proc.stdin.flush()
         code = json.loads(self.proc.stdout.readline())["code"]
@@ -164,7 +171,8 @@ class Case:
     ``{nojson}`` a finished run without ``feasible_set.json``. ``setup`` names a preparation of ``{tmp}``
     (:func:`prepare`); ``works``: the case trains until the fault, so its run directory may hold work (checked
     for half-written files instead); ``run_dir``: a training case's ``hydra.run.dir`` (None: Hydra's default,
-    under the checkout's logs/).
+    under the checkout's logs/); ``slow``: one more value of a rule that a default case checks already (the key
+    rules are one code path, pathrl.validation.Key.check: one case a group by default, the rest with -m slow).
     """
 
     id: str
@@ -176,6 +184,7 @@ class Case:
     works: bool = False
     run_dir: str | None = "{tmp}/run"
     spawn: bool = False
+    slow: bool = False
 
 
 def T(id, *args, needle, code=2, **kw) -> Case:  # noqa: N802 (a training case)
@@ -440,6 +449,214 @@ CASES = [
     C("export_out_read_only", "export", "run={run}", "out={ro}/p.onnx", needle="out={ro}", code=1, setup="ro_parent"),
     C("export_out_a_directory", "export", "run={run}", "out={tmp}", needle="out={tmp}: a directory"),
     C("export_run_a_file", "export", "run={tmp}/file", needle="run={tmp}/file: a file, not a run", setup="file"),
+    # --- issue 31, the rest: values that trained (or grew memory) before, files a tool reads that are damaged
+    T("max_steps_huge", "env.max_steps=10000000000000000000", needle="env.max_steps must be a positive int <= "),
+    T("speed_huge", "env.speed=1e30", needle="env.speed (1e+30) x env.dt (0.25) is a step of 2.5e+29 units"),
+    T("updates_per_batch_zero", "training.updates_per_batch=0", needle="training.updates_per_batch"),
+    C("evaluate_no_arguments", "evaluate", needle="pathrl.evaluate: run=... is required"),
+    C("export_no_arguments", "export", needle="pathrl.export: run=... is required"),
+    C(
+        "export_out_under_a_file",
+        "export",
+        "run={run}",
+        "out={tmp}/file/p.onnx",
+        needle="out={tmp}/file/p.onnx: ",
+        code=1,
+        setup="file",
+    ),
+    C("sweep_create_bad_value", "sweep", "create", "env.num_envs=0", needle="env.num_envs"),
+    C(
+        "sweep_create_sqlite_missing_dir",
+        "sweep",
+        "create",
+        "hydra.sweeper.storage=sqlite:///{tmp}/no/dir/study.db",
+        needle="the directory {tmp}/no/dir does not exist",
+    ),
+    C(
+        "sweep_report_sqlite_missing_dir",
+        "sweep",
+        "report",
+        "hydra.sweeper.storage=sqlite:///{tmp}/no/dir/study.db",
+        needle="the directory {tmp}/no/dir does not exist",
+    ),
+    T(
+        "sweep_sqlite_missing_dir",
+        "-m",
+        "hydra/sweeper=optuna",
+        "hydra.sweeper.storage=sqlite:///{tmp}/no/dir/study.db",
+        "hydra.sweep.dir={tmp}/sweep",
+        needle="the directory {tmp}/no/dir does not exist",
+        run_dir=None,
+    ),
+    C(
+        "sweep_create_sqlite_corrupt",
+        "sweep",
+        "create",
+        "hydra.sweeper.storage=sqlite:///{tmp}/file",
+        needle="{tmp}/file: not a readable Optuna study database",
+        setup="file",
+    ),
+    C(
+        "inspect_garbage_after_magic",
+        "inspect",
+        "{tmp}/bad.mcap",
+        needle="{tmp}/bad.mcap: not an MCAP log",
+        setup="mcap_garbage",
+    ),
+    C("inspect_empty_file", "inspect", "{tmp}/empty.mcap", needle="{tmp}/empty.mcap is empty", setup="mcap_empty"),
+    C("inspect_mcap_a_directory", "inspect", "{tmp}/d.mcap", needle="{tmp}/d.mcap is a directory", setup="mcap_dir"),
+    C(
+        "inspect_run_without_log",
+        "inspect",
+        "{tmp}/empty",
+        needle="{tmp}/empty is a directory without episodes.mcap",
+        setup="empty_dir",
+    ),
+    C(
+        "evaluate_run_empty_dir",
+        "evaluate",
+        "run={tmp}/empty",
+        needle="run={tmp}/empty: not a finished pathrl run",
+        setup="empty_dir",
+    ),
+    C(
+        "evaluate_config_corrupt",
+        "evaluate",
+        "run={tmp}/bad",
+        needle="{tmp}/bad/.hydra/config.yaml: cannot read",
+        setup="bad_config",
+    ),
+    C(
+        "evaluate_config_a_list",
+        "evaluate",
+        "run={tmp}/bad",
+        needle="{tmp}/bad/.hydra/config.yaml: not a pathrl config",
+        setup="list_config",
+    ),
+    C(
+        "evaluate_policy_a_directory",
+        "evaluate",
+        "run={tmp}/bad",
+        needle="run={tmp}/bad: not a finished",
+        setup="policy_dir",
+    ),
+    C(
+        "evaluate_out_under_a_file",
+        "evaluate",
+        "run={run}",
+        "out={tmp}/file/e",
+        needle="out={tmp}/file/e: ",
+        code=1,
+        setup="file",
+    ),
+    C(
+        "export_no_policy",
+        "export",
+        "run={tmp}/empty",
+        needle="{tmp}/empty/policy.pt2: no such program",
+        setup="empty_dir",
+    ),
+    C(
+        "export_policy_a_directory",
+        "export",
+        "run={tmp}/bad",
+        needle="{tmp}/bad/policy.pt2: no such program",
+        setup="policy_dir",
+    ),
+    C("compare_truncated_policy", "compare", "run={trunc}", "out={tmp}/c", needle="{trunc}/policy.pt2: cannot load"),
+    C("plan_truncated_policy", "plan", "run={trunc}", "start=[400,400]", needle="{trunc}/policy.pt2: cannot load"),
+    T(
+        "resume_a_directory_without_a_run",
+        "resume={tmp}/empty",
+        needle="resume={tmp}/empty: not a pathrl run",
+        setup="empty_dir",
+    ),
+    T("run_dir_is_a_file", needle="hydra.run.dir={tmp}/file: ", code=1, setup="file", run_dir="{tmp}/file"),
+    # --- every group's keys: names, types and ranges (before torch is imported, pathrl.early), deeper rules
+    T("seed_float", "seed=1.5", needle="seed must be"),
+    T("seed_too_large", "seed=9223372036854775808", needle="seed must be", slow=True),
+    T("threads_negative", "threads=-2", needle="threads must be", slow=True),
+    T("device_unknown", "device=tpu", needle="device must be"),
+    T("interpolation_broken", "seed=${nosuch}", needle="seed: cannot resolve its value"),
+    T("debug_unknown", "debug=nosuch", needle="debug=nosuch is not a known debug", slow=True),
+    T("experiment_unknown", "experiment=nosuch", needle="experiment=nosuch is not a known experiment", slow=True),
+    T("speed_negative", "env.speed=-1", needle="env.speed must be"),
+    T("dt_zero", "env.dt=0", needle="env.dt must be", slow=True),
+    T("max_turn_negative", "env.max_turn_deg=-5", needle="env.max_turn_deg must be", slow=True),
+    T("num_envs_huge", "env.num_envs=100000000000", needle="env.num_envs (100000000000)", slow=True),
+    T("required_key_deleted", "~env.speed", needle="env.speed is missing"),
+    T("agent_group_unknown", "agent=nosuch", needle="agent=nosuch is not a known agent", slow=True),
+    T("tau_zero", "agent.tau=0", needle="agent.tau must be"),
+    T("tau_above_one", "agent.tau=1.5", needle="agent.tau must be", slow=True),
+    T("actor_lr_zero", "agent.actor_lr=0", needle="agent.actor_lr must be", slow=True),
+    T("critic_lr_negative", "agent.critic_lr=-1e-3", needle="agent.critic_lr must be", slow=True),
+    T("features_unknown", "agent.features=polar", needle="agent.features must be one of", slow=True),
+    T("hidden_text", "agent.hidden=[64,abc]", needle="agent.hidden must be", slow=True),
+    T("hidden_zero_width", "agent.hidden=[64,0]", needle="agent.hidden must be"),
+    T("frames_per_batch_text", "training.frames_per_batch=abc", needle="training.frames_per_batch must be"),
+    T("buffer_size_text", "training.buffer_size=big", needle="training.buffer_size must be", slow=True),
+    T("max_minutes_inf", "training.max_minutes=inf", needle="training.max_minutes must be", slow=True),
+    T("stages_not_a_list", "training.stages=5", needle="training.stages must", slow=True),
+    T(
+        "stage_sigma_text",
+        "training.stages=[{name:a,frames:1,sigma_deg:x}]",
+        needle="training.stages[0].sigma_deg",
+        slow=True,
+    ),
+    T("stage_frames_missing", "training.stages=[{name:a,sigma_deg:1}]", needle="training.stages[0].frames is missing"),
+    T("periodic_grid_one", "evaluation.periodic_grid=1", needle="evaluation.periodic_grid must be"),
+    T("tensorboard_text", "logging.tensorboard=maybe", needle="logging.tensorboard must be"),
+    T("mcap_text", "logging.mcap=sometimes", needle="logging.mcap must be", slow=True),
+    T("progress_number", "logging.progress=2", needle="logging.progress must be", slow=True),
+    T("onnx_text", "logging.onnx=maybe", needle="logging.onnx must be", slow=True),
+    T("reward_group_unknown", "reward=nosuch", needle="reward=nosuch is not a known reward", slow=True),
+    T("w2_nan", "reward.w2=nan", needle="reward.w2 must be finite"),
+    T("covariance_text", "reward.S1=abc", needle="reward.S1 must be", slow=True),
+    T("covariance_not_positive", "reward.S1=[[-1,0],[0,-1]]", needle="reward.S1 must be positive definite"),
+    T("reward_unknown_key_added", "+reward.w9=1", needle="reward.w9 is not a reward key", slow=True),
+    T("zones_not_a_list", "scenario.zones=5", needle="scenario.zones must be", slow=True),
+    T(
+        "zone_radius_negative",
+        "scenario.zones=[{center:[0,0],radius:-5}]",
+        needle="scenario.zones[0].radius",
+        slow=True,
+    ),
+    T("zone_center_text", "scenario.zones=[{center:abc,radius:5}]", needle="scenario.zones[0].center"),
+    T("goal_three_numbers", "scenario.goal=[1,2,3]", needle="scenario.goal must be", slow=True),
+    T("goal_nan", "scenario.goal=[nan,0]", needle="scenario.goal must be finite"),
+    T("goal_radius_zero", "scenario.goal_radius=0", needle="scenario.goal_radius must be", slow=True),
+    T("world_not_a_box", "scenario.world=5", needle="scenario.world must be", slow=True),
+    T("start_nan", "scenario.start=[nan,0]", needle="scenario.start must be finite", slow=True),
+    # --- the tools' own arguments and the run's config they override
+    C("evaluate_threads_zero", "evaluate", "run={run}", "threads=0", "out={tmp}/e", needle="threads must be"),
+    C("evaluate_goal_one_number", "evaluate", "run={run}", "scenario.goal=[1]", "out={tmp}/e", needle="scenario.goal"),
+    C("evaluate_unknown_group_key", "evaluate", "run={run}", "nosuch.key=1", needle="nosuch.key is not a config key"),
+    C("evaluate_out_twice", "evaluate", "run={run}", "out={tmp}/a", "out={tmp}/b", needle="out is given twice"),
+    C("evaluate_max_steps_huge", "evaluate", "run={run}", "env.max_steps=10000000000000000000", needle="env.max_steps"),
+    C("evaluate_group_unknown_option", "evaluate", "run={run}", "reward=nosuch", needle="reward=nosuch"),
+    C("compare_starts_text", "compare", "run={run}", "starts=abc", needle="starts must be"),
+    C("compare_no_run_dir", "compare", "run={tmp}/nope", needle="run={tmp}/nope: no such run directory"),
+    C("compare_decisions_negative", "compare", "run={run}", "decisions=-1", needle="decisions must be"),
+    C("compare_unknown_key", "compare", "run={run}", "env.nosuch=1", "out={tmp}/c", needle="env.nosuch"),
+    C("plan_start_nan", "plan", "run={run}", "start=[nan,0]", needle="pathrl.plan: start must be"),
+    C("plan_start_far", "plan", "run={run}", "start=[1e9,0]", needle="pathrl.plan: start must be"),
+    C("plan_start_inf", "plan", "run={run}", "start=[inf,0]", needle="pathrl.plan: start must be"),
+    C("plan_starts_empty", "plan", "run={run}", "starts=[]", needle="pathrl.plan: starts must be"),
+    C("plan_no_run_dir", "plan", "run={tmp}/nope", "start=[400,400]", needle="run={tmp}/nope: no such run directory"),
+    C("plan_heading_nan", "plan", "run={run}", "start=[400,400]", "heading0=nan", needle="heading0 must be"),
+    C("plan_refine_unknown", "plan", "run={run}", "start=[400,400]", "refine=lbfgs", needle="refine must be"),
+    C("plan_workers_zero", "plan", "run={run}", "start=[400,400]", "workers=0", needle="workers must be"),
+    C("inspect_episodes_text", "inspect", "{run}", "episodes=abc", needle="episodes must be"),
+    C("inspect_episode_text", "inspect", "{run}", "episode=abc", needle="episode must be an integer"),
+    C("inspect_stage_unknown", "inspect", "{run}", "stage=nosuch", needle="stage must be one of"),
+    C("inspect_json_text", "inspect", "{run}", "json=maybe", needle="json must be true or false"),
+    C("inspect_unknown_arg", "inspect", "{run}", "nosuch=1", needle="nosuch is not an argument"),
+    C("figures_n_text", "figures", "heatmap", "n=abc", needle="n must be"),
+    C("figures_unknown_arg", "figures", "heatmap", "nosuch=1", needle="nosuch is not an argument"),
+    C("export_no_such_run", "export", "run={tmp}/nope", needle="run={tmp}/nope: no such run directory"),
+    C("export_unknown_arg", "export", "run={run}", "nosuch=1", needle="nosuch is not an argument"),
+    C("sweep_best_a_file", "sweep", "best", "{tmp}/file", needle="{tmp}/file: no trial has completed", setup="file"),
+    C("bench_minutes_negative", "bench", "run", "method=pathrl-ddpg", "seed=0", "minutes=-1", needle="minutes must be"),
 ]
 MODULES = {"bench": "pathrl.bench", "compare": "pathrl.compare", "sweep": "pathrl.sweep"}
 
@@ -511,6 +728,22 @@ def prepare(setup: str | None, tmp: Path, ro: Path) -> None:
     elif setup == "checkpoint_full":  # the first checkpoint writes into /dev/full, after a batch of training
         (tmp / "run" / "checkpoints").mkdir(parents=True)
         (tmp / "run" / "checkpoints" / ".last.pt.tmp").symlink_to("/dev/full")
+    elif setup == "mcap_garbage":  # MCAP's magic, then no MCAP record
+        (tmp / "bad.mcap").write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)) * 40)
+    elif setup == "mcap_empty":
+        (tmp / "empty.mcap").write_bytes(b"")
+    elif setup == "mcap_dir":
+        (tmp / "d.mcap").mkdir()
+    elif setup == "empty_dir":
+        (tmp / "empty").mkdir()
+    elif setup in ("bad_config", "list_config", "policy_dir"):  # a run whose config or policy is damaged
+        (tmp / "bad" / ".hydra").mkdir(parents=True)
+        (tmp / "bad" / "policy.pt2").write_bytes(b"PK\x03\x04 not a program")
+        config = {"bad_config": "seed: [1\n  env: {\n", "list_config": "- 1\n- 2\n"}.get(setup, "seed: 0\n")
+        (tmp / "bad" / ".hydra" / "config.yaml").write_text(config)
+        if setup == "policy_dir":
+            (tmp / "bad" / "policy.pt2").unlink()
+            (tmp / "bad" / "policy.pt2").mkdir()
     elif setup == "ro_run":
         (ro / "keep").write_text("the read-only directory's own file\n")
 
@@ -534,7 +767,11 @@ def command(case: Case, tmp: Path, ro: Path, runs: dict) -> tuple[str, list[str]
 
 
 # ----------------------------------------------------------------------------- the table
-@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+# the cases that train until their fault (seconds of work each) and the further values of a group's key rules: slow
+PARAMS = [pytest.param(c, id=c.id, marks=[pytest.mark.slow] if c.works or c.slow else []) for c in CASES]
+
+
+@pytest.mark.parametrize("case", PARAMS)
 def test_bad_input_is_one_line_and_writes_nothing(case, tmp_path, runs, forker):
     ro = tmp_path / "ro"
     ro.mkdir()
@@ -567,7 +804,7 @@ def test_bad_input_is_one_line_and_writes_nothing(case, tmp_path, runs, forker):
 
 
 def test_the_table_is_large_and_covers_every_tool():
-    assert len(CASES) >= 60 and len({c.id for c in CASES}) == len(CASES)
+    assert len(CASES) >= 200 and len({c.id for c in CASES}) == len(CASES)
     tools = {"train", "evaluate", "compare", "plan", "inspect", "figures", "bench", "sweep", "export"}
     assert {c.tool for c in CASES} == tools
     assert {c.code for c in CASES} == {1, 2}
@@ -587,3 +824,38 @@ def test_a_tool_shows_the_traceback_with_the_switch(tmp_path, forker):
     env = _clean_env(PATHRL_TRACEBACK="1")
     code, _, err = execute(forker, "pathrl.evaluate", [f"run={tmp_path}/nope"], env, tmp_path)
     assert code == 1 and "Traceback (most recent call last)" in err and "ConfigError: run=" in err, err
+
+
+# ----------------------------------------------------------------------------- a full disk, for real
+@pytest.fixture
+def tiny_disk(tmp_path, request):
+    """A tmpfs of ``request.param`` bytes (``mount -t tmpfs``: root only; skipped elsewhere)."""
+    where = tmp_path / "disk"
+    where.mkdir()
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("mounting a tmpfs needs root")
+    out = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={request.param}", "tmpfs", str(where)], capture_output=True
+    )
+    if out.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({out.stderr.decode().strip()})")
+    yield where
+    subprocess.run(["umount", str(where)], check=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tiny_disk", ["120k", "200k", "450k"], indirect=True)
+def test_a_full_disk_is_one_line_naming_the_file(tiny_disk):
+    """A smoke run on a disk too small for it (a real tmpfs; the sizes fill it at the first metrics and episode
+    log writes, inside the first checkpoint's replay-buffer chunk, at its last.pt): one line naming the file
+    that could not be written, exit status 1, no traceback (at interpreter exit neither), no half-written
+    temporary file; the smoke run needs about 740 KB."""
+    run = tiny_disk / "run"
+    args = ["debug=smoke", "logging.progress=false", f"hydra.run.dir={run}"]
+    code, out, err = spawn("pathrl.train", args, ROOT, _clean_env())
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 1, f"exit {code}\n{err[-3000:]}"
+    assert "Traceback" not in err, err[-3000:]
+    assert len(lines) == 1 and lines[0].startswith(f"error: {run}/"), err[-3000:]
+    assert "No space left on device" in lines[0] or "cannot write it" in lines[0], lines
+    assert not [p for p in run.rglob(".*") if ".tmp" in p.name], sorted(run.rglob("*"))

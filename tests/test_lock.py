@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -166,3 +167,113 @@ def test_a_multirun_is_refused_on_a_sweep_directory_whose_jobs_hold_runs(tmp_pat
         "choose another hydra.sweep.dir"
     ), line
     assert tree(sweep) == before
+
+
+# ----------------------------------------------------------------------------- the tools that write into a run
+HOLD = "import sys; from pathrl.lock import lock_run; lock_run(sys.argv[1], 'test'); print('held', flush=True); input()"
+
+
+@pytest.fixture(scope="module")
+def untrained_run(tmp_path_factory):
+    """A finished run without training: the smoke config, an untrained actor's ``policy.pt2``, a 3 x 3 grid."""
+    import torch
+    from omegaconf import OmegaConf
+
+    from pathrl.agents import make_actor
+    from pathrl.build import eval_env_factory, make_env, make_reward, make_scenario
+    from pathrl.config import compose
+    from pathrl.feasible_set import evaluate_feasible_set
+    from pathrl.run_dir import RunDir
+
+    cfg = compose(["debug=smoke", "evaluation.grid=3"])
+    run = RunDir(tmp_path_factory.mktemp("untrained") / "run")
+    run.config_path.parent.mkdir(parents=True)
+    OmegaConf.save(cfg, run.config_path)
+    scenario = make_scenario(cfg)
+    reward = make_reward(cfg, scenario)
+    torch.manual_seed(0)
+    net = make_actor(make_env(cfg, scenario, reward, num_envs=1), list(cfg.agent.hidden)).module
+    run.export_policy(net)
+    with torch.no_grad():
+        run.save_feasible_set(evaluate_feasible_set(net, eval_env_factory(cfg, scenario, reward), grid=3))
+    return run.path
+
+
+def tool(name: str, *args: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", f"pathrl.{name}", *args]
+    env = {k: v for k, v in os.environ.items() if k != "PATHRL_TRACEBACK"}
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300, env=env)
+
+
+@pytest.mark.parametrize("name", ["evaluate", "export"])
+def test_a_tool_writing_into_a_run_is_refused_while_another_process_holds_it(name, untrained_run, tmp_path):
+    """evaluate (into <run>/eval/) and export (<run>/policy.onnx) while another process holds the run's lock:
+    one line naming the holder's pid, exit 2, the run byte for byte as it was (before torch is imported)."""
+    run = tmp_path / "run"
+    shutil.copytree(untrained_run, run)
+    held = subprocess.Popen([sys.executable, "-c", HOLD, str(run)], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    try:
+        assert held.stdout.readline().strip() == b"held"
+        locked = tree(run)  # with the holder's .lock
+        out = tool(name, f"run={run}")
+        assert tree(run) == locked, "the refused tool wrote into the run"
+    finally:
+        held.stdin.close()
+        held.wait(timeout=60)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert lines[0] == (
+        f"error: run={run}: the run directory is being written by another process (pid {held.pid}); wait for it "
+        "to end, or run this again"
+    ), lines
+
+
+def test_evaluate_writes_once_the_holder_has_ended_and_reads_only_when_writing_elsewhere(untrained_run, tmp_path):
+    """In this process: while another process holds the run's lock, evaluate_run into the run is refused and
+    into another directory runs; once the holder has ended (the kernel released its lock), evaluate_run writes
+    into the run and removes the lock file it made."""
+    from pathrl.evaluate import evaluate_run
+
+    run = tmp_path / "run"
+    shutil.copytree(untrained_run, run)
+    before = tree(run)
+    held = subprocess.Popen([sys.executable, "-c", HOLD, str(run)], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    try:
+        assert held.stdout.readline().strip() == b"held"
+        locked = tree(run)
+        with pytest.raises(RunLocked, match=rf"\(pid {held.pid}\)"):
+            evaluate_run(run)
+        fs, out = evaluate_run(run, out=tmp_path / "elsewhere")
+        assert out == tmp_path / "elsewhere" and (out / "feasible_set.json").is_file()
+        assert tree(run) == locked
+    finally:
+        held.stdin.close()
+        held.wait(timeout=60)
+    (run / LOCK_NAME).unlink()  # the holder's
+    again, out = evaluate_run(run)
+    assert out == run / "eval" / "default"
+    assert set(tree(run)) - set(before) == {
+        "eval",
+        "eval/default",
+        "eval/default/feasible_set.json",
+        "eval/default/feasible_set.png",
+        "eval/default/overrides.yaml",
+    }
+    assert again.outcomes.tolist() == fs.outcomes.tolist()  # the same policy on the same grid
+
+
+@pytest.mark.slow
+def test_export_writes_once_the_holder_has_ended(untrained_run, tmp_path):
+    """python -m pathrl.export after a holder of the run's lock has ended: policy.onnx only (no .lock left)."""
+    run = tmp_path / "run"
+    shutil.copytree(untrained_run, run)
+    before = tree(run)
+    held = subprocess.Popen([sys.executable, "-c", HOLD, str(run)], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    assert held.stdout.readline().strip() == b"held"
+    held.stdin.close()
+    held.wait(timeout=60)
+    (run / LOCK_NAME).unlink()
+    out = tool("export", f"run={run}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert set(tree(run)) - set(before) == {"policy.onnx"}

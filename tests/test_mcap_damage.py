@@ -187,8 +187,8 @@ resource.setrlimit(resource.RLIMIT_FSIZE, (60_000, resource.RLIM_INFINITY))
 try:
     for _ in range(8):
         log.log_rollout(env.rollout(60, break_when_any_done=False), "eval")
-except OSError as err:
-    print(f"error: {err.strerror}", file=sys.stderr)
+except RunFault as err:  # log_rollout names the file it cannot write
+    print(f"error: {err}", file=sys.stderr)
     if sys.argv[2] == "close":
         try:
             log.close()
@@ -206,7 +206,7 @@ def test_a_full_disk_ends_in_one_line_without_a_traceback_at_exit(tmp_path, how)
         [sys.executable, "-c", FULL_DISK, str(tmp_path), how], capture_output=True, text=True, cwd=ROOT, timeout=120
     )
     lines = out.stderr.strip().splitlines()
-    assert out.returncode == 1 and lines[0] == "error: File too large", out.stderr
+    assert out.returncode == 1 and lines[0] == f"error: {tmp_path / 'episodes.mcap'}: cannot write it (File too large)"
     if how == "close":
         assert lines[1:] == [f"close: {tmp_path / 'episodes.mcap'}: cannot write it (File too large)"]
     else:

@@ -50,9 +50,16 @@ def _impl(overrides: list[str]):
 
 def create(overrides: list[str]) -> None:
     """Create the storage's tables and the study, and enqueue ``hydra.sweeper.enqueue``."""
+    from omegaconf import open_dict
+
     from pathrl.sweep.studies import safe_url
+    from pathrl.validation import validate_cfg
 
     cfg, impl = _impl(overrides)
+    task = cfg.copy()
+    with open_dict(task):
+        del task["hydra"]
+    validate_cfg(task)  # the trials' config: a bad key or value would fail every trial (before the study is made)
     space, _, _ = impl.search_space(list(cfg.hydra.overrides.task))
     _, study, _ = impl.open_study(space)
     n = len(study.get_trials(deepcopy=False))

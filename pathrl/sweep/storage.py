@@ -111,11 +111,13 @@ def check_no_password(text: object) -> None:
 
 def check_storage_key(sweeper: object) -> None:
     """``hydra.sweeper.storage`` of a composed config (its ``hydra.sweeper`` node): no literal password
-    (:func:`check_no_password`, on the unresolved text), and its interpolations resolve.
+    (:func:`check_no_password`, on the unresolved text), its interpolations resolve, and an SQLite file's
+    directory exists.
 
     Raises:
         ConfigError: a literal password; an interpolation that does not resolve, e.g. an unset variable
-            (``hydra.sweeper.storage: environment variable 'PATHRL_DB_PASSWORD' is not set ...``).
+            (``hydra.sweeper.storage: environment variable 'PATHRL_DB_PASSWORD' is not set ...``); an SQLite
+            file in a directory that does not exist.
     """
     from omegaconf import OmegaConf
 
@@ -123,7 +125,7 @@ def check_storage_key(sweeper: object) -> None:
         return
     check_no_password(OmegaConf.to_container(sweeper, resolve=False).get("storage"))
     try:
-        sweeper.get("storage")
+        url = sweeper.get("storage")
     except Exception as err:  # omegaconf's InterpolationResolutionError, several lines
         msg = _first_line(err)
         unset = re.search(r"Environment variable '([^']+)' not found", msg)
@@ -133,6 +135,12 @@ def check_storage_key(sweeper: object) -> None:
                 "The database password)"
             ) from None
         raise ConfigError(f"{KEY}: {msg}") from None
+    path = _sqlite_path(url) if isinstance(url, str) else None
+    if path is not None and str(path) not in ("", ":memory:") and not path.parent.is_dir():
+        raise ConfigError(  # a given file's directory is not made (a typo would scatter studies); null's is
+            f"{KEY}={url}: the directory {path.parent} does not exist (make it, or leave {KEY} null: "
+            "<hydra.sweep.dir>/<study_name>/study.db)"
+        )
 
 
 def _sqlite_path(url: str) -> Path | None:
