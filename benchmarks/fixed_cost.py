@@ -10,8 +10,10 @@ the checkout, with this interpreter (one virtual environment for every checkout)
 are interleaved and paired by seed (seed 1: A then B, seed 2: B then A, ...), so that the load of a shared machine
 falls on both sides alike; the load average (``os.getloadavg``) is recorded beside each run.
 
-Per run, from outside: the wall clock of the command; from the run's own metrics (``metrics/scalars/time/``,
-docs/metrics.md): ``time/elapsed_s`` (the training), ``time/total_s``, and where the checkout logs them the parts
+Per run, from outside: the wall clock of the command and its CPU seconds (user and system, with the children it
+waited for: the forked parts of the finish; on a machine whose cores other work also uses, the wall clock of
+overlapped parts gains little, the CPU seconds still show what a change saves); from the run's own metrics
+(``metrics/scalars/time/``, docs/metrics.md): ``time/elapsed_s`` (the training), ``time/total_s``, and where the checkout logs them the parts
 ``time/import_s`` (the interpreter and ``pathrl.train``'s imports), ``time/precheck_s`` (the command line's check
 and Hydra's start), ``time/setup_s`` (to the training clock's start), ``time/first_batch_s`` (the collector's
 first batch, part of the training), ``time/end_training_s`` and each ``time/finish/<part>_s``. The rest
@@ -27,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -64,9 +67,12 @@ def one_run(checkout: Path, seed: int, run_dir: Path, overrides: list[str], time
     env = dict(os.environ, PYTHONPATH=str(checkout))
     cmd = [sys.executable, "-m", "pathrl.train", f"seed={seed}", "logging.progress=false", f"hydra.run.dir={run_dir}"]
     load = os.getloadavg()[0]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd + overrides, cwd=checkout, env=env, capture_output=True, text=True, timeout=timeout)
     wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the command and every child it waited for
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} (in {checkout}) failed ({proc.returncode}): {proc.stderr[-2000:]}")
     times = read_times(run_dir)
@@ -76,6 +82,7 @@ def one_run(checkout: Path, seed: int, run_dir: Path, overrides: list[str], time
         "seed": seed,
         "run_dir": str(run_dir),
         "wall_s": wall,
+        "cpu_s": cpu,
         "fixed_s": wall - times[TRAINING],
         "rest_s": wall - times[TRAINING] - outside,
         "load_before": load,
@@ -99,8 +106,13 @@ def report(results: list[dict]) -> str:
     for name in names:
         cells = " | ".join(med(c, lambda r, name=name: r["times"].get(name)) for c in checkouts)
         lines.append(f"| {name} | {cells} |")
-    for key, what in (("rest_s", "exit and unmeasured"), ("wall_s", "command wall clock"), ("fixed_s", "fixed cost")):
-        lines.append(f"| **{what}** | " + " | ".join(med(c, lambda r, key=key: r[key]) for c in checkouts) + " |")
+    for key, what in (
+        ("rest_s", "exit and unmeasured"),
+        ("cpu_s", "CPU seconds (the command and its children)"),
+        ("wall_s", "command wall clock"),
+        ("fixed_s", "fixed cost"),
+    ):
+        lines.append(f"| **{what}** | " + " | ".join(med(c, lambda r, key=key: r.get(key)) for c in checkouts) + " |")
     n = {c: sum(r["checkout"] == c for r in results) for c in checkouts}
     loads = [r["load_before"] for r in results] + [r["load_after"] for r in results]
     lines.append(f"\nruns per checkout: {n}; 1-min load average during the runs {min(loads):.2f}-{max(loads):.2f}")
