@@ -13,12 +13,13 @@ falls on both sides alike; the load average (``os.getloadavg``) is recorded besi
 Per run, from outside: the wall clock of the command and its CPU seconds (user and system, with the children it
 waited for: the forked parts of the finish; on a machine whose cores other work also uses, the wall clock of
 overlapped parts gains little, the CPU seconds still show what a change saves); from the run's own metrics
-(``metrics/scalars/time/``, docs/metrics.md): ``time/elapsed_s`` (the training), ``time/total_s``, and where the checkout logs them the parts
-``time/import_s`` (the interpreter and ``pathrl.train``'s imports), ``time/precheck_s`` (the command line's check
-and Hydra's start), ``time/setup_s`` (to the training clock's start), ``time/first_batch_s`` (the collector's
-first batch, part of the training), ``time/end_training_s`` and each ``time/finish/<part>_s``. The rest
-(``exit and unmeasured``) is the wall clock less the training and every measured part outside it: the
-interpreter's exit, the parts a checkout does not log. The fixed cost is the wall clock less ``time/elapsed_s``.
+(``metrics/scalars/time/``, docs/metrics.md): ``time/elapsed_s`` (the training), ``time/total_s``, and where the
+checkout logs them the parts ``time/import_s`` (the interpreter and ``pathrl.train``'s imports), ``time/precheck_s``
+(the command line's check and Hydra's start), ``time/setup_s`` (to the training clock's start),
+``time/first_batch_s`` (the collector's first batch, part of the training), ``time/end_training_s`` and each
+``time/finish/<part>_s``. The rest (``exit and unmeasured``) is the wall clock less the training and every measured
+part outside it: the interpreter's exit, the parts a checkout does not log. The fixed cost is the wall clock less
+``time/elapsed_s``.
 
 Each pair of runs of one seed must give the same feasible set (outcomes and steps of ``feasible_set.json``): the
 report says whether they do. Output: a table on stdout and ``<out>/results.json``.
