@@ -673,6 +673,7 @@ UPDATES_ARGS = (
     Arg("seconds", _positive_float, 6.0, "seconds a method, split over rounds"),
     Arg("rounds", positive_int, 6, "rounds (the methods take turns in each)"),
     Arg("fill", positive_int, 20_000, "transitions in the replay buffers"),
+    Arg("torchrl_losses", boolean, False, "also pathrl's update with TorchRL's own loss methods"),
 )
 
 
@@ -691,7 +692,9 @@ def _updates(argv) -> None:
         raise ConfigError("pathrl.bench updates: needs the bench extra: pip install -e .[bench]") from None
     _check_configs([f"pathrl-{a}" for a in values["algos"]], 0, overrides, False, ".")
     loads = os.getloadavg()
-    updaters = updates.build_updaters(values["algos"], overrides, values["fill"])
+    updaters = updates.build_updaters(
+        values["algos"], overrides, values["fill"], torchrl_losses=values["torchrl_losses"]
+    )
     rates = updates.measure_updates(updaters, values["seconds"], values["rounds"])
     print(updates.updates_table(rates))
     print(

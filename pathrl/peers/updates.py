@@ -2,17 +2,20 @@
 
     python -m pathrl.bench updates                              # td3 and ddpg, 6 rounds of 1 s a method
     python -m pathrl.bench updates algos=td3 seconds=12 rounds=12 agent.batch_size=512
+    python -m pathrl.bench updates torchrl_losses=true             # TorchRL's own loss methods beside pathrl's
 
-The four updaters are built from one composed config (:func:`pathrl.peers.benchmark.bench_cfg`, overrides apply
-to all): the same networks (``agent.hidden``, ``agent.features``), batch, learning rates, ``tau``, ``gamma`` and,
-for TD3, policy delay and target smoothing. Both replay buffers hold the same transitions (``fill`` of them,
-flown by the env with uniform random turns). One call is what a training loop runs after a collector batch:
-``training.updates_per_batch`` gradient steps (pathrl: ``Agent.update`` that many times, as ``pathrl.train``
-does, and the loss read once; SB3: ``model.train(gradient_steps, batch_size)``, what ``learn`` calls).
-The methods take turns in each round (machine load hits all alike), each for ``seconds / rounds``; the table
-gives the median updates per second over rounds and, per algorithm, the median of the rounds' paired ratios
-pathrl / SB3. The training runs' own ``updates_per_s`` (``python -m pathrl.bench peers``) divide by the whole
-training time (collection and evaluations too); this measures the updates alone.
+The four updaters are built from one composed config (:func:`pathrl.peers.benchmark.bench_cfg`, overrides apply to
+all): the same networks (``agent.hidden``, ``agent.features``), batch, learning rates, ``tau``, ``gamma`` and, for
+TD3, policy delay and target smoothing. Both replay buffers hold the same transitions (``fill`` of them, flown by
+the env with uniform random turns). One call is what a training loop runs after a collector batch:
+``training.updates_per_batch`` gradient steps (pathrl: ``Agent.update`` that many times, as ``pathrl.train`` does,
+and the loss read once; SB3: ``model.train(gradient_steps, batch_size)``, what ``learn`` calls). With
+``torchrl_losses=true`` pathrl's update with TorchRL's own loss methods runs beside them (what
+:class:`~pathrl.agents.FastTD3Loss` and :class:`~pathrl.agents.FastDDPGLoss` save). The methods take turns in each
+round (machine load hits all alike), each for ``seconds / rounds``; the table gives the median updates per second
+over rounds and, per algorithm, the median of the rounds' paired ratios pathrl / SB3. The training runs' own
+``updates_per_s`` (``python -m pathrl.bench peers``) divide by the whole training time (collection and evaluations
+too); this measures the updates alone.
 """
 
 from __future__ import annotations
@@ -36,10 +39,17 @@ def _transitions(cfg, env, n: int):
     return td.reshape(-1)[:n].select(*TRANSITION_KEYS)
 
 
-def _pathrl_updater(cfg, env, data):
+def _pathrl_updater(cfg, env, data, torchrl_losses: bool = False):
     from pathrl.build import make_agent, make_replay_buffer
 
     agent = make_agent(cfg.agent, env)
+    if torchrl_losses:  # TorchRL's own loss methods (FastTD3Loss, FastDDPGLoss add no state: the same objects)
+        from torchrl.objectives import DDPGLoss
+
+        from pathrl.agents import FastDDPGLoss, FastTD3Loss, FirstCriticTD3Loss
+
+        plain = {FastTD3Loss: FirstCriticTD3Loss, FastDDPGLoss: DDPGLoss}
+        agent.loss.__class__ = plain.get(type(agent.loss), type(agent.loss))
     buffer = make_replay_buffer(cfg, device=torch.device("cpu"))
     buffer.extend(data)
     k = int(cfg.training.updates_per_batch)
@@ -111,8 +121,12 @@ def _sb3_updater(cfg, env, data, algo: str):
     return call
 
 
-def build_updaters(algos=("td3", "ddpg"), overrides=(), fill: int = 20_000, seed: int = 0) -> dict:
-    """``{"pathrl-td3": call, "sb3-td3": call, ...}``: each ``call()`` runs one batch's updates, returns how many."""
+def build_updaters(
+    algos=("td3", "ddpg"), overrides=(), fill: int = 20_000, seed: int = 0, torchrl_losses: bool = False
+) -> dict:
+    """``{"pathrl-td3": call, "sb3-td3": call, ...}``: each ``call()`` runs one batch's updates, returns how many.
+    ``torchrl_losses``: also ``"pathrl-td3 (TorchRL's loss methods)"``, pathrl's update with TorchRL's own
+    ``TD3Loss.value_loss`` (and ``FirstCriticTD3Loss.actor_loss``) or ``DDPGLoss``'s, for comparison."""
     from pathrl.build import make_env, make_reward, make_scenario
     from pathrl.peers.benchmark import bench_cfg
 
@@ -125,6 +139,8 @@ def build_updaters(algos=("td3", "ddpg"), overrides=(), fill: int = 20_000, seed
         env = make_env(cfg, scenario, make_reward(cfg, scenario), device=torch.device("cpu"))
         data = _transitions(cfg, env, fill)
         out[f"pathrl-{algo}"] = _pathrl_updater(cfg, env, data)
+        if torchrl_losses:
+            out[f"pathrl-{algo} (TorchRL's loss methods)"] = _pathrl_updater(cfg, env, data, torchrl_losses=True)
         out[f"sb3-{algo}"] = _sb3_updater(cfg, env, data, algo)
     return out
 
@@ -151,7 +167,7 @@ def updates_table(rates: dict[str, list[float]]) -> str:
     lines = ["| method | updates/s (median) | range | pathrl / SB3 (median of rounds) |", "|---|---:|---:|---:|"]
     for m, v in rates.items():
         ratio = ""
-        algo = m.split("-", 1)[1]
+        algo = m.split("-", 1)[1].split(" ")[0]
         if m.startswith("pathrl") and f"sb3-{algo}" in rates:
             ratio = f"{statistics.median(a / b for a, b in zip(v, rates[f'sb3-{algo}'])):.3f}"
         lines.append(f"| {m} | {statistics.median(v):.1f} | {min(v):.1f}-{max(v):.1f} | {ratio} |")
