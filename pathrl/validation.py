@@ -210,7 +210,7 @@ SCHEMA: dict[str, Key] = {
     "env.initial_heading": Key("owned", says="'goal' or an angle in degrees"),
     "env.heading_inflate": Num(1, says="a number >= 1"),
     "env.start_mix": Num(0, 1),
-    "env.random_heading_share": Num(0, 1),
+    "env.random_heading_share": Key("number", 0, 1, optional=True),  # a run saved without it resumes
     # agent (pathrl.build.make_agent)
     "agent.name": Key("choice", choices=("ddpg", "td3")),
     "agent.hidden": Key("ints", 1),
