@@ -172,8 +172,18 @@ def test_the_updates_benchmark_fills_both_buffers_alike_and_counts_each_gradient
     from pathrl.peers import updates
 
     overrides = ["debug=smoke", "agent.hidden=[16]", "training.updates_per_batch=3"]
-    calls = updates.build_updaters(("td3",), overrides, fill=400)
-    assert list(calls) == ["pathrl-td3", "sb3-td3"]
+    calls = updates.build_updaters(("td3",), overrides, fill=400, torchrl_losses=True)
+    assert list(calls) == ["pathrl-td3", "pathrl-td3 (TorchRL's loss methods)", "sb3-td3"]
+    plain = calls.pop("pathrl-td3 (TorchRL's loss methods)")
+    assert plain() == 3
+
+    def loss_of(call):
+        return next(c.cell_contents for c in call.__closure__ if hasattr(c.cell_contents, "loss")).loss
+
+    assert (type(loss_of(plain)).__name__, type(loss_of(calls["pathrl-td3"])).__name__) == (
+        "FirstCriticTD3Loss",
+        "FastTD3Loss",
+    )
     assert calls["pathrl-td3"]() == 3 and calls["sb3-td3"]() == 3
     sb3 = calls["sb3-td3"].__closure__  # the model is in the closure: its counter moved by 3 per call
     model = next(c.cell_contents for c in sb3 if hasattr(c.cell_contents, "_n_updates"))

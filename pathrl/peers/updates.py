@@ -42,14 +42,20 @@ def _transitions(cfg, env, n: int):
 def _pathrl_updater(cfg, env, data, torchrl_losses: bool = False):
     from pathrl.build import make_agent, make_replay_buffer
 
-    agent = make_agent(cfg.agent, env)
-    if torchrl_losses:  # TorchRL's own loss methods (FastTD3Loss, FastDDPGLoss add no state: the same objects)
+    if torchrl_losses:  # make_agent with TorchRL's own loss classes where pathrl's Fast* ones go
+        from unittest import mock
+
         from torchrl.objectives import DDPGLoss
 
-        from pathrl.agents import FastDDPGLoss, FastTD3Loss, FirstCriticTD3Loss
+        from pathrl.agents import FirstCriticTD3Loss
 
-        plain = {FastTD3Loss: FirstCriticTD3Loss, FastDDPGLoss: DDPGLoss}
-        agent.loss.__class__ = plain.get(type(agent.loss), type(agent.loss))
+        with (
+            mock.patch("pathrl.agents.FastTD3Loss", FirstCriticTD3Loss),
+            mock.patch("pathrl.agents.FastDDPGLoss", DDPGLoss),
+        ):
+            agent = make_agent(cfg.agent, env)
+    else:
+        agent = make_agent(cfg.agent, env)
     buffer = make_replay_buffer(cfg, device=torch.device("cpu"))
     buffer.extend(data)
     k = int(cfg.training.updates_per_batch)
