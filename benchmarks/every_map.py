@@ -129,8 +129,18 @@ def fmt(v, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
 
+def cached_row(run: Path) -> dict:
+    """:func:`row`, kept in ``<run>/every_map.json`` (the held-out starts' optimum takes a while)."""
+    cache = run / "every_map.json"
+    if cache.is_file() and cache.stat().st_mtime >= (run / "policy.pt2").stat().st_mtime:
+        return json.loads(cache.read_text())
+    out = row(run)
+    cache.write_text(json.dumps(out))
+    return out
+
+
 def report(runs: list[Path]) -> None:
-    rows = [row(r) for r in runs]
+    rows = [cached_row(r) for r in runs]
     print(
         "| run | zones | grid coverage (failures) | held-out random starts | median / p90 path | from (400, 400) | "
         "frames | training s | command s |"

@@ -71,6 +71,9 @@ class PathPlanningEnv(EnvBase):
         random_heading_share: the fraction of random starts (those :meth:`sample_starts` draws, not the
             starts a reset is given) that begin at a heading drawn uniformly in ``(-pi, pi]`` instead of the
             smart or default one (0: none, no draw). Not in the paper: a policy for any current heading.
+        start_margin: without ``scenario.start``, random starts are drawn over ``scenario.start_region``
+            widened by this on every side (world units, kept inside ``scenario.world``; 0: the region itself).
+            Not in the paper: states just outside the start square that its starts' shortest paths cross.
         reward_terms: add the ``terms`` entry to every step's output.
         seed: seed of the private generator.
 
@@ -98,6 +101,7 @@ class PathPlanningEnv(EnvBase):
         heading_inflate: float = 1.05,
         start_mix: float = 0.0,
         random_heading_share: float = 0.0,
+        start_margin: float = 0.0,
         reward_terms: bool = False,
         seed: int | None = None,
         device: Any = "cpu",
@@ -118,6 +122,9 @@ class PathPlanningEnv(EnvBase):
         self.random_heading_share = float(random_heading_share)
         if not 0.0 <= self.random_heading_share <= 1.0:
             raise ConfigError(f"env.random_heading_share must be in [0, 1], got {random_heading_share!r}")
+        self.start_margin = float(start_margin)
+        if not (math.isfinite(self.start_margin) and self.start_margin >= 0.0):
+            raise ConfigError(f"env.start_margin must be a number >= 0, got {start_margin!r}")
         self.reward_terms = bool(reward_terms)
         n = self.batch_size
         dev = self.device
@@ -138,6 +145,9 @@ class PathPlanningEnv(EnvBase):
         # scenario.start_region, and whether a draw can fall outside the world
         (wx0, wx1), (wy0, wy1) = scenario.world
         boxes = [scenario.start_region]
+        if self.start_margin > 0 and scenario.start is None:
+            ((x0, x1), (y0, y1)), m = scenario.start_region, self.start_margin
+            boxes = [((max(wx0, x0 - m), min(wx1, x1 + m)), (max(wy0, y0 - m), min(wy1, y1 + m)))]
         if scenario.start is not None:
             (sx, sy), w = scenario.start, scenario.start_spread
             boxes.insert(0, ((sx - w, sx + w), (sy - w, sy + w)))

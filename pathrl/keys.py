@@ -15,4 +15,5 @@ ENV_KEYS = (
     "heading_inflate",
     "start_mix",
     "random_heading_share",
+    "start_margin",
 )  # the env group's keys, PathPlanningEnv's arguments (pathrl.build.make_env)

@@ -210,6 +210,7 @@ SCHEMA: dict[str, Key] = {
     "env.initial_heading": Key("owned", says="'goal' or an angle in degrees"),
     "env.heading_inflate": Num(1, says="a number >= 1"),
     "env.start_mix": Num(0, 1),
+    "env.start_margin": Key("number", 0, optional=True, says="a number >= 0 (world units)"),
     "env.random_heading_share": Key("number", 0, 1, optional=True),  # a run saved without it resumes
     # agent (pathrl.build.make_agent)
     "agent.name": Key("choice", choices=("ddpg", "td3")),
@@ -236,16 +237,15 @@ SCHEMA: dict[str, Key] = {
     "training.until_coverage": Num(0, 100, null=True),
     "training.until_path_ratio": Num(1, null=True),
     "training.path_wait_frames": Int(0, null=True, says="frames >= 0 or null (wait for the paths without a limit)"),
+    # optional: a run saved without them (pathrl 0.2.0) resumes and evaluates without the plateau rule
+    "training.plateau_evals": Key("int", 1, null=True, optional=True, says="a positive integer or null (off)"),
+    "training.plateau_coverage": Key("number", 0, 100, optional=True),
     "training.focus_failures": Num(0, 1, high_open=True),
     "training.focus_spread": POSITIVE,
     "training.max_minutes": Num(0, low_open=True, null=True),
     "training.checkpoint_every_s": POSITIVE,
     "training.checkpoint_every_frames": Int(1, null=True),
     # evaluation (SPEC section 7)
-    "training.plateau_evals": Int(1, null=True, says="a positive integer or null (off)"),
-    "training.plateau_coverage": Num(0, 100),
-    "training.plateau_evals": Int(1, null=True, says="a positive integer or null (off)"),
-    "training.plateau_coverage": Num(0, 100),
     "evaluation.grid": Int(2),
     "evaluation.periodic_grid": Int(2),
     "evaluation.every_frames": Int(1),

@@ -38,6 +38,7 @@ PAPER_SCHEDULE = (
     "training.stages.0.until_coverage=98.0",
     "training.stages.1.sigma_deg=2.0",
     "training.until_coverage=null",
+    "training.plateau_evals=null",
 )
 
 # starts near the goal (-200, -400): the smoke policy (3 % coverage) reaches it from some of them

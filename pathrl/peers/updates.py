@@ -74,8 +74,8 @@ def _sb3_updater(cfg, env, data, algo: str):
     from stable_baselines3.common.logger import configure
 
     from pathrl.agents import feature_kwargs
-    from pathrl.peers.benchmark import two_learning_rates
     from pathrl.peers.sb3_env import PathPlanningVecEnv, sb3_policy_kwargs
+    from pathrl.peers.setup import two_learning_rates
 
     a, t = cfg.agent, cfg.training
     max_turn_deg = float(cfg.env.max_turn_deg)
@@ -134,7 +134,7 @@ def build_updaters(
     ``torchrl_losses``: also ``"pathrl-td3 (TorchRL's loss methods)"``, pathrl's update with TorchRL's own
     ``TD3Loss.value_loss`` (and ``FirstCriticTD3Loss.actor_loss``) or ``DDPGLoss``'s, for comparison."""
     from pathrl.build import make_env, make_reward, make_scenario
-    from pathrl.peers.benchmark import bench_cfg
+    from pathrl.peers.setup import bench_cfg
 
     out = {}
     for algo in algos:

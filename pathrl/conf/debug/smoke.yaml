@@ -12,6 +12,7 @@ training:
     - {name: explore, frames: 2048, sigma_deg: 5.0, until_coverage: null}
     - {name: retrain, frames: 1024, sigma_deg: 2.0, until_coverage: null}
   until_coverage: null      # the stages' whole budgets: a fixed length of run
+  plateau_evals: null        # nor a plateau (training.plateau_evals)
 agent:
   hidden: [32, 32]
   batch_size: 64

@@ -9,5 +9,7 @@ initial_heading: 0         # without smart heading: an angle in degrees, or "goa
 heading_inflate: 1.05      # smart heading aims past a circle this many times wider than the zone, >= 1
 start_mix: 0.0             # with scenario.start set: this share of training starts is drawn over the whole start
                            # square, in [0, 1]
+start_margin: 0            # without scenario.start: training starts are drawn over start_region widened by this on
+                           # every side (kept inside world), world units >= 0; 0: start_region itself
 random_heading_share: 0.0  # this share of training starts begins at a uniform random heading instead of the smart
                            # (or initial_heading) one, in [0, 1]; 0: none (the policy of one heading per start)

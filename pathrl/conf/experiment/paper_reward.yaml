@@ -26,6 +26,7 @@ training:
     - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
     - {name: retrain, frames: 400000, sigma_deg: 2.0, until_coverage: 100.0}
   until_coverage: null       # the stages alone end the run
+  plateau_evals: null        # nor a plateau (training.plateau_evals)
   until_path_ratio: null
 env:
   num_envs: 64               # agents in the batched env

@@ -23,6 +23,7 @@ training:
   frames_per_batch: 1024     # 64 gradient steps per 1024-frame collector batch
   updates_per_batch: 64
   until_coverage: null       # the stages alone end the run
+  plateau_evals: null        # nor a plateau (training.plateau_evals)
   until_path_ratio: null
   stages:                    # longer than the default, and a third stage with little noise
     - {name: explore, frames: 600000, sigma_deg: 5.0, until_coverage: 98.0}
