@@ -1,10 +1,10 @@
 # @package _global_
-# The weight search on three zones (issue 16): w1, w2, w3 of eq. e:reward1, maximising the
+# The weight search on three zones: w1, w2, w3 of the reward, maximising the
 # feasible area over the whole square, each trial on the same frame budget (200k frames, a
 # fifth of the default's: 150k exploring at 5 deg, 50k retraining at 2 deg, no early stop, no
 # wall-clock cap), so a busy machine slows a trial but does not shorten its training.
 #   python -m pathrl.train -m hydra/sweeper=optuna search=triple experiment=triple_paper        # (a) as printed
-#   python -m pathrl.train -m hydra/sweeper=optuna search=triple experiment=triple_generalist   # (b) generalist
+#   python -m pathrl.train -m hydra/sweeper=optuna search=triple experiment=triple_generalist   # (b) the default
 #   (add hydra/launcher=joblib hydra.launcher.n_jobs=2 for two trials at a time)
 # Results: docs/results.md, "Tuning w1, w2, w3 on three zones".
 hydra:
@@ -24,4 +24,4 @@ hydra:
       logging.onnx: false              # a trial needs no ONNX export (its policy.pt2 is written)
     enqueue:
       - {reward.w1: 5000, reward.w2: 120, reward.w3: 0.1}   # the paper's three-zone weights
-      - {reward.w1: 5000, reward.w2: 30, reward.w3: 0.1}    # pathrl's overlays (triple_specialised, triple_generalist)
+      - {reward.w1: 5000, reward.w2: 30, reward.w3: 0.1}    # triple_specialised's
