@@ -125,6 +125,14 @@ def row(run: Path) -> dict:
     return out
 
 
+def spread(rs: list[dict], key: str, spec: str) -> str:
+    """The median [min, max] of ``key`` over the rows ``rs``."""
+    v = [r[key] for r in rs if r[key] is not None]
+    if not v:
+        return "-"
+    return f"{format(statistics.median(v), spec)} [{format(min(v), spec)}, {format(max(v), spec)}]"
+
+
 def fmt(v, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
@@ -157,17 +165,11 @@ def report(runs: list[Path]) -> None:
         groups.setdefault(re.sub(r"_s\d+$", "", r["run"]), []).append(r)
     print()
     for g, rs in groups.items():
-
-        def spread(key: str, spec: str) -> str:
-            v = [r[key] for r in rs if r[key] is not None]
-            if not v:
-                return "-"
-            return f"{format(statistics.median(v), spec)} [{format(min(v), spec)}, {format(max(v), spec)}]"
-
         print(
-            f"{g} ({len(rs)} runs), median [min, max]: grid {spread('grid', '.2f')} %, random {spread('random', '.2f')} %, "
-            f"median path {spread('median', '.3f')}, p90 {spread('p90', '.3f')}, frames {spread('frames', ',')}, "
-            f"training {spread('train_s', '.0f')} s, command {spread('wall_s', '.0f')} s"
+            f"{g} ({len(rs)} runs), median [min, max]: grid {spread(rs, 'grid', '.2f')} %, "
+            f"random {spread(rs, 'random', '.2f')} %, median path {spread(rs, 'median', '.3f')}, "
+            f"p90 {spread(rs, 'p90', '.3f')}, frames {spread(rs, 'frames', ',')}, "
+            f"training {spread(rs, 'train_s', '.0f')} s, command {spread(rs, 'wall_s', '.0f')} s"
         )
 
 
