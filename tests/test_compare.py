@@ -218,6 +218,13 @@ def test_compare_cli_rejects_a_bad_run_dir_in_one_line(tmp_path, capsys):
     with pytest.raises(SystemExit):
         compare.main([f"run={tmp_path}", f"runs={tmp_path}"])
     assert "one of them" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as err:  # no arguments: an error, not the usage
+        compare.main([])
+    assert err.value.code == 2
+    msg = capsys.readouterr().err
+    assert msg == "error: pathrl.compare: run=... is required (python -m pathrl.compare --help shows the arguments)\n"
+    compare.main(["--help"])  # the usage, exit 0
+    assert "arguments of pathrl.compare (key=value):" in capsys.readouterr().out
 
 
 def test_compare_cli_passes_config_overrides_to_the_run(smoke_run, capsys):

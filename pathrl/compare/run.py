@@ -178,9 +178,11 @@ TOOL = "pathrl.compare"
 def main(argv: list[str] | None = None) -> None:
     """``python -m pathrl.compare run=<run> [starts=200 seed=0 out=... decisions=20] [a.b=value ...]``."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or wants_help(argv):
+    if wants_help(argv):
         print(usage(TOOL, ARGS, __doc__))
         return
+    if not argv:
+        raise ConfigError(f"{TOOL}: run=... is required (python -m {TOOL} --help shows the arguments)")
     opts, overrides = parse(argv, ARGS, TOOL, positional="run", overrides=True)
     if (opts["run"] is None) == (opts["runs"] is None):
         raise ConfigError(f"{TOOL}: give run=<run dir> or runs=<dir1>,<dir2>,... (one of them)")

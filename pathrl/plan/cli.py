@@ -8,8 +8,8 @@
 Arguments (``key=value``, :mod:`pathrl.cli`; the bare first word is ``run``): ``run`` (a finished
 run directory), ``start`` (one ``[x, y]``) or ``starts`` (``[[x, y], ...]``), ``max_steps``
 (default the run's ``env.max_steps``), ``plot`` (``FILE.png``: the paths over the zones,
-:func:`pathrl.plots.plot_plan`), ``json`` (``FILE``: the result), ``backend`` (``torch``: the run's
-``policy.pt2``; ``onnx``: its ``policy.onnx`` with onnxruntime, :mod:`pathrl.export`; ``numpy``:
+:func:`pathrl.plots.plot_plan`), ``json`` (``FILE``: the result; both in an existing directory), ``backend``
+(``torch``: the run's ``policy.pt2``; ``onnx``: its ``policy.onnx`` with onnxruntime, :mod:`pathrl.export`; ``numpy``:
 ``policy.pt2``'s weights in numpy and each path flown alone in Python scalars, :mod:`pathrl.scalar`; ``c``:
 the same rules in C, compiled on first use with the system's C compiler, :mod:`pathrl.native`: the fastest
 for one or a few starts), ``heading0`` (the initial heading in degrees, one for every start; default the run's:
@@ -59,25 +59,36 @@ def _numbers(text: str):
 def _start(text: str) -> list[float]:
     """a point [x, y]"""
     v = _numbers(text)
-    if not (isinstance(v, list) and len(v) == 2 and all(_is_number(c) for c in v)):
+    if not (isinstance(v, list) and len(v) == 2):
         raise ValueError("")
-    return [float(c) for c in v]
+    return [_coordinate(c) for c in v]
 
 
 def _starts(text: str) -> list[list[float]]:
     """a list of points [[x, y], ...]"""
     v = _numbers(text)
-    if not (
-        isinstance(v, list)
-        and v
-        and all(isinstance(p, list) and len(p) == 2 and all(_is_number(c) for c in p) for p in v)
-    ):
+    if not (isinstance(v, list) and v and all(isinstance(p, list) and len(p) == 2 for p in v)):
         raise ValueError("")
-    return [[float(c) for c in p] for p in v]
+    return [[_coordinate(c) for c in p] for p in v]
 
 
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
+def _coordinate(v) -> float:
+    """A number, as YAML reads it or as Python writes it (``1e9``, ``nan`` and ``inf`` are strings to YAML);
+    not finite is allowed here, :func:`_check_finite` names it."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+        raise ValueError("")
+    try:
+        return float(v)
+    except ValueError:
+        raise ValueError("") from None
+
+
+def _check_finite(points: list[list[float]], key: str) -> None:
+    """Every coordinate finite, else the :class:`ConfigError` naming ``key`` (and the point, for ``starts``)."""
+    for i, p in enumerate(points):
+        if not all(math.isfinite(c) for c in p):
+            name = key if key == "start" else f"{key}[{i}]"
+            raise ConfigError(f"pathrl.plan: {name} must be finite, got {p}")
 
 
 def _backend(text: str) -> str:
@@ -151,6 +162,16 @@ def main(argv: Sequence[str] | None = None) -> None:
     if (args["start"] is None) == (args["starts"] is None):
         raise ConfigError("pathrl.plan: give start=[x,y] or starts=[[x,y],...] (one of them)")
     key = "start" if args["start"] is not None else "starts"
+    points = [args["start"]] if key == "start" else args["starts"]
+    _check_finite(points, key)
+    for name in ("json", "plot"):  # where the outputs go: an existing directory that takes a file, before any work
+        if args[name]:
+            out = Path(args[name])
+            if out.is_dir():
+                raise ConfigError(f"pathrl.plan: {name}={args[name]} is a directory, not a file")
+            if not out.parent.is_dir():
+                raise ConfigError(f"pathrl.plan: {name}={args[name]}: the directory {out.parent} does not exist")
+    from pathrl.build import make_scenario
     from pathrl.run_dir import RunDir, atomic_write, check_writable
     from pathrl.validation import TOOL_GROUPS, validate_cfg
 
@@ -158,11 +179,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     rd.require_finished()
     cfg = rd.load_config()
     validate_cfg(cfg, groups=TOOL_GROUPS, saved=True)  # the run's config, as a run would check it (docs/errors.md)
-    for name in ("json", "plot"):  # where the outputs go: writable, before any work
+    make_scenario(cfg).check_starts(torch.tensor(points, dtype=torch.float64), key=key)  # in the world, no zone
+    for name in ("json", "plot"):
         if args[name]:
-            if Path(args[name]).is_dir():
-                raise ConfigError(f"pathrl.plan: {name}={args[name]} is a directory, not a file")
-            check_writable(Path(args[name]).parent, name)
+            check_writable(Path(args[name]).parent, name)  # a RunFault (exit 1): read-only, no space left
     torch.set_num_threads(int(cfg.threads))
     planner = Planner.from_run(rd, max_steps=args["max_steps"], backend=args["backend"])
     headings0 = None if args["heading0"] is None else math.radians(args["heading0"])
