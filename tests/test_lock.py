@@ -69,6 +69,7 @@ def last_line(out: subprocess.CompletedProcess) -> str:
     return lines[-1]
 
 
+@pytest.mark.slow  # a real training run holds the lock (about 40 s on 2 loaded cores)
 def test_a_second_writer_is_refused_while_the_first_trains(tmp_path):
     run, marker = tmp_path / "run", tmp_path / "paused"
     first = subprocess.Popen(
