@@ -111,6 +111,9 @@ def reference(tmp_path_factory):
     return run
 
 
+PROCESS_TIMINGS = {"import_s.csv", "precheck_s.csv", "setup_s.csv", "first_batch_s.csv", "end_training_s.csv"}
+
+
 @pytest.mark.parametrize(
     "moment",
     [
@@ -131,8 +134,11 @@ def test_a_killed_run_resumes_to_the_same_result(moment, reference, tmp_path):
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert outcomes_and_steps(run) == outcomes_and_steps(reference)
     assert torch.equal(actions(run), actions(reference))
-    # the metrics continue: the same frames, once each, as in the uninterrupted run
+    # the metrics continue: the same frames, once each, as in the uninterrupted run (the finishing process's own
+    # timings aside: a resume of a run killed after its training collects no first batch)
     for csv in (reference / "metrics" / "scalars").rglob("*.csv"):
+        if csv.parent.name == "finish" or csv.name in PROCESS_TIMINGS:
+            continue
         mine = (run / csv.relative_to(reference)).read_text().splitlines()
         frames = [ln.split(",")[0] for ln in mine]
         assert len(frames) == len(set(frames)), csv.name
