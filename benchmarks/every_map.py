@@ -55,16 +55,8 @@ def train(tag: str, seed: int, overrides: list[str]) -> None:
     print(f"{run}: rc {rc}, {wall:.1f} s", flush=True)
 
 
-def last(run: Path, name: str) -> tuple[int, float] | None:
-    f = run / "metrics" / "scalars" / f"{name}.csv"
-    if not f.is_file():
-        return None
-    frames, value = f.read_text().strip().splitlines()[-1].split(",")
-    return int(float(frames)), float(value)
-
-
 def row(run: Path) -> dict:
-    from benchmarks.triple_table import crosses
+    from benchmarks.triple_table import crosses, last, passage_gate
     from pathrl.baselines.tangent_graph import TangentGraph
     from pathrl.build import make_env, make_reward, make_scenario
     from pathrl.compare import flown_lengths, random_starts
@@ -112,10 +104,7 @@ def row(run: Path) -> dict:
         with torch.no_grad():
             o, s, _, p, _ = fly(policy, one, torch.tensor([PASSAGE_START]))
         path = p[: int(s[0]) + 1, 0].numpy().astype(np.float64)
-        (c0x, c0y, r0), (c1x, c1y, r1) = z[0], z[1]
-        c0, c1 = np.array([c0x, c0y]), np.array([c1x, c1y])
-        u = (c1 - c0) / np.linalg.norm(c1 - c0)
-        through = crosses(path, c0 + r0 * u, c1 - r1 * u)
+        through = crosses(path, *passage_gate(scenario))
         if int(o[0]) == Outcome.SUCCESS:
             length = float(flown_lengths(p, s, o, scenario.goal, scenario.goal_radius)[0])
             best = graph.query(PASSAGE_START).length_to_goal_disc

@@ -44,6 +44,23 @@ def crosses(path: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
     return bool(((side(a, b, p0) * side(a, b, p1) < 0) & (side(p0, p1, a) * side(p0, p1, b) < 0)).any())
 
 
+def passage_gate(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The passage between the first two zones: the segment between their facing points."""
+    (c0x, c0y, r0), (c1x, c1y, r1) = scenario.zones[0], scenario.zones[1]
+    c0, c1 = np.array([c0x, c0y]), np.array([c1x, c1y])
+    u = (c1 - c0) / np.linalg.norm(c1 - c0)
+    return c0 + r0 * u, c1 - r1 * u
+
+
+def last(run: Path, name: str) -> tuple[int, float] | None:
+    """(frames, value) of a metric's last row in ``run``, or None without the metric."""
+    f = run / "metrics" / "scalars" / f"{name}.csv"
+    if not f.is_file():
+        return None
+    frames, value = f.read_text().strip().splitlines()[-1].split(",")
+    return int(float(frames)), float(value)
+
+
 def row(run: Path) -> dict:
     cfg = OmegaConf.load(run / ".hydra" / "config.yaml")
     fs = json.loads((run / "feasible_set.json").read_text())
@@ -54,22 +71,12 @@ def row(run: Path) -> dict:
         outcome, steps, _, paths, _ = fly(policy, env, torch.tensor([START]))
     n = int(steps[0])
     path = paths[: n + 1, 0].numpy().astype(np.float64)
-    (c0x, c0y, r0), (c1x, c1y, r1) = scenario.zones[0], scenario.zones[1]
-    c0, c1 = np.array([c0x, c0y]), np.array([c1x, c1y])
-    u = (c1 - c0) / np.linalg.norm(c1 - c0)
-    gate = (c0 + r0 * u, c1 - r1 * u)  # the passage: the gap between the facing points
+    gate = passage_gate(scenario)
     success = Outcome.name(int(outcome[0])) == "success"
     length = float(flown_lengths(paths, steps, outcome, scenario.goal, scenario.goal_radius)[0])  # as pathrl.compare
     opt = shortest_path(START, scenario).length_to_goal_disc
 
-    def last(name: str) -> tuple[int, float] | None:  # (frames, value) of a metric's last row
-        f = run / "metrics" / "scalars" / f"{name}.csv"
-        if not f.is_file():
-            return None
-        frames, value = f.read_text().strip().splitlines()[-1].split(",")
-        return int(float(frames)), float(value)
-
-    total, updates = last("time/total_s"), last("train/updates")
+    total, updates = last(run, "time/total_s"), last(run, "train/updates")
     return {
         "run": run.name,
         "seed": int(cfg.seed),
