@@ -119,3 +119,37 @@ def test_a_sweep_on_a_locked_study_is_one_line_and_writes_nothing(study_db, tmp_
 def test_a_server_that_answers_passes(postgres_url):  # noqa: F811 (the fixture imported above)
     """A real PostgreSQL server (tests/test_sweep.py's fixture): the check connects and says nothing."""
     check_storage(postgres_url)
+
+
+def _open_storage(url, barrier, answers):  # in a forked process: every worker opens the new file at once
+    from pathrl.sweep.studies import load_or_create, make_storage
+
+    barrier.wait()
+    try:
+        load_or_create(make_storage(url, heartbeat_interval=None), "race")
+        answers.put("ok")
+    except Exception as err:
+        answers.put(f"{type(err).__name__}: {err}")
+
+
+def test_workers_that_start_at_once_on_a_new_sqlite_file_all_open_it(tmp_path):
+    """Four workers creating the same new study file at once race to create its tables and stamp its schema
+    version (``table studies already exists``, ``UNIQUE constraint failed: alembic_version``): each retries,
+    none takes the race for a damaged file."""
+    import multiprocessing
+
+    import optuna
+
+    ctx = multiprocessing.get_context("fork")
+    answers = []
+    for k in range(6):  # a race: several new files (without the retry most of them fail one worker or more)
+        url = f"sqlite:///{tmp_path}/study{k}.db"
+        barrier, queue = ctx.Barrier(4), ctx.Queue()
+        procs = [ctx.Process(target=_open_storage, args=(url, barrier, queue)) for _ in range(4)]
+        for p in procs:
+            p.start()
+        answers += [queue.get(timeout=120) for _ in procs]
+        for p in procs:
+            p.join()
+        assert [s.study_name for s in optuna.get_all_study_summaries(url)] == ["race"]
+    assert answers == ["ok"] * 24, [a for a in answers if a != "ok"]

@@ -95,7 +95,8 @@ def _retry(what: str, fn, tries: int = 6, log: logging.Logger = _log, sqlite: Pa
     """Call ``fn`` until it succeeds: workers that start at once race to create tables and studies.
 
     On an SQLite file (``sqlite``), an error that says the file is not a sound database is
-    not retried: it is a :class:`ConfigError` naming the file.
+    not retried: it is a :class:`ConfigError` naming the file. A lock (``OperationalError``) and a
+    duplicate row (``IntegrityError``: another process created the same schema or study first) are retried.
     """
     import sqlalchemy.exc
 
@@ -107,7 +108,9 @@ def _retry(what: str, fn, tries: int = 6, log: logging.Logger = _log, sqlite: Pa
             if (
                 sqlite is not None
                 and isinstance(cause, sqlalchemy.exc.DatabaseError)
-                and not isinstance(cause, sqlalchemy.exc.OperationalError)
+                # locked or busy (OperationalError), or a row another process inserted first (IntegrityError:
+                # two processes stamping a new file's schema version at once) is a race, retried
+                and not isinstance(cause, (sqlalchemy.exc.OperationalError, sqlalchemy.exc.IntegrityError))
             ):
                 raise _unreadable(sqlite, cause.orig if getattr(cause, "orig", None) else cause) from None
             if i == tries - 1:
