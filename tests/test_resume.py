@@ -249,3 +249,19 @@ def test_a_finished_run_is_not_trained_again(reference):
     assert out.returncode == 2
     assert "is finished" in out.stderr and "pathrl.evaluate" in out.stderr
     assert tree_hashes(reference) == before
+
+
+@pytest.mark.slow  # make test-slow (.ci/run runs it): two smoke runs and a resume, ~40 s
+def test_a_killed_run_on_a_random_map_resumes_on_the_same_map(tmp_path):
+    """``scenario=random``: the map is drawn again from the saved keys on resume; the resumed run must fly the same
+    map to the same result (a different layout would change the outcomes of the grid starts)."""
+    args = [*ARGS, "scenario=random", "scenario.n_zones=3", "scenario.layout_seed=7"]
+    reference = tmp_path / "reference"
+    assert train_cli(*args, f"hydra.run.dir={reference}").returncode == 0
+    run = tmp_path / "run"
+    killed = train_cli(*args, f"hydra.run.dir={run}", kill=("collect", 100))
+    assert killed.returncode == -9, killed.stderr[-2000:]
+    resumed = train_cli(f"resume={run}")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert outcomes_and_steps(run) == outcomes_and_steps(reference)
+    assert torch.equal(actions(run), actions(reference))
