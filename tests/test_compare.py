@@ -53,12 +53,15 @@ def test_compare_runs_end_to_end_on_a_smoke_run(comparison):
     assert set(rows) == {
         "ddpg_single",
         "ddpg_batched",
+        "planner_single",
+        "planner_batched",
         "pseudo_spectral",
         "pseudo_spectral_heading",
         "refined_policy",
         "tangent_graph",
         "policy_decision",
         "replan_decision",
+        "planner_decision",
     }
     assert all(int(rows[k]["starts"]) == 6 for k in ("ddpg_batched", "pseudo_spectral", "tangent_graph"))
     # the reference: the pseudo-spectral planner solves every start within 0.5 % of the exact optimum
@@ -95,6 +98,63 @@ def test_compare_runs_end_to_end_on_a_smoke_run(comparison):
     assert "Refined policy (refine=ocp)" in md
 
 
+def test_compare_times_the_shipped_planner_and_names_its_backend(comparison):
+    """The headline ratio is pseudo-spectral's solve over pathrl.plan's time a path, the fastest backend's, named."""
+    from pathrl.plan import BACKENDS
+
+    cmp, out = comparison
+    b, s = cmp.methods["ddpg_batched"], cmp.summary
+    times = cmp.decision["backends"]
+    for key, per in (("planner_batched", times["batched_s"]), ("planner_single", times["single_s"])):
+        res = cmp.methods[key]
+        assert res.backend in BACKENDS and res.backend == min(per, key=per.get), key  # the fastest, named
+        assert {"torch", "numpy"} <= set(per) <= set(BACKENDS)  # every backend that loads here was timed
+        # the same policy and rules as the env: the same outcomes and steps, lengths to rounding
+        assert torch.equal(res.outcomes, b.outcomes) and torch.equal(res.steps, b.steps), key
+        np.testing.assert_allclose(res.lengths, b.lengths, rtol=1e-4)
+    batched = cmp.methods["planner_batched"]
+    assert batched.seconds[0] == pytest.approx(times["batched_s"][batched.backend])  # the batch's time / starts
+    assert s["ps_over_planner"] == pytest.approx(s["ps_ms"] / (1e3 * batched.seconds[0]))
+    assert cmp.decision["planner_backend"] == min(times["decision_s"], key=times["decision_s"].get)
+    md = (out / "compare.md").read_text()
+    assert f"a ratio of {s['ps_over_planner']:.0f} x" in md and f"call (backend={batched.backend})" in md
+    assert f"one decision, the fastest backend (backend={cmp.decision['planner_backend']})" in md
+    rows = {r["key"]: r for r in csv.DictReader(open(out / "compare.csv"))}
+    assert rows["planner_batched"]["backend"] == batched.backend
+    assert rows["planner_single"]["method"].endswith(f"(backend={cmp.methods['planner_single'].backend})")
+
+
+def test_the_planner_timing_is_the_planner_rollout(smoke_run):
+    """fly_planner times Planner.rollout itself: a backend made 30 ms slower a call is timed so and not chosen."""
+    import time
+
+    from pathrl.build import make_scenario
+    from pathrl.compare.methods import fly_planner, shipped_planners
+    from pathrl.run_dir import RunDir
+
+    cfg = RunDir(smoke_run).load_config()
+    sc = make_scenario(cfg)
+    planners, _ = shipped_planners(smoke_run, cfg, sc)
+    real = planners["numpy"]
+
+    class Slow:  # numpy's planner, 30 ms slower a call
+        backend, scenario, policy = "slow", real.scenario, real.policy
+
+        def rollout(self, starts, headings0=None):
+            time.sleep(0.03)
+            return real.rollout(starts, headings0)
+
+    starts = compare.random_starts(sc, 3, seed=0)
+    one, per = fly_planner({"numpy": real, "slow": Slow()}, starts, batched=False, probe=2)
+    assert one.backend == "numpy" and per["slow"] >= 0.03 > per["numpy"]
+    slow, per = fly_planner({"slow": Slow()}, starts, batched=False)
+    assert slow.backend == "slow" and (slow.seconds >= 0.03).all() and slow.wall_s >= 0.03 * len(starts)
+    assert torch.equal(slow.outcomes, one.outcomes) and torch.equal(slow.steps, one.steps)
+    batch, per = fly_planner({"slow": Slow()}, starts, batched=True, repeats=2)
+    assert batch.wall_s >= 0.03 and batch.seconds == pytest.approx(np.full(len(starts), batch.wall_s / len(starts)))
+    assert per["slow"] == pytest.approx(batch.wall_s / len(starts))
+
+
 STARTS_COLUMNS = (
     "x",
     "y",
@@ -107,6 +167,11 @@ STARTS_COLUMNS = (
     "ddpg_ratio",
     "ddpg_single_outcome",
     "ddpg_single_ms",
+    "plan_single_outcome",
+    "plan_single_ms",
+    "plan_outcome",
+    "plan_steps",
+    "plan_ratio",
     "ps_success",
     "ps_length",
     "ps_ratio",

@@ -19,6 +19,9 @@ from pathrl.outcomes import Outcome
 __all__ = [
     "flown_lengths",
     "fly_ddpg",
+    "shipped_planners",
+    "fly_planner",
+    "planner_decision_times",
     "make_planner",
     "fly_tangent_graph",
     "fly_pseudo_spectral",
@@ -153,6 +156,164 @@ def fly_ddpg(
         cpus,
         float(cpus.sum()),
     )
+
+
+# ----------------------------------------------------------------------------- the shipped planner
+def shipped_planners(run, cfg, scenario) -> tuple[dict, dict[str, str]]:
+    """``pathrl.plan``'s :class:`~pathrl.plan.Planner` of ``run``'s policy for each backend that loads here
+    (:data:`pathrl.plan.BACKENDS`: ``c`` needs a C compiler, ``onnx`` onnxruntime and the run's ``policy.onnx``),
+    with ``cfg``'s ``env`` keys (the run's, with the comparison's overrides) and ``scenario``.
+
+    Returns ``({backend: Planner}, {backend: why it was left out})``.
+    """
+    from pathrl.errors import ConfigError
+    from pathrl.plan import BACKENDS, Planner
+    from pathrl.plan.backends import load_backend_policy
+    from pathrl.run_dir import RunDir
+
+    rd, env = RunDir(run), cfg.env
+    planners, missing = {}, {}
+    for backend in BACKENDS:
+        try:
+            policy = load_backend_policy(rd, backend, threads=1)
+        except ConfigError as err:  # no compiler, no onnxruntime, no policy.onnx
+            missing[backend] = str(err)
+            continue
+        planners[backend] = Planner(
+            scenario,
+            policy,
+            speed=env.speed,
+            dt=env.dt,
+            max_turn_deg=env.max_turn_deg,
+            max_steps=env.max_steps,
+            smart_heading=env.smart_heading,
+            initial_heading=env.initial_heading,
+            heading_inflate=env.heading_inflate,
+            backend=backend,
+        )
+    return planners, missing
+
+
+def _planner_result(planner, codes, steps, headings0, paths, seconds, cpu_seconds, wall, cpu) -> MethodResult:
+    sc = planner.scenario
+    n = int(codes.shape[0])
+    per = [paths[: int(steps[i]) + 1, i].numpy() for i in range(n)]
+    res = _ddpg_result(
+        codes,
+        steps,
+        headings0,
+        per,
+        flown_lengths(paths, steps, codes, sc.goal, sc.goal_radius),
+        seconds,
+        wall,
+        cpu_seconds,
+        cpu,
+    )
+    res.backend = planner.backend
+    return res
+
+
+@torch.no_grad()
+def fly_planner(planners: dict, starts: torch.Tensor, batched: bool = True, repeats: int = 3, probe: int = 10):
+    """Fly ``starts`` with the fastest of ``planners`` (:func:`shipped_planners`), timed by
+    :meth:`pathrl.plan.Planner.rollout` (the initial heading included; the optimum and the ratios, which
+    :mod:`pathrl.compare` measures for every method alike, are not).
+
+    Args:
+        planners: ``{backend: Planner}``.
+        starts: ``[N, 2]``.
+        batched: every start in one ``rollout`` (the backend that flies the whole batch fastest, best of
+            ``repeats``), else one ``rollout`` a start (the backend with the least median time a path over the
+            first ``probe`` starts, then timed on every start).
+
+    Returns:
+        ``(MethodResult, {backend: seconds a path})``: the chosen backend's result (``backend`` names it;
+        ``seconds`` the batch's wall time / N, or each path's) and every backend's time a path.
+    """
+    n = starts.shape[0]
+    per_backend = {}
+    if batched:
+        best = None
+        for backend, planner in planners.items():
+            planner.rollout(starts[:1].expand(n, 2).contiguous())  # warm-up (first calls allocate)
+            wall = cpu = math.inf
+            for _ in range(max(1, repeats)):
+                t0, c0 = time.perf_counter(), time.process_time()
+                out = planner.rollout(starts)
+                wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+            per_backend[backend] = wall / max(n, 1)
+            if best is None or wall < best[1]:
+                best = (backend, wall, cpu, out)
+        backend, wall, cpu, (codes, steps, h0, paths, _) = best
+        secs, cpus = np.full(n, wall / max(n, 1)), np.full(n, cpu / max(n, 1))
+        return _planner_result(planners[backend], codes, steps, h0, paths, secs, cpus, wall, cpu), per_backend
+    rows = [starts[i : i + 1] for i in range(n)]
+    for backend, planner in planners.items():
+        planner.rollout(rows[0])  # warm-up
+        secs = []
+        for s in rows[: max(1, probe)]:
+            t0 = time.perf_counter()
+            planner.rollout(s)
+            secs.append(time.perf_counter() - t0)
+        per_backend[backend] = float(np.median(secs))
+    backend = min(per_backend, key=per_backend.get)
+    planner = planners[backend]
+    outs, secs, cpus = [], [], []
+    for s in rows:
+        t0, c0 = time.perf_counter(), time.process_time()
+        outs.append(planner.rollout(s))
+        secs.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    steps = torch.cat([o[1] for o in outs])
+    paths = torch.full((int(steps.max()) + 1, n, 2), math.nan)
+    for i, o in enumerate(outs):
+        k = int(o[1][0])
+        paths[: k + 1, i] = o[3][: k + 1, 0]
+        paths[k + 1 :, i] = o[3][k, 0]  # an ended path stays at its end point
+    secs, cpus = np.asarray(secs), np.asarray(cpus)
+    res = _planner_result(
+        planner,
+        torch.cat([o[0] for o in outs]),
+        steps,
+        torch.cat([o[2] for o in outs]),
+        paths,
+        secs,
+        cpus,
+        float(secs.sum()),
+        float(cpus.sum()),
+    )
+    return res, per_backend
+
+
+def planner_decision_times(planners: dict, state, calls: int = 2000) -> dict[str, float]:
+    """Seconds of one decision of each backend's policy from ``state`` ``(x, y, phi, t)``, the median of 5 rounds
+    of ``calls`` calls: ``decide(x, y, phi, t)`` for ``numpy`` and ``c``, a ``[1, 4]`` forward for ``torch`` and
+    ``onnx``."""
+    x, y, phi, t = (float(v) for v in state)
+    obs = torch.tensor([[x, y, phi, t]], dtype=torch.float32)
+    out = {}
+    with torch.no_grad():
+        for backend, planner in planners.items():
+            policy = planner.policy
+            if callable(getattr(policy, "decide", None)):
+
+                def fn(decide=policy.decide):
+                    decide(x, y, phi, t)
+            else:
+
+                def fn(policy=policy):
+                    policy(obs)
+
+            for _ in range(min(calls, 200)):
+                fn()
+            rounds = []
+            for _ in range(5):
+                t0 = time.perf_counter()
+                for _ in range(calls):
+                    fn()
+                rounds.append((time.perf_counter() - t0) / calls)
+            out[backend] = float(np.median(rounds))
+    return out
 
 
 # ----------------------------------------------------------------------------- references

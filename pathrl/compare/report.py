@@ -51,6 +51,7 @@ CSV_KEYS = [
     "total_s",
     "timing",
     "failures",
+    "backend",
 ]
 
 
@@ -100,12 +101,42 @@ def markdown_table(cmp: Comparison) -> str:
         f"{d['replan_cpu_s'] * 1e3:.1f} ms |",
         f"| ratio re-plan / policy forward | {_fmt(s['replan_over_policy'], 0)} x | "
         f"{_fmt(s['replan_over_policy_cpu'], 0)} x |",
-        "",
-        f"Per-path cost, same process: pseudo-spectral {s['ps_ms']:.2f} ms against the batched policy "
-        f"{s['ddpg_batched_ms']:.3f} ms wall, a ratio of {s['ps_over_batched']:.0f} x "
-        f"({s['ps_over_batched_cpu']:.0f} x in CPU time; the policy one path at a time: "
-        f"{s['ddpg_single_ms']:.1f} ms wall).",
     ]
+    p1, pb = cmp.methods.get("planner_single"), cmp.methods.get("planner_batched")
+    if "planner_s" in d:
+        lines.insert(
+            -1,
+            f"| pathrl.plan: one decision, the fastest backend (backend={d['planner_backend']}) | "
+            f"{d['planner_s'] * 1e6:.1f} us | - |",
+        )
+        lines.append(f"| ratio re-plan / pathrl.plan's decision | {_fmt(s['replan_over_planner'], 0)} x | - |")
+    lines.append("")
+    if p1 is not None and pb is not None:
+        lines.append(
+            f"Per-path cost, same process: pseudo-spectral {s['ps_ms']:.2f} ms against the shipped planner "
+            f"(pathrl.plan) {s['planner_batched_ms']:.4f} ms a path with all starts in one call "
+            f"(backend={pb.backend}), "
+            f"a ratio of {s['ps_over_planner']:.0f} x ({_fmt(s['ps_over_planner_cpu'], 0)} x in CPU time), and "
+            f"{s['planner_single_ms']:.3f} ms one path at a time (backend={p1.backend}), "
+            f"{s['ps_over_planner_single']:.0f} x. "
+            f"Through the TorchRL env: {s['ddpg_batched_ms']:.3f} ms a path batched ({s['ps_over_batched']:.0f} x), "
+            f"{s['ddpg_single_ms']:.1f} ms one path at a time."
+        )
+        times = d.get("backends", {})
+        for what, key in (("one path at a time", "single_s"), ("all starts in one call", "batched_s")):
+            got = times.get(key, {})
+            if got:
+                each = ", ".join(f"{b} {1e3 * v:.4g} ms" for b, v in sorted(got.items(), key=lambda kv: kv[1]))
+                lines.append(f"pathrl.plan's backends a path, {what}: {each}.")
+        if times.get("missing"):
+            lines.append("Backends left out: " + "; ".join(f"{b}: {w}" for b, w in times["missing"].items()) + ".")
+    else:
+        lines.append(
+            f"Per-path cost, same process: pseudo-spectral {s['ps_ms']:.2f} ms against the batched policy "
+            f"{s['ddpg_batched_ms']:.3f} ms wall, a ratio of {s['ps_over_batched']:.0f} x "
+            f"({s['ps_over_batched_cpu']:.0f} x in CPU time; the policy one path at a time: "
+            f"{s['ddpg_single_ms']:.1f} ms wall)."
+        )
     ref = cmp.methods.get("refined_policy")
     if ref is not None and ref.seeds is not None:
         counts = {k: ref.seeds.count(k) for k in ("policy", "tangent", "none")}
@@ -144,6 +175,17 @@ def _write_methods_csv(cmp: Comparison, path: Path) -> None:
                 "timing": f"median per decision over {d['replans']} states",
             }
         )
+        if "planner_s" in d:
+            w.writerow(
+                {
+                    "run": str(cmp.run),
+                    "key": "planner_decision",
+                    "method": f"pathrl.plan: one decision, the fastest backend (backend={d['planner_backend']})",
+                    "ms_per_path": 1e3 * d["planner_s"],
+                    "timing": "median of 5 rounds of 2000 calls",
+                    "backend": d["planner_backend"],
+                }
+            )
 
 
 def _start_cell(column: str, m: Method, res: MethodResult, optimum: np.ndarray | None, i: int):
@@ -195,6 +237,12 @@ def write_outputs(cmp: Comparison, out: Path, scenario, examples: int = 6) -> No
     write_starts_csv(cmp, out / "compare_starts.csv")
     b, s = cmp.methods["ddpg_batched"], cmp.methods["ddpg_single"]
     same = int(((b.outcomes == s.outcomes) & (b.steps == s.steps)).sum())
+    agree = ""
+    for key, what in (("planner_batched", "all starts in one call"), ("planner_single", "one path at a time")):
+        p = cmp.methods.get(key)
+        if p is not None:
+            k = int(((p.outcomes == b.outcomes) & (p.steps == b.steps)).sum())
+            agree += f" pathrl.plan ({what}, backend={p.backend}) gave the env's outcome and steps for {k} of {n}."
     md = [
         f"# The trained policy against the reference solutions: `{cmp.run}`",
         "",
@@ -212,7 +260,7 @@ def write_outputs(cmp: Comparison, out: Path, scenario, examples: int = 6) -> No
         "point) over the exact shortest path to the point (`length`). Ratios over successful starts only.",
         "Times: wall clock and this process's CPU time (`time.process_time`, one torch thread, IPOPT single-threaded); "
         "on a shared machine the wall time includes waiting for a core, the CPU time is the steadier number.",
-        f"One path at a time and batched gave the same outcome and steps for {same} of {n} starts.",
+        f"One path at a time and batched gave the same outcome and steps for {same} of {n} starts.{agree}",
         "",
         "Per-start data: `compare_starts.csv`; paths: `compare_paths.png`.",
     ]
@@ -316,6 +364,12 @@ SEED_METRICS = (
     ("ddpg_batched_cpu_ms", "policy batched, CPU ms per path", 3),
     ("ps_cpu_ms", "pseudo-spectral, CPU ms per path", 2),
     ("ps_over_batched_cpu", "per-path cost: pseudo-spectral / batched policy (CPU)", 0),
+    ("planner_single_ms", "pathrl.plan (fastest backend) one path at a time, ms per path", 3),
+    ("planner_batched_ms", "pathrl.plan (fastest backend) all starts in one call, ms per path", 4),
+    ("ps_over_planner", "per-path cost: pseudo-spectral / pathrl.plan, all starts in one call (wall)", 0),
+    ("ps_over_planner_single", "per-path cost: pseudo-spectral / pathrl.plan, one path at a time (wall)", 0),
+    ("planner_decision_us", "time per decision: pathrl.plan's fastest backend, us (wall)", 1),
+    ("replan_over_planner", "time per decision: re-plan / pathrl.plan's decision (wall)", 0),
     ("policy_decision_us", "time per decision: policy forward, us (wall)", 1),
     ("replan_ms", "time per decision: pseudo-spectral re-plan, ms (wall)", 1),
     ("replan_over_policy", "time per decision: re-plan / policy forward (wall)", 0),

@@ -39,6 +39,7 @@ class MethodResult:
         lengths_to_disc: tangent graph only: ``[N]`` the optimum to the goal disc.
         seeds: refined policy only: ``[N]`` the seed of each solve (``policy``, ``tangent``; ``none``: unsolved).
         build_s: the method's one-off build time (graph, NLP), seconds.
+        backend: the shipped planner only: the :mod:`pathrl.plan` backend that flew it (``c``, ``torch``, ...).
     """
 
     success: np.ndarray
@@ -54,6 +55,7 @@ class MethodResult:
     lengths_to_disc: np.ndarray | None = None
     build_s: float = 0.0
     seeds: list[str] | None = None
+    backend: str | None = None
 
     def success_percent(self) -> float:
         """Successes, % of the starts (NaN without starts)."""
@@ -104,6 +106,20 @@ METHODS: dict[str, Method] = {
         "disc",
         "batch time / starts (best of 3)",
         ("outcome", "steps", "length", "ratio"),
+    ),
+    "planner_single": Method(
+        "pathrl.plan, one path at a time: the fastest backend",
+        "plan_single",
+        "disc",
+        "median Planner.rollout per path",
+        ("outcome", "ms"),
+    ),
+    "planner_batched": Method(
+        "pathrl.plan, all starts in one call: the fastest backend",
+        "plan",
+        "disc",
+        "Planner.rollout of the batch / starts (best of 3)",
+        ("outcome", "steps", "ratio"),
     ),
     "pseudo_spectral": Method(
         "pseudo-spectral, initial heading free", "ps", "point", "median solve (NLP built once)", _PS_COLUMNS
@@ -196,7 +212,8 @@ class Comparison:
             rows.append(
                 {
                     "key": key,
-                    "method": m.label,
+                    "method": m.label if res.backend is None else f"{m.label} (backend={res.backend})",
+                    "backend": res.backend or "",
                     "starts": n,
                     "success": res.success_percent(),
                     **ratio_stats(self.ratios(key)),
@@ -216,6 +233,9 @@ class Comparison:
         by = {r["key"]: r for r in self.rows}
         b, ps, one = by["ddpg_batched"], by["pseudo_spectral"], by["ddpg_single"]
         d = self.decision
+        nan = {"ms_per_path": math.nan, "cpu_ms_per_path": math.nan}
+        p1, pb = by.get("planner_single", nan), by.get("planner_batched", nan)
+        planner_s = d.get("planner_s", math.nan)
         return {
             "ddpg_success": b["success"],
             "ddpg_ratio_median": b["ratio_median"],
@@ -235,6 +255,13 @@ class Comparison:
             "ddpg_batched_cpu_ms": b["cpu_ms_per_path"],
             "ps_cpu_ms": ps["cpu_ms_per_path"],
             "ps_over_batched_cpu": ps["cpu_ms_per_path"] / b["cpu_ms_per_path"],
+            "planner_single_ms": p1["ms_per_path"],
+            "planner_batched_ms": pb["ms_per_path"],
+            "ps_over_planner": ps["ms_per_path"] / pb["ms_per_path"],
+            "ps_over_planner_single": ps["ms_per_path"] / p1["ms_per_path"],
+            "ps_over_planner_cpu": ps["cpu_ms_per_path"] / max(pb["cpu_ms_per_path"], 1e-9),
+            "planner_decision_us": planner_s * 1e6,
+            "replan_over_planner": d["replan_s"] / planner_s,
             "policy_decision_us": d["policy_s"] * 1e6,
             "replan_ms": d["replan_s"] * 1e3,
             "replan_over_policy": d["replan_s"] / d["policy_s"],

@@ -17,6 +17,11 @@ method (:data:`METHODS`) flies from every start and gives one :class:`MethodResu
   nothing is retrained) in the run's evaluation env (its initial heading: smart or not).
   Timed twice: one path at a time (a loop of single-agent steps, the policy on ``[1, 4]``)
   and all starts in one batched rollout (:func:`pathrl.feasible_set.fly`).
+* **the shipped planner** (``planner_single``, ``planner_batched``): the same policy flown by :mod:`pathrl.plan`
+  (:class:`~pathrl.plan.Planner`, every backend that loads here: ``c``, ``numpy``, ``torch``, ``onnx``),
+  timed by ``Planner.rollout``; one path at a time with the backend fastest on the first starts, and all
+  starts in one call with the backend fastest on the whole batch, each named (``backend=``) in the tables.
+  The headline per-path ratio against pseudo-spectral is this planner's: what a user of ``pathrl.plan`` gets.
 * **pseudo-spectral** (``pseudo_spectral``, ``pseudo_spectral_heading``;
   :class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`): minimum time with the
   turn bound; once with the initial heading free, once fixed at the heading the DDPG agent
@@ -33,9 +38,9 @@ the goal disc) is divided by the exact optimum *to the goal disc*
 (``ShortestPath.length_to_goal_disc``); the pseudo-spectral path ends at the goal
 point, so its length is divided by the optimum *to the point* (``ShortestPath.length``).
 
-Time per decision: one policy forward on one observation (median over many) against
-one pseudo-spectral re-plan from a current state (position and heading a quarter of
-the way along DDPG's successful paths, the heading fixed).
+Time per decision: one policy forward on one observation (median over many), and the fastest
+backend's decision (``NativePolicy.decide`` for ``c``), against one pseudo-spectral re-plan from a
+current state (position and heading a quarter of the way along DDPG's successful paths, the heading fixed).
 
 Writes ``compare.md`` (the tables), ``compare.csv`` (one row per method),
 ``compare_starts.csv`` (one row per start) and ``compare_paths.png`` (the paths of
@@ -58,7 +63,16 @@ from pathlib import Path
 import torch
 
 from pathrl.cli import Arg, parse, usage, wants_help
-from pathrl.compare.methods import decision_times, fly_ddpg, fly_references, fly_refined, replan_states
+from pathrl.compare.methods import (
+    decision_times,
+    fly_ddpg,
+    fly_planner,
+    fly_references,
+    fly_refined,
+    planner_decision_times,
+    replan_states,
+    shipped_planners,
+)
 from pathrl.compare.report import markdown_table, write_outputs, write_seed_table
 from pathrl.compare.results import Comparison
 from pathrl.compare.starts import random_starts
@@ -111,10 +125,27 @@ def compare_run(
     env_factory = eval_env_factory(cfg, scenario, reward)
     batched = fly_ddpg(policy, env_factory, pts, batched=True)
     single = fly_ddpg(policy, env_factory, pts, batched=False)
+    planners, missing = shipped_planners(run, cfg, scenario)
+    plan_batched, batch_s = fly_planner(planners, pts, batched=True)
+    plan_single, single_s = fly_planner(planners, pts, batched=False)
     refs, planner = fly_references(cfg, scenario, pts, batched.headings0)
     refs["refined_policy"] = fly_refined(planner, batched, scenario)
-    decision = decision_times(policy, planner, replan_states(batched, decisions), repeats=repeats)
-    methods = {"ddpg_single": single, "ddpg_batched": batched, **refs}
+    states = replan_states(batched, decisions)
+    decision = decision_times(policy, planner, states, repeats=repeats)
+    decide_s = planner_decision_times(planners, states[0] if len(states) else (400.0, 400.0, -2.6, 0.0))
+    fastest = min(decide_s, key=decide_s.get)
+    decision.update(
+        planner_s=decide_s[fastest],
+        planner_backend=fastest,
+        backends={"single_s": single_s, "batched_s": batch_s, "decision_s": decide_s, "missing": missing},
+    )
+    methods = {
+        "ddpg_single": single,
+        "ddpg_batched": batched,
+        "planner_single": plan_single,
+        "planner_batched": plan_batched,
+        **refs,
+    }
     cmp = Comparison(run, pts, methods, decision, seed, tuple(overrides))
     write_outputs(cmp, out, scenario, examples=examples)
     return cmp
