@@ -254,8 +254,5 @@ def test_a_fixed_null_reaches_the_trial_as_null():
     assert fixed["training.max_minutes"] == "null"
     (override,) = OverridesParser.create().parse_overrides(["training.max_minutes=" + fixed["training.max_minutes"]])
     assert override.value() is None
-    (stages,) = OverridesParser.create().parse_overrides([f"training.stages={fixed['training.stages']}"])
-    assert [(s["frames"], s["sigma_deg"], s["until_coverage"]) for s in stages.value()] == [
-        (150000, 5.0, None),
-        (50000, 2.0, None),
-    ]
+    assert (fixed["training.stages.0.frames"], fixed["training.stages.1.frames"]) == ("250000", "250000")
+    assert "training.stages" not in fixed and "evaluation.every_frames" not in fixed  # the default's stop rule
