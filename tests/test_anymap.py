@@ -79,7 +79,7 @@ def test_maps_per_agent_and_resets():
     assert pool.mask.sum(1).tolist() == [1, 3, 5, 2]
     env = AnyMapEnv(base.scenario, base.reward_fn, layouts=pool, num_envs=256, seed=0)
     obs = env.reset()["observation"]
-    zones = obs[:, 6:].reshape(256, 5, 4)
+    zones = obs[:, 10:].reshape(256, 5, 4)
     # every agent's map is one of the pool's, and its start lies outside that map's zones
     match = (zones[:, None, :, :3] == torch.cat((pool.zones, pool.mask[..., None]), -1)[None, :, :, :3]).all(-1)
     assert match.all(-1).any(-1).all()
@@ -92,7 +92,7 @@ def test_maps_per_agent_and_resets():
     env.reset(TensorDict({"_reset": reset.unsqueeze(-1)}, [256]))
     after = env._map_observation()
     assert torch.equal(after[128:], before[128:])
-    assert not torch.equal(after[:128, 6:], before[:128, 6:])
+    assert not torch.equal(after[:128, 10:], before[:128, 10:])
     assert (after[:128, 3] == 0).all()
 
 
@@ -102,3 +102,62 @@ def test_start_inside_own_zone_is_an_error():
 
     with pytest.raises(ConfigError, match="inside a zone"):
         env.reset(TensorDict({"start": torch.tensor([[0.0, 0.0], [400.0, 400.0]])}, [2]))
+
+
+def _rings_of(scenario):
+    from pathrl.anymap.layouts import LayoutPool
+
+    pool = LayoutPool.from_scenarios([scenario], 5)
+    z = pool.zones[0].clone()
+    z[~pool.mask[0]] = torch.tensor([FAR, FAR, 0.0])
+    return z, pool.goal[0], [t[0] for t in pool.rings]
+
+
+def _query(points, z, goal, rings):
+    from pathrl.anymap.subgoal import next_waypoints
+
+    n = points.shape[0]
+    zs = [z[:, i].expand(n, -1) for i in range(3)]
+    return next_waypoints(points[:, 0], points[:, 1], goal[0].expand(n), goal[1].expand(n), *zs,
+                          *(t.expand(n, *t.shape) for t in rings))  # fmt: skip
+
+
+def test_subgoal_by_hand():
+    """One zone of radius 240 at the origin, the goal at (0, -400): from (0, 400) the tangent point is
+    (r^2/d^2) (0, 400) +/- (r/d^2) sqrt(d^2 - r^2) (-400, 0) = (-/+192, 144), the exit the goal's tangent point
+    (-/+192, -144) on the same side, the length 2 * 320 + 240 (pi - 2 acos 0.6) = 948.881; from (300, -400) the
+    line to the goal is free: the goal, 300."""
+    from pathrl.scenario import Scenario
+
+    z, goal, rings = _rings_of(Scenario("one", zones=[(0.0, 0.0, 240.0)], goal=(0.0, -400.0)))
+    waypoint, exit_pt, length = _query(torch.tensor([[0.0, 400.0], [300.0, -400.0]]), z, goal, rings)
+    assert length.tolist() == pytest.approx([640 + 240 * (math.pi - 2 * math.acos(0.6)), 300.0], abs=1e-3)
+    side = math.copysign(1.0, waypoint[0, 0].item())
+    assert waypoint[0].tolist() == pytest.approx([192 * side, 144.0], abs=1e-3)
+    assert exit_pt[0].tolist() == pytest.approx([192 * side, -144.0], abs=1e-3)
+    assert waypoint[1].tolist() == exit_pt[1].tolist() == [0.0, -400.0]
+    # on the circle (the foot of the tangent), the waypoint is the arc's end: the exit
+    on = torch.tensor([[192.0 * side, 144.0]])
+    waypoint, exit_pt, length = _query(on, z, goal, rings)
+    assert waypoint[0].tolist() == pytest.approx([192 * side, -144.0], abs=1e-3)
+    assert length.item() == pytest.approx(320 + 240 * (math.pi - 2 * math.acos(0.6)), abs=1e-3)
+
+
+def test_subgoal_against_the_tangent_graph():
+    """On seeded maps of 1 to 5 zones, from random free points: the length of TangentGraph.query to 1e-5 and its
+    first waypoint (the tangent point, or the goal) to 0.05 units."""
+    from pathrl.baselines.tangent_graph import TangentGraph
+    from pathrl.scenario import random_layout
+
+    for seed in range(5):
+        sc = random_layout(seed + 900, 1 + seed)
+        z, goal, rings = _rings_of(sc)
+        pts = torch.rand(60, 2, generator=torch.Generator().manual_seed(seed)) * 1000 - 500
+        inside = ((pts[:, None] - z[None, :, :2]) ** 2).sum(-1) < z[None, :, 2] ** 2
+        pts = pts[~inside.any(-1)]
+        waypoint, _, length = _query(pts, z, goal, rings)
+        graph = TangentGraph(sc)
+        for p, w, n in zip(pts.tolist(), waypoint, length.tolist()):
+            q = graph.query(p)
+            assert n == pytest.approx(q.length, rel=1e-5)
+            assert math.dist(q.waypoints[1], w.tolist()) < 0.05

@@ -11,11 +11,14 @@ reward is the env's :class:`~pathrl.rewards.APFReward` (its weights, covariances
 Each reset draws, for the agents it resets, a map from the env's :class:`~pathrl.anymap.layouts.LayoutPool`
 (uniformly, with the env's generator) and a start uniform over the start square outside that map's zones;
 ``env.reset(TensorDict({"start": xy, "zones": z, "zone_mask": m, "goal": g}, [N]))`` flies given maps
-(``zones``, ``zone_mask``, ``goal`` optional: without them a reset keeps each agent's map when given starts).
+(``zones``, ``zone_mask``, ``goal`` and, for the subgoal, ``rings`` (``ang``, ``dist``, ``pt``:
+:attr:`LayoutPool.rings`' rows) optional: without them a reset keeps each agent's map when given starts).
 
-Observation ``[N, 6 + 4 Z_max]``: ``(x, y, phi, t)`` as :class:`PathPlanningEnv`'s, then the agent's map,
-``(gx, gy)`` and ``(cx, cy, r, mask)`` of each slot (:data:`OBS_DOC`); the networks compute their inputs from
-it (:class:`pathrl.anymap.features.MapFeatures`).
+Observation ``[N, 10 + 4 Z_max]``: ``(x, y, phi, t)`` as :class:`PathPlanningEnv`'s, the goal ``(gx, gy)``, the
+subgoal (:func:`pathrl.anymap.subgoal.next_waypoints`: the next waypoint ``(wx, wy)`` of the exact shortest path
+from the position and the point ``(ex, ey)`` where it leaves that circle; both the goal with ``subgoal=False``),
+then ``(cx, cy, r, mask)`` of each zone slot (:data:`OBS_DOC`); the networks compute their inputs from it
+(:class:`pathrl.anymap.features.MapFeatures`).
 """
 
 from __future__ import annotations
@@ -28,7 +31,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Unbounded
 
 from pathrl import dynamics
-from pathrl.anymap.layouts import FAR, LayoutPool
+from pathrl.anymap.layouts import FAR, LayoutPool, scenario_tensors
+from pathrl.anymap.subgoal import next_waypoints
 from pathrl.env import PathPlanningEnv
 from pathrl.errors import ConfigError
 from pathrl.geometry import segment_point_dist2, wrap_angle
@@ -44,7 +48,12 @@ __all__ = [
     "OBS_DOC",
 ]
 
-OBS_DOC = "x, y, phi [rad], t [steps], gx, gy, then (cx, cy, r, mask) of each of the Z_max zone slots"
+OBS_DOC = (
+    "x, y, phi [rad], t [steps], gx, gy, the subgoal's waypoint (wx, wy) and exit (ex, ey), "
+    "then (cx, cy, r, mask) of each of the Z_max zone slots"
+)
+#: columns before the zone slots
+HEAD = 10
 
 
 def smart_headings(x0, y0, gx, gy, zx, zy, zr, inflate: float) -> torch.Tensor:
@@ -183,14 +192,20 @@ class AnyMapEnv(PathPlanningEnv):
         >>> base = make_env("triple", "apf_delta", num_envs=4)
         >>> env = AnyMapEnv(base.scenario, base.reward_fn, num_envs=4, max_zones=5, seed=0)
         >>> td = env.reset()
-        >>> td["observation"].shape, td["observation"][0, 6:10].tolist()
-        (torch.Size([4, 26]), [0.0, 0.0, 240.0, 1.0])
+        >>> td["observation"].shape, td["observation"][0, 10:14].tolist()
+        (torch.Size([4, 30]), [0.0, 0.0, 240.0, 1.0])
     """
 
     any_map = True
 
     def __init__(
-        self, scenario, reward, layouts: LayoutPool | None = None, max_zones: int = 5, **env_kwargs: Any
+        self,
+        scenario,
+        reward,
+        layouts: LayoutPool | None = None,
+        max_zones: int = 5,
+        subgoal: bool = True,
+        **env_kwargs: Any,
     ) -> None:
         if env_kwargs.get("reward_terms"):
             raise ConfigError(
@@ -199,11 +214,14 @@ class AnyMapEnv(PathPlanningEnv):
         if scenario.start is not None:
             raise ConfigError("scenario.start with an any-map env: its starts are uniform over the start square")
         super().__init__(scenario, reward, **env_kwargs)
-        from pathrl.anymap.layouts import scenario_tensors
-
         if layouts is None:
-            zones, mask, goal = scenario_tensors(scenario, int(max_zones))
-            layouts = LayoutPool(zones[None], mask[None], goal[None])
+            layouts = LayoutPool.from_scenarios([scenario], int(max_zones)) if subgoal else None
+            if layouts is None:
+                zones, mask, goal = scenario_tensors(scenario, int(max_zones))
+                layouts = LayoutPool(zones[None], mask[None], goal[None])
+        if subgoal and layouts.rings is None:
+            raise ConfigError("any_map.subgoal: the layouts have no tangent graphs (LayoutPool.from_scenarios)")
+        self.subgoal = bool(subgoal)
         self.layouts = layouts.to(self.device)
         self.max_zones = self.layouts.max_zones
         self.outcomes = MapOutcomes(scenario, self.max_steps, device=self.device)
@@ -212,9 +230,10 @@ class AnyMapEnv(PathPlanningEnv):
         for name, shape in (("_zx", (n, z)), ("_zy", (n, z)), ("_zr", (n, z)), ("_gx", (n,)), ("_gy", (n,))):
             self.register_buffer(name, torch.zeros(*shape, device=dev), persistent=False)
         self.register_buffer("_zm", torch.zeros(n, z, dtype=torch.bool, device=dev), persistent=False)
-        self.register_buffer("_map_obs", torch.zeros(n, 2 + 4 * z, device=dev), persistent=False)
+        self.register_buffer("_map_obs", torch.zeros(n, HEAD - 4 + 4 * z, device=dev), persistent=False)
+        self._rings = None
         self._set_maps(None, *self._pick(n))
-        self.obs_dim = 6 + 4 * z
+        self.obs_dim = HEAD + 4 * z
         self.observation_spec["observation"] = Unbounded(shape=(n, self.obs_dim), device=dev)
 
     # ---------------------------------------------------------------- maps
@@ -225,14 +244,15 @@ class AnyMapEnv(PathPlanningEnv):
             idx = torch.zeros(k, dtype=torch.long, device=self.device)
         else:
             idx = torch.randint(len(p), (k,), generator=self._rng).to(self.device)
-        return p.zones[idx], p.mask[idx], p.goal[idx]
+        rings = None if p.rings is None else tuple(t[idx] for t in p.rings)
+        return p.zones[idx], p.mask[idx], p.goal[idx], rings
 
-    def _set_maps(self, rows, zones, mask, goal) -> None:
+    def _set_maps(self, rows, zones, mask, goal, rings=None) -> None:
         zones = torch.where(mask.unsqueeze(-1), zones, torch.tensor([FAR, FAR, 0.0], device=self.device))
         new = {"_zx": zones[..., 0], "_zy": zones[..., 1], "_zr": zones[..., 2], "_zm": mask}
         new |= {"_gx": goal[:, 0], "_gy": goal[:, 1]}
-        block = torch.cat((goal, torch.cat((zones, mask.unsqueeze(-1).to(zones.dtype)), -1).flatten(1)), -1)
-        new["_map_obs"] = block
+        slots = torch.cat((zones, mask.unsqueeze(-1).to(zones.dtype)), -1).flatten(1)
+        new["_map_obs"] = torch.cat((goal, goal, goal, slots), -1)  # the subgoal's columns: set by _map_observation
         for name, value in new.items():
             value = value.to(self.device).contiguous()
             if rows is None:
@@ -240,6 +260,14 @@ class AnyMapEnv(PathPlanningEnv):
             else:
                 getattr(self, name).index_copy_(0, rows, value)
         self._zr2 = self._zr * self._zr
+        if self.subgoal:
+            if rings is None:
+                raise ConfigError("any_map.subgoal: a map given to reset needs its tangent graph (reset key 'rings')")
+            if rows is None or self._rings is None:
+                self._rings = tuple(t.to(self.device).clone() for t in rings)
+            else:
+                for mine, new_ring in zip(self._rings, rings):
+                    mine.index_copy_(0, rows, new_ring.to(self.device))
 
     def inside_own_zone(self, x, y, rows=None) -> torch.Tensor:
         """Whether each point lies strictly inside a zone of its agent's map (``rows``: those agents)."""
@@ -267,7 +295,16 @@ class AnyMapEnv(PathPlanningEnv):
             raise ConfigError("training.focus_failures must be 0 with an any-map env (its starts are per map)")
         super().set_focus(points, fraction, spread)
 
+    def subgoals(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(waypoint [N, 2], exit [N, 2], length [N])`` of each agent's exact shortest path from its position
+        (:func:`pathrl.anymap.subgoal.next_waypoints`)."""
+        return next_waypoints(self._x, self._y, self._gx, self._gy, self._zx, self._zy, self._zr, *self._rings)
+
     def _map_observation(self) -> torch.Tensor:
+        if self.subgoal:
+            waypoint, exit_pt, _ = self.subgoals()
+            self._map_obs[:, 2:4] = waypoint
+            self._map_obs[:, 4:6] = exit_pt
         return torch.cat((self._observation(), self._map_obs), -1)
 
     # ---------------------------------------------------------------- EnvBase
@@ -279,14 +316,17 @@ class AnyMapEnv(PathPlanningEnv):
             starts = tensordict.get("start", None)
             if tensordict.get("zones", None) is not None:
                 given = [tensordict.get(k) for k in ("zones", "zone_mask", "goal")]
+                rings = tensordict.get("rings", None)
+                given.append(None if rings is None else [rings.get(k) for k in ("ang", "dist", "pt")])
         rows = None
         if mask is not None and not bool(mask.all()):
             rows = mask.reshape(n).nonzero().squeeze(-1)
         k = n if rows is None else rows.numel()
         if k:
             if given is not None:
-                z, m, g = (t.to(self.device) if rows is None else t.to(self.device)[rows] for t in given)
-                self._set_maps(rows, z.float(), m.bool(), g.float())
+                z, m, g = (t.to(self.device) if rows is None else t.to(self.device)[rows] for t in given[:3])
+                rings = given[3] if given[3] is None or rows is None else [t[rows] for t in given[3]]
+                self._set_maps(rows, z.float(), m.bool(), g.float(), rings)
             elif starts is None:
                 self._set_maps(rows, *self._pick(k))
             sampled = starts is None

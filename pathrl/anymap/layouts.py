@@ -37,12 +37,15 @@ def scenario_tensors(scenario: Scenario, max_zones: int) -> tuple[torch.Tensor, 
 
 @dataclass
 class LayoutPool:
-    """``P`` maps: ``zones [P, Z_max, 3]``, ``mask [P, Z_max]``, ``goal [P, 2]`` and their ``seeds`` (None: given)."""
+    """``P`` maps: ``zones [P, Z_max, 3]``, ``mask [P, Z_max]``, ``goal [P, 2]``, their ``seeds`` (None: given)
+    and ``rings`` (each map's :class:`~pathrl.baselines.tangent_graph.TangentGraph` nodes on each circle: angles
+    ``[P, Z_max, M]``, distances to the goal ``[P, Z_max, M]``, points ``[P, Z_max, M, 2]``; the subgoal's)."""
 
     zones: torch.Tensor
     mask: torch.Tensor
     goal: torch.Tensor
     seeds: list | None = None
+    rings: tuple | None = None  # the tangent graphs' nodes per circle (pathrl.anymap.subgoal.ring_tensors), stacked
 
     def __len__(self) -> int:
         return int(self.zones.shape[0])
@@ -53,11 +56,19 @@ class LayoutPool:
 
     @classmethod
     def from_scenarios(cls, scenarios: Sequence[Scenario], max_zones: int) -> LayoutPool:
+        """The maps of ``scenarios`` with their tangent graphs' rings."""
+        from pathrl.anymap.subgoal import ring_tensors
+        from pathrl.baselines.tangent_graph import TangentGraph
+
         rows = [scenario_tensors(s, max_zones) for s in scenarios]
-        return cls(*(torch.stack(t) for t in zip(*rows)))
+        graphs = [TangentGraph(s) for s in scenarios]
+        m = max([1] + [len(nodes) for g in graphs for nodes in g._ring_nodes])
+        rings = [ring_tensors(g, max_zones, m) for g in graphs]
+        return cls(*(torch.stack(t) for t in zip(*rows)), rings=tuple(torch.stack(t) for t in zip(*rings)))
 
     def to(self, device) -> LayoutPool:
-        return LayoutPool(self.zones.to(device), self.mask.to(device), self.goal.to(device), self.seeds)
+        rings = None if self.rings is None else tuple(t.to(device) for t in self.rings)
+        return LayoutPool(self.zones.to(device), self.mask.to(device), self.goal.to(device), self.seeds, rings)
 
 
 def layout_scenario(seed: int, n_zones: int, template: Scenario, **keys) -> Scenario:
