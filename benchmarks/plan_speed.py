@@ -20,7 +20,8 @@ published figures use a default run (``python -m pathrl.train seed=600``). The r
   bound onnxruntime model (docs/usage.md, "Plan with onnxruntime alone"); the five must give the same
   outcome and steps (printed);
 * **batched** (``batch`` random starts in one :meth:`~pathrl.plan.Planner.rollout`, µs a path, one and two
-  threads, ``policy.pt2`` and ``policy.onnx``) against **pseudo-spectral**
+  threads, ``policy.pt2`` and ``policy.onnx``; ``backend=c``: each start flown alone in C, the whole batch in one
+  ``rollout``, and the batch in halves on two threads, two planners, the GIL released in C) against **pseudo-spectral**
   (:class:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner`, its NLP built once as ``pathrl.compare``
   builds it; ms a solve, median over ``solves`` random starts): in ``rounds`` rounds, each a rollout of every
   variant then the solves, the ratio taken within the round (the machine's load falls on both sides alike).
@@ -150,6 +151,18 @@ def python_path(policy, planner: Planner, start, max_steps: int) -> tuple[int, i
     return Outcome.TIMEOUT, max_steps
 
 
+def _two_threads(planners, first: torch.Tensor, second: torch.Tensor):
+    """``planners[0].rollout(first)`` and ``planners[1].rollout(second)`` in two threads, joined as one batch's
+    ``(codes, steps, headings0, paths, decisions)``."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(2) as pool:
+        a, b = pool.map(lambda job: job[0].rollout(job[1]), ((planners[0], first), (planners[1], second)))
+    t = max(a[3].shape[0], b[3].shape[0])
+    pad = [torch.cat((p, p[-1:].expand(t - p.shape[0], -1, -1))) for p in (a[3], b[3])]
+    return torch.cat((a[0], b[0])), torch.cat((a[1], b[1])), torch.cat((a[2], b[2])), torch.cat(pad, 1), a[4] + b[4]
+
+
 def main(argv=None) -> None:
     args, _ = parse(
         sys.argv[1:] if argv is None else argv,
@@ -261,18 +274,35 @@ def main(argv=None) -> None:
         ps.solve(solve_starts[0])
         variants = {}
         for threads in (1, 2):
-            variants[f"Planner, policy.pt2, {threads} thread{'s' if threads > 1 else ''}"] = (torch_planner, threads)
+            variants[f"Planner, policy.pt2, {threads} thread{'s' if threads > 1 else ''}"] = (
+                torch_planner.rollout,
+                threads,
+            )
             onnx_t = Planner.from_run(onnx_run, backend="onnx", threads=threads)
-            variants[f"Planner, policy.onnx, {threads} thread{'s' if threads > 1 else ''}"] = (onnx_t, threads)
+            variants[f"Planner, policy.onnx, {threads} thread{'s' if threads > 1 else ''}"] = (onnx_t.rollout, threads)
+        # backend=c: every start flown alone in C (pathrl.plan backend=c with the whole batch), and the batch split
+        # between two planners in two threads (ctypes releases the GIL during each path's flight in C)
+        variants["Planner, backend=c, 1 thread"] = (c_planner.rollout, 1)
+        c_planners = (c_planner, Planner.from_run(rd, backend="c"))
+        half = many.shape[0] // 2
+        variants["Planner, backend=c, 2 threads (the batch in halves)"] = (
+            lambda starts: _two_threads(c_planners, starts[:half], starts[half:]),
+            2,
+        )
         per_path = {name: [] for name in variants}
         ratios = {name: [] for name in variants}
         solve_s = []
+        reference = torch_planner.rollout(many)[:2]
+        for name, (rollout, _) in variants.items():  # every variant flies the same outcomes and steps
+            got = rollout(many)[:2]
+            same = int(((got[0] == reference[0]) & (got[1] == reference[1])).sum())
+            print(f"  {name}: the outcome and steps of policy.pt2's batched rollout on {same} of {many.shape[0]}")
         for _ in range(args["rounds"]):
             round_s = {}
-            for name, (planner, threads) in variants.items():
+            for name, (rollout, threads) in variants.items():
                 torch.set_num_threads(threads)
                 t = time.perf_counter()
-                codes, steps_b, _, _, decisions = planner.rollout(many)
+                codes, steps_b, _, _, decisions = rollout(many)
                 round_s[name] = (time.perf_counter() - t) / many.shape[0]
             torch.set_num_threads(1)
             s_ps = median_time(ps.solve, solve_starts)[0]
