@@ -99,9 +99,10 @@ def plot_feasible_set(fs, scenario, path: str | Path, title: str = "", examples:
     return _save(plt, fig, ax, path, title)
 
 
-def plot_plan(result, scenario, path: str | os.PathLike, title: str = "") -> Path:
+def plot_plan(result, scenario, path: str | os.PathLike, title: str = "", refined=None) -> Path:
     """The paths of ``result`` (a :class:`~pathrl.plan.Plan`) over the zones and goal, coloured by outcome
-    (:data:`pathrl.outcomes.PALETTE`), saved to ``path``."""
+    (:data:`pathrl.outcomes.PALETTE`), saved to ``path``; ``refined`` (``[K, 2]`` arrays, e.g. ``refine=ocp``'s
+    solved paths) drawn dashed in black beside them."""
     plt = _plt()
     from matplotlib.lines import Line2D
 
@@ -112,9 +113,13 @@ def plot_plan(result, scenario, path: str | os.PathLike, title: str = "") -> Pat
         ax.plot(p[:1, 0], p[:1, 1], "o", color=PALETTE[name], ms=4)
     counts = {name: result.outcomes.count(name) for name in dict.fromkeys(result.outcomes)}
     handles = [Line2D([], [], color=PALETTE[k], label=f"{k} ({v})") for k, v in counts.items()]
+    for p in refined or ():
+        ax.plot(p[:, 0], p[:, 1], color="k", lw=1.0, ls="--")
+    if refined:
+        handles.append(Line2D([], [], color="k", ls="--", label=f"refined ({len(refined)})"))
     ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.85)
     (x0, x1), (y0, y1) = scenario.start_region
-    pts = np.concatenate([np.array([[x0, y0], [x1, y1]]), *result.paths])
+    pts = np.concatenate([np.array([[x0, y0], [x1, y1]]), *result.paths, *(refined or ())])
     (wx0, wx1), (wy0, wy1) = scenario.world
     pad = 0.05 * (x1 - x0)
     ax.set_xlim(max(wx0, pts[:, 0].min() - pad), min(wx1, pts[:, 0].max() + pad))

@@ -120,7 +120,44 @@ def test_failed_solve_returns_the_policy_path_and_says_why(planner):
     r = planner.refine([[92.9, -239.9]], headings0=math.radians(110.0))
     assert r.plan.outcomes == ["collision"] and not r.success[0] and r.seeds == ["none"]
     assert r.status[0].startswith("failed: policy collision (no policy seed); tangent: ")
+    # the full-rate first turns: the four whose arcs end outside the zone are solved too, none succeeds
+    assert r.status[0].endswith("; turn seeds: 4 tried, none solved")
     assert np.array_equal(r.paths[0], r.plan.paths[0]) and math.isnan(r.lengths[0])
+
+
+# heading 58.5 deg: the policy loops round (1,551 units); its seed's solve converges to a path through the zone,
+# the tangent seed's reports a local infeasibility; a full-rate first turn seeds the 641-unit solve
+LOOPED = ([-277.5, 57.7], 1.021)
+
+
+def test_turn_seeds_solve_where_the_policy_and_tangent_seeds_fail(planner):
+    start, h0 = LOOPED
+    sc = planner.scenario
+    bare = planner.refine([start], headings0=h0, retry=False)
+    assert bare.plan.outcomes == ["success"] and not bare.success[0]
+    assert bare.status[0] == ("failed: policy: Solve_Succeeded (enters a zone); tangent: Infeasible_Problem_Detected")
+    r = planner.refine([start], headings0=h0)  # retry=True, the default
+    assert r.success.tolist() == [True] and r.seeds == ["turn"]
+    bound = TangentGraph(sc).query(np.array(start)).length
+    check_refined(r, 0, sc.zones, sc.goal, bound)
+    assert r.lengths[0] < 0.5 * r.policy_lengths[0]  # well short of the policy's loop
+
+
+def test_turn_seeds_arcs_by_hand(planner):
+    """A quarter turn (1.5 s at 60 deg/s) of radius 40 / (pi / 3) = 38.197 from heading 0 ends at the start plus
+    (R, R) to the left and (R, -R) to the right, heading +-90 deg; the seed then follows the tangent graph."""
+    ps = planner.pseudo_spectral()
+    start = np.array([300.0, -300.0])
+    left, right = ps.turn_seeds(start, 0.0, seconds=(1.5,))
+    big_r = 40.0 / (math.pi / 3.0)
+    assert left.name == right.name == "turn"
+    np.testing.assert_allclose(left.points[40], start + [big_r, big_r], atol=1e-9)
+    np.testing.assert_allclose(right.points[40], start + [big_r, -big_r], atol=1e-9)
+    arc = left.points[:41] - (start + [0.0, big_r])  # every arc point on the turn circle
+    np.testing.assert_allclose(np.hypot(arc[:, 0], arc[:, 1]), big_r, rtol=1e-12)
+    rest = TangentGraph(planner.scenario).query(start + [big_r, -big_r]).waypoints
+    np.testing.assert_allclose(right.points[41:], rest[1:])
+    np.testing.assert_allclose(right.points[-1], planner.scenario.goal)
 
 
 def test_workers_solve_the_same_paths(planner):
@@ -145,6 +182,36 @@ def test_cli_refine(capsys, tmp_path):
     assert doc["refined"]["seeds"] == ["policy"] and doc["refined"]["success"] == [True]
 
 
+def test_cli_plot_draws_the_refined_paths_beside_the_flown_ones(tmp_path, monkeypatch, capsys):
+    import json
+
+    import pathrl.plots
+    from pathrl.plan import main
+
+    drawn = {}
+    save = pathrl.plots._save
+
+    def spy(plt, fig, ax, path, title):
+        drawn["lines"] = [(ln.get_xydata().copy(), ln.get_linestyle(), ln.get_color()) for ln in ax.get_lines()]
+        drawn["title"] = title
+        return save(plt, fig, ax, path, title)
+
+    monkeypatch.setattr(pathrl.plots, "_save", spy)
+    png, out = tmp_path / "p.png", tmp_path / "p.json"
+    starts = "starts=[[-183.7,-212.5],[300,-100]]"
+    main([f"run={RUN}", starts, "heading0=64", "refine=ocp", "backend=numpy", f"plot={png}", f"json={out}"])
+    assert png.stat().st_size > 0 and f"wrote {png}" in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    dashed = [xy for xy, ls, col in drawn["lines"] if ls == "--" and col == "k"]
+    solid = [xy for xy, ls, col in drawn["lines"] if ls == "-" and len(xy) > 1]  # not the goal's marker
+    assert doc["refined"]["success"] == [True, True] and len(dashed) == 2 and len(solid) == 2
+    for xy, path in zip(dashed, doc["refined"]["paths"]):
+        np.testing.assert_allclose(xy, np.asarray(path))
+    for xy, path in zip(solid, doc["paths"]):  # the flown paths, solid, as without refine=
+        np.testing.assert_allclose(xy, np.asarray(path))
+    assert drawn["title"].endswith("2/2 success, 2 refined")
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
@@ -153,6 +220,7 @@ def test_cli_refine(capsys, tmp_path):
         (["refine=ocp", "workers=0"], "workers must be a positive integer"),
         (["heading0=north"], "heading0 must be an angle in degrees"),
         (["refine=ocp", "pick=best"], "pick must be first or shortest"),
+        (["refine=ocp", "retry=maybe"], "retry must be true or false"),
     ],
 )
 def test_cli_bad_refine_arguments(argv, message, capsys):

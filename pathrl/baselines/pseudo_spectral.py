@@ -68,12 +68,13 @@ from pathrl.errors import ConfigError
 from pathrl.geometry import segment_hits_circle
 from pathrl.scenario import Scenario
 
-__all__ = ["PlannerResult", "PseudoSpectralPlanner", "Seed", "SEEDS"]
+__all__ = ["PlannerResult", "PseudoSpectralPlanner", "Seed", "SEEDS", "TURN_SECONDS"]
 
 POS_SCALE = 100.0  # units per scaled unit
 TIME_SCALE = 10.0  # seconds per scaled unit
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 SEEDS = ("tangent", "line")  # the seeds solve() makes itself; a Seed is a given path
+TURN_SECONDS = (1.0, 2.0, 3.0, 4.0)  # turn_seeds(): how long each full-rate first turn lasts
 
 
 @dataclass
@@ -325,9 +326,42 @@ class PseudoSpectralPlanner:
             p += (self.speed * hk / sub) * np.array((np.cos(ph).sum(), np.sin(ph).sum()))
         return p
 
+    def turn_seeds(
+        self, start: Sequence[float], heading0: float, seconds: Sequence[float] = TURN_SECONDS
+    ) -> list[Seed]:
+        """Seeds that first turn at the full rate, to the left and to the right, for each of ``seconds``, from
+        ``start`` at ``heading0``, then follow the tangent-graph path from the arc's end (a search over the
+        first turn, for a start heading into a zone that the other seeds fail from). An arc that ends inside a
+        zone or outside the world gives no seed. Named ``turn``."""
+        s = np.asarray(start, dtype=np.float64).reshape(2)
+        (wx0, wx1), (wy0, wy1) = self.scenario.world
+        radius = self.speed / self.max_rate
+        out = []
+        for side in (1.0, -1.0):
+            for sec in seconds:
+                ph = heading0 + side * self.max_rate * np.linspace(0.0, float(sec), 41)
+                arc = s + side * radius * np.stack(
+                    (np.sin(ph) - math.sin(heading0), math.cos(heading0) - np.cos(ph)), -1
+                )
+                end = arc[-1]
+                if not (wx0 <= end[0] <= wx1 and wy0 <= end[1] <= wy1):
+                    continue
+                d = np.linalg.norm(end - self.graph.centers, axis=-1) if self.graph.radii.size else np.zeros(0)
+                if (d < self.graph.radii).any():
+                    continue
+                rest = self.graph.query(end)
+                if not rest.feasible:
+                    continue
+                out.append(Seed(points=np.vstack((arc, rest.waypoints[1:])), name="turn"))
+        return out
+
     # ----------------------------------------------------------------- the query
     def solve(
-        self, start: Sequence[float], heading0: float | None = None, seed: str | Seed = "tangent"
+        self,
+        start: Sequence[float],
+        heading0: float | None = None,
+        seed: str | Seed = "tangent",
+        heading_tol: float = 0.0,
     ) -> PlannerResult:
         """Minimum-time path from ``start`` to the destination.
 
@@ -336,6 +370,8 @@ class PseudoSpectralPlanner:
             heading0: initial heading (rad); ``None`` (default) leaves it free.
             seed: the initial guess: ``"tangent"`` (the tangent-graph path), ``"line"`` (the straight line to
                 the destination) or a :class:`Seed` (a given path, its first point ``start``).
+            heading_tol: with ``heading0``, the initial heading may lie within ``+/- heading_tol`` rad of it
+                (0, the default: fixed).
 
         Returns:
             A :class:`PlannerResult`.
@@ -391,7 +427,7 @@ class PseudoSpectralPlanner:
         for idx, val in ((0, s[0]), (n, s[1]), (n - 1, gx), (2 * n - 1, gy)):  # start and destination fixed
             lbx[idx] = ubx[idx] = val / POS_SCALE
         if heading0 is not None:
-            lbx[2 * n] = ubx[2 * n] = phi[0]
+            lbx[2 * n], ubx[2 * n] = phi[0] - heading_tol, phi[0] + heading_tol
         lbg = np.zeros(self._ng)
         ubg = np.concatenate((np.zeros(self._ng_dyn), np.full(self._ng - self._ng_dyn, inf)))
 

@@ -15,7 +15,8 @@ the same rules in C, compiled on first use with the system's C compiler, :mod:`p
 for one or a few starts), ``heading0`` (the initial heading in degrees, one for every start; default the run's:
 the smart heading), ``refine`` (``ocp``: each flown path seeds the minimum-time solve with the initial heading
 fixed, :mod:`pathrl.plan.refine`; ``seeds`` the guesses tried in order, default ``[policy,tangent]``;
-``pick`` ``first`` or ``shortest``; ``workers`` processes solving in parallel).
+``pick`` ``first`` or ``shortest``; ``retry`` (default true) the turn seeds where every seed fails; ``workers``
+processes solving in parallel; ``plot`` draws each refined path, dashed, beside the flown one).
 
 Prints each path's outcome, steps, flown length and its ratio to the exact optimum; with ``refine=ocp`` the
 refined length beside the flown one and the tangent-graph bound, the seed used, the solve's status and time.
@@ -36,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pathrl.cli import Arg, parse, positive_int, usage, wants_help
+from pathrl.cli import Arg, boolean, parse, positive_int, usage, wants_help
 from pathrl.errors import ConfigError, one_line_errors
 from pathrl.plan.backends import BACKENDS, ONE_BY_ONE
 from pathrl.plan.planner import Planner
@@ -148,6 +149,12 @@ ARGS = (
     Arg("refine", _refine, None, help="ocp: refine each flown path with the minimum-time solve it seeds"),
     Arg("seeds", _seeds, ["policy", "tangent"], help="with refine=ocp: the guesses tried in order"),
     Arg("pick", _pick, "first", help="with refine=ocp: first (successful solve) or shortest (of every seed)"),
+    Arg(
+        "retry",
+        boolean,
+        True,
+        help="with refine=ocp: where every seed fails, a full-rate first turn, then the tangent graph",
+    ),
     Arg("workers", positive_int, 1, help="with refine=ocp: processes solving in parallel"),
 )
 
@@ -190,7 +197,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args["refine"] == "ocp":
         refined = planner.refine(
             args[key], headings0=headings0, key=key, seeds=tuple(args["seeds"]), pick=args["pick"],
-            workers=args["workers"],
+            retry=args["retry"], workers=args["workers"],
         )  # fmt: skip
         result = refined.plan
     else:
@@ -221,5 +228,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args["plot"]:
         from pathrl.plots import plot_plan
 
-        out = plot_plan(result, planner.scenario, args["plot"], title=f"{rd.path.name}: {ok}/{len(result)} success")
+        title = f"{rd.path.name}: {ok}/{len(result)} success"
+        extra = None
+        if refined is not None:
+            extra = [p for p, good in zip(refined.paths, refined.success) if good]
+            title += f", {int(refined.success.sum())} refined"
+        out = plot_plan(result, planner.scenario, args["plot"], title=title, refined=extra)
         print(f"wrote {out}")

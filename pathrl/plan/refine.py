@@ -6,8 +6,10 @@ heading fixed, seeded with the flown path (:func:`policy_seed`: its points up to
 disc, then straight to the destination point; the headings flown; resampled at the nodes by arc length). The
 seeds are tried in ``seeds`` order (default the policy's path, then the tangent-graph path where the policy did
 not reach the goal or its solve failed); the first successful solve is the refined path (``pick="shortest"``:
-the shortest of every seed's). Where none succeeds
-the policy's flown path is returned, with the failure in ``status``.
+the shortest of every seed's). Where none succeeds (``retry=True``, the default), the turn seeds
+(:meth:`~pathrl.baselines.pseudo_spectral.PseudoSpectralPlanner.turn_seeds`: a full-rate first turn to either side
+for 1 to 4 s, then the tangent-graph path) are solved too and the shortest success kept. Where none of those
+succeeds either the policy's flown path is returned, with the failure in ``status``.
 
 Many starts are solved in ``workers`` processes (each builds the NLP once; the NLP is CasADi's, its IPOPT
 call is single-threaded), or in this process with ``workers=1``.
@@ -54,8 +56,8 @@ class Refined:
         bounds: ``[N]`` the tangent-graph length to the destination point, a lower bound that ignores the
             turn bound.
         status: ``[N]`` IPOPT's status of the returned solve, or why none succeeded.
-        seeds: ``[N]`` the seed of the returned solve (``policy``, ``tangent``, ``line``), ``none`` where the
-            policy's path is returned.
+        seeds: ``[N]`` the seed of the returned solve (``policy``, ``tangent``, ``line``, ``turn``), ``none``
+            where the policy's path is returned.
         seconds: ``[N]`` solve wall time of each start (all seeds tried), seconds.
         wall_s: the whole refinement's wall time (the flight excluded), seconds. workers: processes used.
     """
@@ -152,8 +154,9 @@ def _init_worker(scenario, kwargs: dict) -> None:
 
 def _solve_one(planner, job) -> dict:
     """The first successful solve of ``job``'s seeds (in order; with ``pick="shortest"`` the shortest of them
-    all), or the last failure."""
-    start, heading0, seeds, pick = job
+    all); where none succeeds and ``retry``, the shortest successful solve of the turn seeds; else the last
+    failure."""
+    start, heading0, seeds, pick, retry = job
     t0 = time.perf_counter()
     tried = []
     res = best = None
@@ -166,6 +169,14 @@ def _solve_one(planner, job) -> dict:
             best = res
         if best is not None and pick == "first":
             break
+    if best is None and retry:
+        turns = planner.turn_seeds(start, heading0)
+        for seed in turns:
+            r = planner.solve(start, heading0, seed=seed)
+            if r.success and (best is None or r.length < best.length):
+                best = r
+        if best is None:
+            tried.append(f"turn seeds: {len(turns)} tried, none solved")
     res = best if best is not None else res
     out = {"seconds": time.perf_counter() - t0, "tried": tried, "success": bool(res is not None and res.success)}
     if res is not None:
@@ -186,7 +197,8 @@ def _solve_chunk(jobs: list) -> list[dict]:
 
 
 def solve_starts(scenario, jobs: list, planner_kwargs: dict, *, workers: int = 1, planner=None) -> list[dict]:
-    """Solve ``jobs`` (``(start, heading0, seeds, pick)`` each) with one :class:`PseudoSpectralPlanner` per process.
+    """Solve ``jobs`` (``(start, heading0, seeds, pick, retry)`` each) with one :class:`PseudoSpectralPlanner`
+    per process.
 
     ``workers=1``: in this process (``planner`` if given, else one built here); else a pool of ``workers``
     processes, each building the NLP once and solving a contiguous share of the jobs. Returns one dict per job
@@ -219,6 +231,7 @@ def refine_plan(
     headings0: Any = None,
     seeds: tuple[str, ...] = ("policy", "tangent"),
     pick: str = "first",
+    retry: bool = True,
     workers: int = 1,
     nodes: int = 121,
     key: str = "start",
@@ -234,6 +247,8 @@ def refine_plan(
             where the policy did not reach the goal), ``tangent`` (the tangent-graph path), ``line``.
         pick: ``first``: the first successful solve; ``shortest``: every seed solved, the shortest kept (IPOPT
             keeps a seed's homotopy class: a policy path around the far side of a zone refines to a longer path).
+        retry: where every seed's solve fails, solve the turn seeds too (a full-rate first turn, then the
+            tangent-graph path) and keep the shortest success.
         workers: processes solving in parallel (1: in this process).
         nodes: collocation nodes of the NLP.
         key: the name a bad start's error gives it.
@@ -256,7 +271,7 @@ def refine_plan(
         pseed = None
         if flown.codes[i] == Outcome.SUCCESS:
             pseed = policy_seed(flown.paths[i], h0, sc.goal, sc.goal_radius)
-        jobs.append((flown.starts[i], h0, [pseed if s == "policy" else s for s in seeds], pick))
+        jobs.append((flown.starts[i], h0, [pseed if s == "policy" else s for s in seeds], pick, bool(retry)))
     kwargs = dict(speed=planner.speed, max_turn_deg=math.degrees(planner.max_turn), dt=planner.dt, nodes=int(nodes))
     t0 = time.perf_counter()
     ps = planner.pseudo_spectral(nodes)
