@@ -142,7 +142,9 @@ def make_reward(cfg, scenario):
 
 def make_env(cfg, scenario, reward, num_envs: int | None = None, seed: int | None = None, device=None, **overrides):
     """The batched env of the ``env`` group (``num_envs`` overrides ``env.num_envs``; ``seed``
-    defaults to ``cfg.seed``) on ``device`` (``pathrl.train`` passes :func:`resolve_device`; None: the CPU)."""
+    defaults to ``cfg.seed``) on ``device`` (``pathrl.train`` passes :func:`resolve_device`; None: the CPU).
+    With an ``any_map`` group (``experiment=any_map``): :func:`pathrl.anymap.build.make_any_map_env`, its maps
+    drawn at each reset (``fixed=True``: ``scenario``'s map in every slot, the evaluation envs')."""
     from pathrl.env import PathPlanningEnv
 
     kw = _plain(cfg.env)
@@ -152,14 +154,20 @@ def make_env(cfg, scenario, reward, num_envs: int | None = None, seed: int | Non
     if num_envs is not None:
         kw["num_envs"] = num_envs
     kw.update(overrides)
+    fixed = kw.pop("fixed", False)  # an evaluation env's (make_eval_env): the any-map env flies scenario's map
     if device is not None:
         kw["device"] = device
+    if cfg.get("any_map") is not None:
+        from pathrl.anymap.build import make_any_map_env
+
+        return make_any_map_env(cfg, scenario, reward, seed=int(cfg.seed) if seed is None else seed, fixed=fixed, **kw)
     return PathPlanningEnv(scenario, reward, seed=int(cfg.seed) if seed is None else seed, **kw)
 
 
 def make_eval_env(cfg, scenario, reward, num_envs: int, device=None, **overrides):
     """An evaluation env of ``num_envs`` agents, seeded with :func:`eval_seed`, on ``device`` (None: the CPU)."""
-    return make_env(cfg, scenario, reward, num_envs=num_envs, seed=eval_seed(cfg), device=device, **overrides)
+    seed = eval_seed(cfg)
+    return make_env(cfg, scenario, reward, num_envs=num_envs, seed=seed, device=device, fixed=True, **overrides)
 
 
 def eval_env_factory(cfg, scenario, reward, device=None, **overrides) -> Callable[[int], Any]:
@@ -325,6 +333,10 @@ def make_agent(agent_cfg, env) -> Agent:
     compiled = compile_options(agent_cfg)
     hidden = list(agent_cfg.hidden)
     features = feature_kwargs(agent_cfg)
+    if getattr(env, "any_map", False):  # experiment=any_map: the map inputs (pathrl.anymap.features)
+        from pathrl.anymap.features import make_actor, make_critic
+
+        features = {"nearest": env.nearest, "near_scale": features["near_scale"]}
     actor = make_actor(env, hidden, **features).to(env.device)
     critic = make_critic(env, hidden, **features).to(env.device)
     name = agent_cfg.name

@@ -112,6 +112,14 @@ def export_program_onnx(program_path: str | os.PathLike, path: str | os.PathLike
     return path
 
 
+def _width(model) -> int:
+    """The observation's width of a policy or a program: 4, or an any-map policy's ``obs_dim`` (pathrl.anymap)."""
+    example = getattr(model, "example_inputs", None)
+    if getattr(model, "obs_dim", None):
+        return int(model.obs_dim)
+    return int(example[0][0].shape[-1]) if example and example[0] else 4
+
+
 def _write(model, path: Path, dynamic_shapes) -> None:
     """``torch.onnx.export`` of a module (with ``dynamic_shapes``) or an ``ExportedProgram`` (None: its own)
     to ``path``, through a temporary file renamed at the end, the exporter's output silenced."""
@@ -132,7 +140,7 @@ def _write(model, path: Path, dynamic_shapes) -> None:
             warnings.filterwarnings("ignore", message=".*LeafSpec.*", category=FutureWarning)
             torch.onnx.export(
                 model,
-                (torch.zeros(2, 4),),
+                (torch.zeros(2, _width(model)),),
                 str(tmp),
                 input_names=[INPUT_NAME],
                 output_names=[OUTPUT_NAME],

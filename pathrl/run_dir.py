@@ -260,7 +260,7 @@ class RunDir:
         (hidden; the run is not finished by it): the finish exports ``policy.onnx`` from it while it evaluates
         the full grid."""
         net = copy.deepcopy(policy_net).eval()
-        example = torch.zeros(2, 4)
+        example = torch.zeros(2, getattr(net, "obs_dim", 4))  # obs_dim: an any-map policy's (pathrl.anymap)
         batch = torch.export.Dim("batch", min=1)
         program = torch.export.export(net, (example,), dynamic_shapes={"obs": {0: batch}})
         tmp = self.staged_policy_path

@@ -345,7 +345,8 @@ def check_keys(cfg: Mapping, groups: Iterable[str] | None = None, saved: bool = 
 
 def _check_keys(c: dict, wanted: set | None, saved: bool) -> None:
     if wanted is None:
-        unknown = sorted(k for k in c if k not in SCHEMA and k not in GROUPS and k != "hydra")
+        # any_map: experiment=any_map's group, checked by its builder (pathrl.anymap.build.check_any_map)
+        unknown = sorted(k for k in c if k not in SCHEMA and k not in GROUPS and k not in ("hydra", "any_map"))
         if unknown:
             raise ConfigError(
                 f"{unknown[0]} is not a config key (top level: {', '.join(k for k in SCHEMA if '.' not in k)}, "

@@ -1,0 +1,72 @@
+"""experiment=any_map through the training pipeline's builders, its key checks, and its exported programs."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from pathrl.anymap.env import AnyMapEnv
+from pathrl.build import make_agent, make_env, make_eval_env, make_reward, make_scenario
+from pathrl.config import compose
+from pathrl.errors import ConfigError
+
+SMALL = ["experiment=any_map", "any_map.maps=6", "env.num_envs=8", "agent.hidden=[16,16]"]
+
+
+def _built(extra=()):
+    cfg = compose(SMALL + list(extra))
+    scenario = make_scenario(cfg)
+    return cfg, scenario, make_reward(cfg, scenario)
+
+
+def test_training_and_evaluation_envs():
+    """The training env draws the training maps (seeds 1,000,000-1,000,005, 1-5 zones then 1); the evaluation
+    env flies scenario's map (random3_s500000) in every slot; the agent reads the map inputs."""
+    cfg, scenario, reward = _built()
+    env = make_env(cfg, scenario, reward)
+    assert isinstance(env, AnyMapEnv) and env.layouts.seeds == list(range(1_000_000, 1_000_006))
+    assert env.layouts.mask.sum(1).tolist() == [1, 2, 3, 4, 5, 1]
+    ev = make_eval_env(cfg, scenario, reward, 4)
+    assert len(ev.layouts) == 1 and ev.layouts.mask[0].sum() == 3
+    assert torch.equal(ev.layouts.goal[0], torch.tensor(scenario.goal, dtype=torch.float32))
+    agent = make_agent(cfg.agent, env)
+    assert type(agent.policy).__name__ == "MapPolicyNet"
+    td = env.rollout(3, agent.actor)
+    assert td["observation"].shape == (8, 3, 30)
+    # a plain run is untouched: PathPlanningEnv
+    plain = compose(["debug=smoke"])
+    assert type(make_env(plain, make_scenario(plain), make_reward(plain, make_scenario(plain)))).__name__ == (
+        "PathPlanningEnv"
+    )
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("any_map.nearest=6", "any_map.nearest must be an integer in \\[1, 5\\]"),
+        ("any_map.maps=0", "any_map.maps must be an integer >= 1"),
+        ("any_map.subgoal=1", "any_map.subgoal must be true or false"),
+        ("+any_map.colour=3", "any_map.colour is not a key of the any_map group"),
+    ],
+)
+def test_bad_keys(override, message):
+    cfg, scenario, reward = _built([override])
+    with pytest.raises(ConfigError, match=message):
+        make_env(cfg, scenario, reward)
+
+
+def test_exported_program_takes_the_map(tmp_path):
+    """policy.pt2's program (RunDir.stage_policy) on observations of several maps: the training network's actions,
+    and the features are inside (a different map, the same position: another action)."""
+    from pathrl.run_dir import RunDir
+
+    cfg, scenario, reward = _built()
+    env = make_env(cfg, scenario, reward)
+    policy = make_agent(cfg.agent, env).policy
+    obs = env.reset()["observation"]
+    program = RunDir(tmp_path).stage_policy(policy).module()
+    with torch.no_grad():
+        assert torch.allclose(program(obs), policy(obs), atol=1e-6)
+        other = obs.clone()
+        other[:, 10:] = obs.roll(1, 0)[:, 10:]  # another agent's zones
+        assert not torch.allclose(program(other), program(obs))
