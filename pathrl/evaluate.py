@@ -99,7 +99,7 @@ def evaluate_run(run: str | Path, overrides: list[str] = (), out: str | Path | N
         validate_cfg(cfg, groups_of(overrides), saved=True)  # the keys it reads and those overridden (docs/errors.md)
         scenario = make_scenario(cfg)
         reward = make_reward(cfg, scenario)
-        make_env(cfg, scenario, reward, num_envs=1)  # validates env keys before any work
+        make_env(cfg, scenario, reward, num_envs=1, fixed=True)  # validates env keys before any work
         policy = rd.load_policy()
         out = rd.eval_dir(overrides) if out is None else Path(out)
         check_writable(out, "out")  # a RunFault (exit 1) before any work
