@@ -27,7 +27,7 @@ import numpy as np
 from pathrl.mcap.schema import JSON, NS
 from pathrl.outcomes import NAMES, rgba
 
-__all__ = ["OUTCOME_RGBA", "color", "path_update", "path_update_bytes", "world_update"]
+__all__ = ["OUTCOME_RGBA", "color", "path_update", "path_update_bytes", "points_texts", "world_update"]
 
 #: ``(r, g, b, a)`` by outcome code (running, success, collision, out_of_bounds, timeout), from PALETTE
 OUTCOME_RGBA = {code: rgba(name) for code, name in enumerate(NAMES)}
@@ -162,6 +162,61 @@ def _rounded_text(pts: np.ndarray) -> list[str] | None:
     return out.tolist()
 
 
+_TABLE_BYTES: list = []  # _TEXT as ASCII rows ([rows, 8] uint8) and their lengths, "-0.0" the last row
+_POINT_PIECES = (b'{"x":', b',"y":', b',"z":0.0}')
+
+
+def points_texts(paths: Sequence[np.ndarray]) -> list[str | None]:
+    """For each path ``[n, 2]``, the text :func:`path_update_bytes` with ``table=True`` writes between
+    ``"points":[`` and ``]``, all paths' points assembled at once in numpy (the same characters: each value's
+    text from :func:`_rounded_text`'s table); None for a path it formats otherwise (``n <= 8``, a value that is
+    not finite or beyond the table), which the caller leaves to :func:`path_update_bytes`."""
+    out: list[str | None] = [None] * len(paths)
+    picked = [i for i, p in enumerate(paths) if len(p) > 8]
+    if not picked:
+        return out
+    pts = np.concatenate([np.asarray(paths[i]).reshape(-1, 2) for i in picked]).astype(np.float64)
+    sizes = np.array([len(paths[i]) for i in picked])
+    first = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    k = np.rint(pts * 100.0)
+    bad = ~np.isfinite(k).all(1)
+    k[bad] = 0.0
+    bad |= (np.abs(k) > _HUNDREDTHS).any(1)
+    bad_path = np.logical_or.reduceat(bad, first)
+    if not _TEXT:
+        _TEXT.append(np.array([repr(i / 100) for i in range(-_HUNDREDTHS, _HUNDREDTHS + 1)], dtype=object))
+    if not _TABLE_BYTES:
+        texts = [*_TEXT[0].tolist(), "-0.0"]
+        _TABLE_BYTES.append(np.array(texts, dtype="S8").view(np.uint8).reshape(len(texts), 8))
+        _TABLE_BYTES.append(np.array([len(t) for t in texts], dtype=np.int64))
+    table, lengths = _TABLE_BYTES
+    idx = k.astype(np.int64) + _HUNDREDTHS
+    idx[(k == 0) & np.signbit(k)] = len(lengths) - 1  # a negative zero: "-0.0"
+    lx, ly = lengths[idx[:, 0]], lengths[idx[:, 1]]
+    a, b, c = _POINT_PIECES
+    last = np.zeros(len(pts), dtype=bool)
+    last[first + sizes - 1] = True
+    # each point as a fixed-width record, a value's unused columns NUL (which JSON text never holds), a comma
+    # after every point but a path's last; the text is the records with the NULs taken out
+    cut = np.cumsum([0, len(a), 8, len(b), 8, len(c), 1])
+    rec = np.zeros((len(pts), int(cut[-1])), dtype=np.uint8)
+    for j, piece in ((0, a), (2, b), (4, c)):
+        rec[:, cut[j] : cut[j + 1]] = np.frombuffer(piece, dtype=np.uint8)
+    rec[:, cut[1] : cut[2]] = table[idx[:, 0]]
+    rec[:, cut[3] : cut[4]] = table[idx[:, 1]]
+    rec[~last, cut[5]] = ord(",")
+    size = len(a) + lx + len(b) + ly + len(c) + ~last  # a point's characters
+    offset = np.concatenate(([0], np.cumsum(size)[:-1]))
+    flat = rec.ravel()
+    buf = flat[flat != 0]
+    text = buf.tobytes().decode("ascii")
+    ends = offset[first + sizes - 1] + size[first + sizes - 1] - ~last[first + sizes - 1]
+    for j, i in enumerate(picked):
+        if not bad_path[j]:
+            out[i] = text[offset[first[j]] : ends[j]]
+    return out
+
+
 # sentinels for the template of path_update's message: digits that no colour or constant of it contains
 _SENTINELS = {
     "sec": ('"sec":192837465564,"nsec":837465529', '"sec":%(sec)d,"nsec":%(nsec)d'),
@@ -205,7 +260,9 @@ def _path_template(stage: str, outcome_name: str, outcome: int) -> str | None:
     return _TEMPLATES[key]
 
 
-def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int, table: bool = False) -> bytes:
+def path_update_bytes(
+    ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: int, table: bool = False, points: str | None = None
+) -> bytes:
     """``json.dumps(path_update(...))`` as the log writes it (compact): the same bytes, sooner.
 
     One template per stage and outcome (:func:`path_update`'s own message, with placeholders), the path's
@@ -214,7 +271,8 @@ def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: 
     The final grid's 8,412 paths took 6.7 s of a run's finish through ``json.dumps`` of a dict per point, 4.0 s
     this way (benchmarks/finish_cost.py; docs/results.md, "The finish after training"). With ``table`` (the
     writer's ``grid`` episodes, thousands at once) a path of more than 8 points takes its coordinates' text from a
-    table of ``repr(k / 100)`` (:func:`_rounded_text`, built once a process, ~0.1 s), not one ``repr`` a value.
+    table of ``repr(k / 100)`` (:func:`_rounded_text`, built once a process, ~0.1 s), not one ``repr`` a value;
+    ``points`` is that text when the caller has it already (:func:`points_texts`, every grid path at once).
     """
     pts = np.asarray(xy)
     sx, sy = summary["start"]
@@ -225,8 +283,10 @@ def path_update_bytes(ns: int, lifetime_ns: int, summary: Mapping, xy, outcome: 
     if not (finite and math.isfinite(float(sx)) and math.isfinite(float(sy))):
         return json.dumps(path_update(ns, lifetime_ns, summary, xy, outcome), **JSON).encode()
     pts = pts.astype(np.float64)
-    text = _rounded_text(pts) if table and len(pts) > 8 else None  # short paths: formatting them is as quick
-    if text is not None:
+    text = _rounded_text(pts) if table and len(pts) > 8 and points is None else None  # short paths: as quick
+    if points is not None:
+        pass
+    elif text is not None:
         points = ",".join([_POINT_TEXT] * len(pts)) % tuple(text)
     else:
         pts = np.round(pts, 2)

@@ -43,7 +43,7 @@ import numpy as np
 
 from pathrl.errors import ConfigError, RunFault
 from pathrl.mcap._fastscan import MAGIC
-from pathrl.mcap.scene import path_update_bytes, world_update
+from pathrl.mcap.scene import path_update_bytes, points_texts, world_update
 from pathrl.mcap.schema import (
     EPISODE_SCHEMA,
     FORMAT_VERSION,
@@ -555,21 +555,27 @@ class EpisodeLogger:
         self._world(window)
         ids = []
         index0 = self.logged[stage]
-        for i, (row, a, e) in enumerate(zip(rows.tolist(), first.tolist(), end.tolist())):
-            ep = b.slice(row, a, e) if with_steps else b.slice(row, a, e, xy_only=True)
+        spans = list(zip(rows.tolist(), first.tolist(), end.tolist()))
+        eps = [b.slice(row, a, e) if with_steps else b.slice(row, a, e, xy_only=True) for row, a, e in spans]
+        starts = [b.start_state(row, a) for row, a, _ in spans]
+        texts = [None] * len(spans)
+        if stage == "grid":  # thousands of paths: their points' text assembled at once (the same characters)
+            texts = points_texts([_with_start(ep["xy"], start) for ep, start in zip(eps, starts)])
+        for i, ((row, _, _), ep, start) in enumerate(zip(spans, eps, starts)):
             ids.append(
                 self._write_episode(
                     ep,
                     stage,
                     index0 + i,
                     row,
-                    b.start_state(row, a),
+                    start,
                     window,
                     with_steps,
                     info,
                     ret=float(returns[i]),
                     length=float(lengths[i]),
                     lifetime=lifetime,
+                    points=texts[i],
                 )
             )
         self._clock = window + lifetime
@@ -593,13 +599,14 @@ class EpisodeLogger:
         ret: float | None = None,
         length: float | None = None,
         lifetime: int | None = None,
+        points: str | None = None,
     ) -> int:
         eid = self.episode_id
         self.episode_id += 1
         self.logged[stage] += 1
         n = len(ep["outcome"])
         x0, y0, phi0 = start
-        xy = np.concatenate((np.array([[x0, y0]], dtype=np.float32), ep["xy"]), 0)
+        xy = _with_start(ep["xy"], start)
         if length is None:
             length = float(np.linalg.norm(np.diff(xy.astype(np.float64), axis=0), axis=-1).sum())
         if ret is None:
@@ -627,7 +634,7 @@ class EpisodeLogger:
         if lifetime is None:  # a window of its own: the world, then the path for the episode's duration
             self._world(window)
             lifetime = t_end + dt_ns - window
-        scene = path_update_bytes(window, lifetime, summary, xy, outcome, table=stage == "grid")
+        scene = path_update_bytes(window, lifetime, summary, xy, outcome, table=stage == "grid", points=points)
         w.add_message(self._ch["scene"], window, scene, window)
         if with_steps:
             ch = self._ch["step"]
@@ -639,6 +646,11 @@ class EpisodeLogger:
                 w.add_message(ch, ts, data, ts)
         self._summaries.append((t_end, json.dumps(summary, **JSON).encode()))
         return eid
+
+
+def _with_start(xy: np.ndarray, start) -> np.ndarray:
+    """An episode's path: its start ``(x, y, ...)`` then the positions ``xy`` ``[n, 2]``, float32."""
+    return np.concatenate((np.array([start[:2]], dtype=np.float32), xy), 0)
 
 
 def _log_path(path: str | os.PathLike) -> Path:

@@ -1,0 +1,49 @@
+"""The grid's /scene messages with their points' text assembled at once (pathrl.mcap.scene.points_texts): the
+same bytes as each message formatted alone."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from pathrl.mcap.scene import path_update, path_update_bytes, points_texts
+from pathrl.mcap.schema import JSON
+
+
+def _summary(i: int, path: np.ndarray) -> dict:
+    return {
+        "episode": i,
+        "stage": "grid",
+        "start": [float(path[0, 0]), float(path[0, 1])],
+        "outcome": "success",
+        "steps": len(path) - 1,
+        "return": -1.25,
+    }
+
+
+def test_points_texts_give_the_bytes_of_each_message_alone():
+    g = np.random.default_rng(3)
+    paths = []
+    for i in range(400):
+        p = g.uniform(-800, 800, (int(g.integers(1, 90)), 2)).astype(np.float32)
+        if i % 5 == 0:
+            p[0, 0] = -0.001  # rounds to a negative zero: "-0.0"
+        if i % 7 == 0:
+            p[-1] = (1000.004, -999.996)  # the table's edge
+        if i % 9 == 0:
+            p[:, 1] = np.round(p[:, 1])  # whole numbers: "12.0"
+        paths.append(p)
+    paths[10][-1, 1] = 1000.006  # beyond the table: formatted one value at a time
+    paths[20][3, 0] = np.nan  # not finite: json.dumps of the whole message
+    paths.append(np.array([[1.0, 2.0], [3.5, -4.25]], np.float32))  # short: formatted alone
+    texts = points_texts(paths)
+    assert texts[10] is None and texts[20] is None and texts[-1] is None  # left to path_update_bytes
+    assert texts[0] is not None and texts[0].startswith('{"x":-0.0,"y":')
+    assert sum(t is not None for t in texts) == sum(len(p) > 8 for p in paths) - 2
+    for i, p in enumerate(paths):
+        got = path_update_bytes(5, 7, _summary(i, p), p, 1, table=True, points=texts[i])
+        assert got == path_update_bytes(5, 7, _summary(i, p), p, 1, table=True), i
+        if i != 20:  # the message json.dumps writes (NaN aside: it writes NaN there too, compared above)
+            assert got == json.dumps(path_update(5, 7, _summary(i, p), p, 1), **JSON).encode(), i
+    assert points_texts([]) == [] and points_texts([paths[-1]]) == [None]
