@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from pathrl.mcap.scene import path_update, path_update_bytes, points_texts
+from pathrl.mcap.scene import _HUNDREDTHS, _table_bytes, path_update, path_update_bytes, points_texts
 from pathrl.mcap.schema import JSON
 
 
@@ -47,3 +47,11 @@ def test_points_texts_give_the_bytes_of_each_message_alone():
         if i != 20:  # the message json.dumps writes (NaN aside: it writes NaN there too, compared above)
             assert got == json.dumps(path_update(5, 7, _summary(i, p), p, 1), **JSON).encode(), i
     assert points_texts([]) == [] and points_texts([paths[-1]]) == [None]
+
+
+def test_the_table_is_repr_of_every_hundredth():
+    rows, lengths = _table_bytes()
+    texts = [r[:n].tobytes().decode() for r, n in zip(rows, lengths)]
+    assert texts[:-1] == [repr(k / 100) for k in range(-_HUNDREDTHS, _HUNDREDTHS + 1)] and texts[-1] == "-0.0"
+    assert texts[_HUNDREDTHS] == "0.0" and texts[_HUNDREDTHS + 10] == "0.1" and texts[0] == "-1000.0"
+    assert not rows[np.arange(len(rows)), np.minimum(lengths, 7)][lengths < 8].any()  # NUL after the text

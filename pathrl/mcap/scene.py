@@ -166,6 +166,36 @@ _TABLE_BYTES: list = []  # _TEXT as ASCII rows ([rows, 8] uint8) and their lengt
 _POINT_PIECES = (b'{"x":', b',"y":', b',"z":0.0}')
 
 
+def _table_bytes() -> tuple[np.ndarray, np.ndarray]:
+    """``repr(k / 100)`` for ``k`` in ``-_HUNDREDTHS ... _HUNDREDTHS`` as ASCII rows ``[rows, 8]`` (NUL-padded) and
+    their lengths, then ``-0.0``; built once a process from the digits of ``k``: ``repr`` of such a float is its
+    shortest round-trip decimal, the integer part, a point and the hundredths without a trailing zero (one digit
+    at least; tests/test_mcap_bulk.py compares every row with ``repr``)."""
+    if not _TABLE_BYTES:
+        k = np.arange(-_HUNDREDTHS, _HUNDREDTHS + 1)
+        a = np.abs(k)
+        whole, cents = a // 100, a % 100
+        digits = np.maximum(1, np.floor(np.log10(np.maximum(whole, 1))).astype(np.int64) + 1)
+        width = int(digits.max())
+        rows = np.zeros((len(k) + 1, 8), dtype=np.uint8)
+        neg = (k < 0).astype(np.int64)
+        at = np.arange(len(k))
+        rows[at[k < 0], 0] = ord("-")
+        for d in range(width):  # the integer part's digits, most significant first
+            place = digits - 1 - d
+            ok = place >= 0
+            rows[at[ok], (neg + d)[ok]] = ord("0") + (whole[ok] // 10 ** place[ok]) % 10
+        point = neg + digits
+        rows[at, point] = ord(".")
+        rows[at, point + 1] = ord("0") + cents // 10
+        two = cents % 10 != 0
+        rows[at[two], (point + 2)[two]] = ord("0") + cents[two] % 10
+        rows[-1, :4] = np.frombuffer(b"-0.0", dtype=np.uint8)
+        lengths = np.append(point + 2 + two, 4)
+        _TABLE_BYTES[:] = [rows, lengths]
+    return _TABLE_BYTES[0], _TABLE_BYTES[1]
+
+
 def points_texts(paths: Sequence[np.ndarray]) -> list[str | None]:
     """For each path ``[n, 2]``, the text :func:`path_update_bytes` with ``table=True`` writes between
     ``"points":[`` and ``]``, all paths' points assembled at once in numpy (the same characters: each value's
@@ -183,13 +213,7 @@ def points_texts(paths: Sequence[np.ndarray]) -> list[str | None]:
     k[bad] = 0.0
     bad |= (np.abs(k) > _HUNDREDTHS).any(1)
     bad_path = np.logical_or.reduceat(bad, first)
-    if not _TEXT:
-        _TEXT.append(np.array([repr(i / 100) for i in range(-_HUNDREDTHS, _HUNDREDTHS + 1)], dtype=object))
-    if not _TABLE_BYTES:
-        texts = [*_TEXT[0].tolist(), "-0.0"]
-        _TABLE_BYTES.append(np.array(texts, dtype="S8").view(np.uint8).reshape(len(texts), 8))
-        _TABLE_BYTES.append(np.array([len(t) for t in texts], dtype=np.int64))
-    table, lengths = _TABLE_BYTES
+    table, lengths = _table_bytes()
     idx = k.astype(np.int64) + _HUNDREDTHS
     idx[(k == 0) & np.signbit(k)] = len(lengths) - 1  # a negative zero: "-0.0"
     lx, ly = lengths[idx[:, 0]], lengths[idx[:, 1]]
@@ -279,17 +303,16 @@ def path_update_bytes(
     ints = (summary["episode"], summary["steps"], ns, lifetime_ns)
     typed = all(isinstance(v, int) for v in ints) and isinstance(summary["return"], float)
     tmpl = _path_template(summary["stage"], summary["outcome"], outcome) if typed else None
-    finite = tmpl is not None and pts.ndim == 2 and pts.shape[-1] == 2 and bool(np.isfinite(pts).all())
-    if not (finite and math.isfinite(float(sx)) and math.isfinite(float(sy))):
+    # points_texts gives text only for [n, 2] paths of finite values
+    finite = points is not None or (pts.ndim == 2 and pts.shape[-1] == 2 and bool(np.isfinite(pts).all()))
+    if not (tmpl is not None and finite and math.isfinite(float(sx)) and math.isfinite(float(sy))):
         return json.dumps(path_update(ns, lifetime_ns, summary, xy, outcome), **JSON).encode()
-    pts = pts.astype(np.float64)
-    text = _rounded_text(pts) if table and len(pts) > 8 and points is None else None  # short paths: as quick
     if points is not None:
         pass
-    elif text is not None:
+    elif (text := _rounded_text(pts.astype(np.float64)) if table and len(pts) > 8 else None) is not None:
         points = ",".join([_POINT_TEXT] * len(pts)) % tuple(text)
     else:
-        pts = np.round(pts, 2)
+        pts = np.round(pts.astype(np.float64), 2)
         points = ",".join([_POINT] * len(pts)) % tuple(pts.ravel().tolist()) if len(pts) else ""
     values = {
         "sec": ns // NS,

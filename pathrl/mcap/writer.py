@@ -558,9 +558,9 @@ class EpisodeLogger:
         spans = list(zip(rows.tolist(), first.tolist(), end.tolist()))
         eps = [b.slice(row, a, e) if with_steps else b.slice(row, a, e, xy_only=True) for row, a, e in spans]
         starts = [b.start_state(row, a) for row, a, _ in spans]
-        texts = [None] * len(spans)
-        if stage == "grid":  # thousands of paths: their points' text assembled at once (the same characters)
-            texts = points_texts([_with_start(ep["xy"], start) for ep, start in zip(eps, starts)])
+        xys = [_with_start(ep["xy"], start) for ep, start in zip(eps, starts)]
+        # the grid's thousands of paths: their points' text assembled at once (the same characters)
+        texts = points_texts(xys) if stage == "grid" else [None] * len(spans)
         for i, ((row, _, _), ep, start) in enumerate(zip(spans, eps, starts)):
             ids.append(
                 self._write_episode(
@@ -576,6 +576,7 @@ class EpisodeLogger:
                     length=float(lengths[i]),
                     lifetime=lifetime,
                     points=texts[i],
+                    xy=xys[i],
                 )
             )
         self._clock = window + lifetime
@@ -600,13 +601,14 @@ class EpisodeLogger:
         length: float | None = None,
         lifetime: int | None = None,
         points: str | None = None,
+        xy: np.ndarray | None = None,
     ) -> int:
         eid = self.episode_id
         self.episode_id += 1
         self.logged[stage] += 1
         n = len(ep["outcome"])
         x0, y0, phi0 = start
-        xy = _with_start(ep["xy"], start)
+        xy = _with_start(ep["xy"], start) if xy is None else xy
         if length is None:
             length = float(np.linalg.norm(np.diff(xy.astype(np.float64), axis=0), axis=-1).sum())
         if ret is None:
