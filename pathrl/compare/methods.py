@@ -175,6 +175,9 @@ def shipped_planners(run, cfg, scenario) -> tuple[dict, dict[str, str]]:
     planners, missing = {}, {}
     for backend in BACKENDS:
         try:
+            if cfg.get("any_map") is not None:  # a policy with the map's inputs: the planner of the run as saved
+                planners[backend] = Planner.from_run(rd, max_steps=int(env.max_steps), backend=backend)
+                continue
             policy = load_backend_policy(rd, backend, threads=1)
         except ConfigError as err:  # no compiler, no onnxruntime, no policy.onnx
             missing[backend] = str(err)
