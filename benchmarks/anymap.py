@@ -10,7 +10,9 @@ below the training maps' 1,000,000 and not the evaluation map's 500,000), in the
 with its zone radii and gaps; it prints the share of starts that reach the goal (all maps pooled, then the
 median, p10 and min over maps), the median and p90 path ratio (flown to the goal disc over the exact shortest
 length, the tangent graph's) of the successful starts, by number of zones, and the run's frames and minutes.
-``paper``: the same on the paper's ``single`` and ``triple`` scenarios. ``throughput``: env steps a second of
+``paper``: the same on the paper's ``single`` and ``triple`` scenarios. ``--last``: the actor of the run's
+``checkpoints/last.pt`` (the end of the training) instead of its kept ``policy.pt2``. ``throughput``: env steps
+a second of
 :class:`~pathrl.anymap.env.AnyMapEnv` (training maps, with and without the subgoal) beside today's
 :class:`~pathrl.env.PathPlanningEnv` (triple), at 128 and 4,096 agents, random actions, episodes reset as they
 end (one thread; the machine's load is printed with it).
@@ -32,14 +34,21 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def _run(run: Path):
-    from pathrl.build import make_reward, make_scenario
+def _run(run: Path, last: bool = False):
+    """The run's config, scenario, reward and policy: ``policy.pt2`` (the kept policy), or with ``last`` the
+    actor of ``checkpoints/last.pt`` (the networks at the end of the training)."""
+    from pathrl.build import make_agent, make_eval_env, make_reward, make_scenario
     from pathrl.run_dir import RunDir
 
     rd = RunDir(run)
     cfg = rd.load_config()
     scenario = make_scenario(cfg)
-    return cfg, scenario, make_reward(cfg, scenario), rd.load_policy()
+    reward = make_reward(cfg, scenario)
+    if not last:
+        return cfg, scenario, reward, rd.load_policy()
+    agent = make_agent(cfg.agent, make_eval_env(cfg, scenario, reward, 1))
+    agent.load_state_dict(rd.load_checkpoint())
+    return cfg, scenario, reward, agent.policy.eval()
 
 
 def _env_kwargs(cfg) -> dict:
@@ -79,7 +88,7 @@ def held_out(args) -> None:
     from pathrl.anymap.evaluate import evaluate_maps
     from pathrl.anymap.layouts import layout_scenario
 
-    cfg, template, reward, policy = _run(Path(args.run))
+    cfg, template, reward, policy = _run(Path(args.run), args.last)
     c = check_any_map(cfg)
     seeds = [args.first_seed + i for i in range(args.maps)]
     train_lo = c["first_seed"]
@@ -104,7 +113,7 @@ def paper(args) -> None:
     from pathrl.config import load_group
     from pathrl.scenario import Scenario
 
-    cfg, _, reward, policy = _run(Path(args.run))
+    cfg, _, reward, policy = _run(Path(args.run), args.last)
     c = check_any_map(cfg)
     for name in ("single", "triple"):
         sc = Scenario.from_config(load_group("scenario", name))
@@ -149,9 +158,11 @@ def main() -> None:
     h.add_argument("--maps", type=int, default=200)
     h.add_argument("--grid", type=int, default=11)
     h.add_argument("--first-seed", type=int, default=0)
+    h.add_argument("--last", action="store_true", help="checkpoints/last.pt's actor instead of policy.pt2")
     q = sub.add_parser("paper")
     q.add_argument("run")
     q.add_argument("--grid", type=int, default=51)
+    q.add_argument("--last", action="store_true", help="checkpoints/last.pt's actor instead of policy.pt2")
     t = sub.add_parser("throughput")
     t.add_argument("--steps", type=int, default=200)
     t.add_argument("--maps", type=int, default=512, help="the training maps of the AnyMapEnv measured")

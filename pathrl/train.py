@@ -326,7 +326,8 @@ def finish(cfg: DictConfig, run: RunDir, p: Parts, t_start: float) -> float:
 
     state, mcap, scenario = p.state, p.mcap, p.scenario
     lap = _Laps(p.timing, "finish/")  # time/finish/<part>_s
-    p.agent.policy.load_state_dict(state.best["actor"])
+    if cfg.get("any_map") is None or cfg.any_map.get("keep") != "last":  # any_map.keep=last: the last networks
+        p.agent.policy.load_state_dict(state.best["actor"])
     inline = p.device.type != "cpu"  # a CUDA process does not fork: each part in turn, at its wait
     # policy.pt2's program (not yet under its name), then policy.onnx (logging.onnx; skipped without the onnx
     # extra); the exported programs run on the CPU, whatever cfg.device

@@ -70,3 +70,40 @@ def test_exported_program_takes_the_map(tmp_path):
         other = obs.clone()
         other[:, 10:] = obs.roll(1, 0)[:, 10:]  # another agent's zones
         assert not torch.allclose(program(other), program(obs))
+
+
+@pytest.mark.slow
+def test_a_trained_run_plans_and_evaluates_on_other_maps(tmp_path):
+    """A smoke run of experiment=any_map (about 25 s): its policy.pt2 flies scenario=triple through
+    pathrl.evaluate, the planner (map_planner) and the batched evaluation with the same outcomes; the numpy
+    backend is refused in one line."""
+    from omegaconf import OmegaConf
+
+    from pathrl.anymap.evaluate import evaluate_maps
+    from pathrl.anymap.plan import map_planner
+    from pathrl.config import load_group
+    from pathrl.evaluate import evaluate_run
+    from pathrl.feasible_set import grid_starts
+    from pathrl.plan import Planner
+    from pathrl.run_dir import RunDir
+    from pathrl.scenario import Scenario
+    from pathrl.train import train
+
+    run = tmp_path / "run"
+    cfg = compose(["experiment=any_map", "debug=smoke", "any_map.maps=10", "logging.csv=true"])
+    train(cfg, run)
+    (run / ".hydra").mkdir()
+    OmegaConf.save(cfg, run / ".hydra" / "config.yaml")  # as Hydra's app writes it
+    rd = RunDir(run)
+    triple = Scenario.from_config(load_group("scenario", "triple"))
+    starts, _ = grid_starts(triple, 11)
+    plan = map_planner(rd, "triple")(starts, reference=False)
+    keys = ("speed", "dt", "max_turn_deg", "max_steps", "smart_heading", "initial_heading", "heading_inflate")
+    batched = evaluate_maps(
+        rd.load_policy(), [triple], make_reward(cfg, triple), 11, 5, **{k: cfg.env[k] for k in keys}
+    )
+    assert plan.codes.tolist() == batched[0].outcomes.tolist()
+    fs, _ = evaluate_run(run, ["scenario=triple", "evaluation.grid=11"], out=tmp_path / "eval")
+    assert torch.equal(fs.starts, starts) and fs.outcomes.tolist() == plan.codes.tolist()
+    with pytest.raises(ConfigError, match="backend=numpy: an any-map run"):
+        Planner.from_run(rd, backend="numpy")

@@ -7,7 +7,9 @@
 * ``subgoal``: the exact shortest path's next waypoints in the observation (true), or the goal there (false);
 * ``maps``: the training maps, ``random_layout(first_seed + i, min_zones + i % (max_zones - min_zones + 1))``
   for ``i < maps`` (an integer >= 1), with ``scenario``'s ``radius_range``, ``min_gap`` (when it has them),
-  world, start square and goal radius; ``first_seed`` (an integer >= 0), ``min_zones`` (in [1, max_zones]).
+  world, start square and goal radius; ``first_seed`` (an integer >= 0), ``min_zones`` (in [1, max_zones]);
+* ``keep``: the policy a run ends with (``policy.pt2``): ``last``, the networks at the end of the training, or
+  ``best``, the kept one (``evaluation.keep_best`` on ``scenario``'s one map, as any run).
 
 The periodic and final evaluations fly ``scenario``'s own map in every slot (``fixed=True``).
 """
@@ -22,7 +24,7 @@ from pathrl.errors import ConfigError
 
 __all__ = ["ANY_MAP_KEYS", "check_any_map", "training_seeds", "make_any_map_env"]
 
-ANY_MAP_KEYS = ("max_zones", "nearest", "subgoal", "maps", "first_seed", "min_zones")
+ANY_MAP_KEYS = ("max_zones", "nearest", "subgoal", "maps", "first_seed", "min_zones", "keep")
 _POOLS: dict = {}  # the training maps of a process, by their keys (drawn once: ~7 ms a map with its graph)
 
 
@@ -41,6 +43,7 @@ def check_any_map(cfg) -> dict:
     unknown = sorted(set(c) - set(ANY_MAP_KEYS))
     if unknown:
         raise ConfigError(f"any_map.{unknown[0]} is not a key of the any_map group (known: {', '.join(ANY_MAP_KEYS)})")
+    c.setdefault("keep", "best")  # a run saved before any_map.keep kept the best policy
     for key in ANY_MAP_KEYS:
         if key not in c:
             raise ConfigError(f"any_map.{key} is missing")
@@ -51,6 +54,8 @@ def check_any_map(cfg) -> dict:
     _int(c, "min_zones", 1, z)
     if not isinstance(c["subgoal"], bool):
         raise ConfigError(f"any_map.subgoal must be true or false, got {c['subgoal']!r}")
+    if c["keep"] not in ("best", "last"):
+        raise ConfigError(f"any_map.keep must be best or last, got {c['keep']!r}")
     return c
 
 

@@ -117,7 +117,12 @@ class Planner:
         rd.require_finished()
         cfg = rd.load_config()
         scenario = make_scenario(cfg)
-        policy = load_backend_policy(rd, backend, threads)
+        if cfg.get("any_map") is not None:  # experiment=any_map: the map's inputs beside (x, y, phi, t)
+            from pathrl.anymap.plan import map_policy
+
+            policy = map_policy(lambda: load_backend_policy(rd, backend, threads), scenario, cfg, backend)
+        else:
+            policy = load_backend_policy(rd, backend, threads)
         env = cfg.env
         return cls(
             scenario,

@@ -17,15 +17,15 @@ any_map:
   maps: 4096            # training maps: random_layout(first_seed + i, min_zones + i % (max_zones - min_zones + 1))
   first_seed: 1000000   # ... an integer >= 0 (held-out maps: seeds below 1000000 other than 500000)
   min_zones: 1          # ... an integer in [1, max_zones]
+  keep: last            # policy.pt2: the networks at the end (last) or the kept policy on scenario's one map (best)
 agent:
   hidden: [256, 256]
 training:
-  stages:
-    - {name: explore, frames: 1500000, sigma_deg: 4.8, until_coverage: null}
-    - {name: retrain, frames: 1000000, sigma_deg: 2.1, until_coverage: null}
+  stages:               # one stage, a fixed budget of frames (the measured run: docs/anymap.md)
+    - {name: explore, frames: 1048576, sigma_deg: 4.8, until_coverage: null}
   until_coverage: null  # one evaluation map does not say when every map is learnt: the budget ends the run
   plateau_evals: null
-  max_minutes: 14
+  max_minutes: 16       # a bound on a loaded machine (the budget took 14 min on 2 shared cores)
 logging:
   mcap: false           # the any-map env logs no reward terms
 evaluation:
