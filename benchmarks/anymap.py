@@ -1,7 +1,7 @@
 """One policy for every map (docs/anymap.md): a run of ``experiment=any_map`` on maps it never saw.
 
     python benchmarks/anymap.py held_out <run dir> [--maps 200] [--grid 11] [--first-seed 0]
-    python benchmarks/anymap.py paper <run dir> [--grid 51]
+    python benchmarks/anymap.py paper <run dir> [--grid 101] [--maps single triple random2_s5000 ...]
     python benchmarks/anymap.py throughput [--steps 200]
 
 ``held_out``: the run's ``policy.pt2`` (its exported program, map inputs included) flies the ``grid x grid`` free
@@ -10,12 +10,12 @@ below the training maps' 1,000,000 and not the evaluation map's 500,000), in the
 with its zone radii and gaps; it prints the share of starts that reach the goal (all maps pooled, then the
 median, p10 and min over maps), the median and p90 path ratio (flown to the goal disc over the exact shortest
 length, the tangent graph's) of the successful starts, by number of zones, and the run's frames and minutes.
-``paper``: the same on the paper's ``single`` and ``triple`` scenarios. ``--last``: the actor of the run's
-``checkpoints/last.pt`` (the end of the training) instead of its kept ``policy.pt2``. ``throughput``: env steps
-a second of
-:class:`~pathrl.anymap.env.AnyMapEnv` (training maps, with and without the subgoal) beside today's
-:class:`~pathrl.env.PathPlanningEnv` (triple), at 128 and 4,096 agents, random actions, episodes reset as they
-end (one thread; the machine's load is printed with it).
+``paper``: the same on the paper's ``single`` and ``triple`` scenarios (``--maps``: scenario files or
+``random<n>_s<seed>``, the map of ``scenario=random scenario.n_zones=<n> scenario.layout_seed=<seed>``).
+``--last``: the actor of the run's ``checkpoints/last.pt`` (the end of the training) instead of its kept
+``policy.pt2``. ``throughput``: env steps a second of :class:`~pathrl.anymap.env.AnyMapEnv` (training maps, with
+and without the subgoal) beside today's :class:`~pathrl.env.PathPlanningEnv` (triple), at 128 and 4,096 agents,
+random actions, episodes reset as they end (one thread; the machine's load is printed with it).
 """
 
 from __future__ import annotations
@@ -108,15 +108,20 @@ def held_out(args) -> None:
 
 
 def paper(args) -> None:
-    from pathrl.anymap.build import check_any_map
+    from pathrl.anymap.build import check_any_map, layout_keys
     from pathrl.anymap.evaluate import evaluate_maps
+    from pathrl.anymap.layouts import layout_scenario
     from pathrl.config import load_group
     from pathrl.scenario import Scenario
 
-    cfg, _, reward, policy = _run(Path(args.run), args.last)
+    cfg, template, reward, policy = _run(Path(args.run), args.last)
     c = check_any_map(cfg)
-    for name in ("single", "triple"):
-        sc = Scenario.from_config(load_group("scenario", name))
+    for name in args.maps:
+        if name.startswith("random"):  # random<n>_s<seed>: scenario=random scenario.n_zones=n scenario.layout_seed=seed
+            n, seed = (int(v) for v in name[len("random") :].split("_s"))
+            sc = layout_scenario(seed, n, template, **layout_keys(cfg))
+        else:
+            sc = Scenario.from_config(load_group("scenario", name))
         results = evaluate_maps(policy, [sc], reward, args.grid, c["max_zones"], **_env_kwargs(cfg))
         _report(f"{name}, grid {args.grid}", results)
 
@@ -161,7 +166,8 @@ def main() -> None:
     h.add_argument("--last", action="store_true", help="checkpoints/last.pt's actor instead of policy.pt2")
     q = sub.add_parser("paper")
     q.add_argument("run")
-    q.add_argument("--grid", type=int, default=51)
+    q.add_argument("--grid", type=int, default=101)
+    q.add_argument("--maps", nargs="+", default=["single", "triple"], help="scenario names or random<n>_s<seed>")
     q.add_argument("--last", action="store_true", help="checkpoints/last.pt's actor instead of policy.pt2")
     t = sub.add_parser("throughput")
     t.add_argument("--steps", type=int, default=200)

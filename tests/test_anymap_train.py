@@ -80,7 +80,7 @@ def test_a_trained_run_plans_and_evaluates_on_other_maps(tmp_path):
     from omegaconf import OmegaConf
 
     from pathrl.anymap.evaluate import evaluate_maps
-    from pathrl.anymap.plan import map_planner
+    from pathrl.anymap.planning import map_planner
     from pathrl.config import load_group
     from pathrl.evaluate import evaluate_run
     from pathrl.feasible_set import grid_starts
