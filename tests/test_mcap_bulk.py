@@ -46,6 +46,9 @@ def test_points_texts_give_the_bytes_of_each_message_alone():
         assert got == path_update_bytes(5, 7, _summary(i, p), p, 1, table=True), i
         if i != 20:  # the message json.dumps writes (NaN aside: it writes NaN there too, compared above)
             assert got == json.dumps(path_update(5, 7, _summary(i, p), p, 1), **JSON).encode(), i
+        # an eval path (no table): the same text as its points rounded and formatted one at a time
+        ev = {**_summary(i, p), "stage": "eval"}
+        assert path_update_bytes(5, 7, ev, p, 1, points=texts[i]) == path_update_bytes(5, 7, ev, p, 1), i
     assert points_texts([]) == [] and points_texts([paths[-1]]) == [None]
 
 

@@ -296,7 +296,8 @@ def path_update_bytes(
     this way (benchmarks/finish_cost.py; docs/results.md, "The finish after training"). With ``table`` (the
     writer's ``grid`` episodes, thousands at once) a path of more than 8 points takes its coordinates' text from a
     table of ``repr(k / 100)`` (:func:`_rounded_text`, built once a process, ~0.1 s), not one ``repr`` a value;
-    ``points`` is that text when the caller has it already (:func:`points_texts`, every grid path at once).
+    ``points`` is that text (the same as the points rounded and formatted one at a time) when the caller has it
+    already (:func:`points_texts`: the writer's ``eval`` and ``grid`` paths, every path of a call at once).
     """
     pts = np.asarray(xy)
     sx, sy = summary["start"]

@@ -559,8 +559,7 @@ class EpisodeLogger:
         eps = [b.slice(row, a, e) if with_steps else b.slice(row, a, e, xy_only=True) for row, a, e in spans]
         starts = [b.start_state(row, a) for row, a, _ in spans]
         xys = [_with_start(ep["xy"], start) for ep, start in zip(eps, starts)]
-        # the grid's thousands of paths: their points' text assembled at once (the same characters)
-        texts = points_texts(xys) if stage == "grid" else [None] * len(spans)
+        texts = points_texts(xys)  # every path's points' text assembled at once (the same characters)
         for i, ((row, _, _), ep, start) in enumerate(zip(spans, eps, starts)):
             ids.append(
                 self._write_episode(
