@@ -160,6 +160,28 @@ def test_turn_seeds_arcs_by_hand(planner):
     np.testing.assert_allclose(right.points[-1], planner.scenario.goal)
 
 
+def test_a_start_both_full_turns_cannot_escape_solves_only_with_heading_slack():
+    """17.7 units from the zone heading -154.2 deg: both full-rate arcs (radius 40 / (pi / 3) = 38.2) enter the
+    zone, so no seed solves the fixed-heading problem; with the heading free within +-3 deg it solves."""
+    from pathrl.baselines.pseudo_spectral import PseudoSpectralPlanner
+    from pathrl.scenario import Scenario
+
+    sc = Scenario(name="single", zones=[(0.0, 0.0, 240.0)], goal=(-200.0, -400.0))
+    ps = PseudoSpectralPlanner(sc)
+    start, h0 = np.array([257.7, -2.6]), math.radians(-154.2)
+    big_r = 40.0 / (math.pi / 3.0)
+    for side in (1.0, -1.0):  # a quarter turn each way, by hand
+        ph = h0 + side * np.linspace(0.0, math.pi / 2, 200)
+        arc = start + side * big_r * np.stack((np.sin(ph) - math.sin(h0), math.cos(h0) - np.cos(ph)), -1)
+        assert np.hypot(arc[:, 0], arc[:, 1]).min() < 240.0 - 1.0
+    seeds = ["tangent", "line", *ps.turn_seeds(start, h0)]
+    assert not any(ps.solve(start, h0, seed=s).success for s in seeds)
+    r = ps.solve(start, h0, heading_tol=math.radians(3.0))
+    assert r.success and not enters_zone(r.path, sc.zones)
+    assert abs(math.remainder(r.headings[0] - h0, 2 * math.pi)) <= math.radians(3.0) + 1e-6
+    assert r.length >= TangentGraph(sc).query(start).length
+
+
 def test_workers_solve_the_same_paths(planner):
     starts = [[300.0, -100.0], [-300.0, -300.0], [50.0, 400.0]]
     one = planner.refine(starts, headings0=0.3)

@@ -40,7 +40,11 @@ Measured (benchmarks/baselines_timing.py, 2-core CPU): ~10-20 ms a solve once
 built, lengths within 0.03% of the tangent graph with the heading free. With a
 given initial heading IPOPT sometimes reports a (local) infeasibility, e.g.
 when the start is close to a zone and heads into it; such a result has
-``success=False``.
+``success=False``. :meth:`PseudoSpectralPlanner.turn_seeds` gives seeds that
+turn away first (``refine=ocp`` solves them where its seeds fail); where both
+full-rate turns enter a zone the fixed-heading problem has no solution (the
+discrete vehicle, which turns up to 15 deg before its first step, can still
+clear it: ``solve(heading_tol=)`` frees the heading within a bound).
 
 Examples:
     >>> from pathrl.scenario import Scenario
