@@ -196,7 +196,7 @@ def test_cli_refine(capsys, tmp_path):
     out = tmp_path / "r.json"
     main([f"run={RUN}", "start=[-183.7,-212.5]", "heading0=64", "refine=ocp", "backend=numpy", f"json={out}"])
     text = capsys.readouterr().out
-    assert "refine=ocp: 1/1 solved (policy, tangent, pick first)" in text
+    assert "refine=ocp: 1/1 solved (policy, tangent, pick first, retry: turn seeds)" in text
     import json
 
     doc = json.loads(out.read_text())

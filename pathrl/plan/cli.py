@@ -213,7 +213,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(refined.table())
         solved = int(refined.success.sum())
         print(
-            f"refine=ocp: {solved}/{len(refined)} solved ({', '.join(args['seeds'])}, pick {args['pick']}) in "
+            f"refine=ocp: {solved}/{len(refined)} solved ({', '.join(args['seeds'])}, pick {args['pick']}"
+            f"{', retry: turn seeds' if args['retry'] else ''}) in "
             f"{refined.wall_s * 1e3:.1f} ms, {refined.workers} worker(s)"
         )
         for i in np.flatnonzero(~refined.success):
