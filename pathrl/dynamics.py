@@ -154,6 +154,11 @@ class Outcomes(torch.nn.Module):
         for cx, cy, r2 in self.zone_xyr2:
             h = segment_point_dist2(x1, y1, dx, dy, inv_len2, cx, cy) < r2
             hit = h if hit is None else hit.logical_or_(h)
+        return self.code(leaves, success, hit, t, terminated)
+
+    def code(self, leaves, success, hit, t, terminated) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`forward`'s result from the step's tests (``hit``: None without zones; ``terminated``:
+        ``success | leaves``, updated in place): the precedence and the time limit (``t >= max_steps``)."""
         timeout = t >= self.max_steps
         # the code from a 4-bit key (timeout, leaves, success, hit) and a table: one lookup is
         # cheaper than four masked fills

@@ -152,9 +152,9 @@ def map_potentials(reward: APFReward, x, y, gx, gy, zx, zy, zr, coefficients=Non
 
 
 class MapOutcomes(dynamics.Outcomes):
-    """:class:`pathrl.dynamics.Outcomes` (world, goal radius, episode limit, the code table and its precedence)
-    with the goal and the zones of each agent: :meth:`forward` takes ``goal (gx, gy) [N]`` and
-    ``zones (zx, zy, zr2) [N, Z]`` (squared radii; an empty slot's 0 never hits)."""
+    """:class:`pathrl.dynamics.Outcomes` (world, goal radius, episode limit, the code table and its precedence:
+    :meth:`~pathrl.dynamics.Outcomes.code`) with the goal and the zones of each agent: :meth:`forward` takes
+    ``goal (gx, gy) [N]`` and ``zones (zx, zy, zr2) [N, Z]`` (squared radii; an empty slot's 0 never hits)."""
 
     def forward(self, x1, y1, dx, dy, inv_len2, t, gx=None, gy=None, zx=None, zy=None, zr2=None):
         (wx0, wx1), (wy0, wy1) = self.world
@@ -165,14 +165,7 @@ class MapOutcomes(dynamics.Outcomes):
         for k in range(zx.shape[1]):
             h = segment_point_dist2(x1, y1, dx, dy, inv_len2, zx[:, k], zy[:, k]) < zr2[:, k]
             hit = h if hit is None else hit.logical_or_(h)
-        timeout = t >= self.max_steps
-        key = torch.add(timeout.view(torch.uint8), leaves.view(torch.uint8), alpha=2)
-        key.add_(success.view(torch.uint8), alpha=4)
-        if hit is not None:
-            key.add_(hit.view(torch.uint8), alpha=8)
-            terminated.logical_or_(hit)
-        outcome = self.table.index_select(0, key.long())
-        return outcome, terminated, timeout & ~terminated
+        return self.code(leaves, success, hit, t, terminated)
 
 
 class AnyMapEnv(PathPlanningEnv):
