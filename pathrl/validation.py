@@ -261,6 +261,14 @@ SCHEMA: dict[str, Key] = {
     "logging.mcap_grid_steps": BOOL,
     "logging.mcap_eval_steps": BOOL,
     "logging.onnx": BOOL,
+    # experiment=any_map's group (pathrl/anymap/build.py, docs/anymap.md); other configs have none
+    "any_map.max_zones": Key("int", 1, 32, optional=True),
+    "any_map.nearest": Key("int", 1, optional=True, says="an integer in [1, any_map.max_zones]"),
+    "any_map.subgoal": Key("bool", optional=True),
+    "any_map.maps": Key("int", 1, optional=True),
+    "any_map.first_seed": Key("int", 0, 2**63 - 1, optional=True, says="an integer >= 0"),
+    "any_map.min_zones": Key("int", 1, optional=True, says="an integer in [1, any_map.max_zones]"),
+    "any_map.keep": Key("choice", choices=("best", "last"), optional=True),
 }
 GROUPS = tuple(dict.fromkeys(k.split(".")[0] for k in SCHEMA if "." in k))
 OWNER_KEYS_CHECKED = ("reward",)  # groups whose owner names unknown and missing keys (APFReward.from_config)
@@ -345,8 +353,7 @@ def check_keys(cfg: Mapping, groups: Iterable[str] | None = None, saved: bool = 
 
 def _check_keys(c: dict, wanted: set | None, saved: bool) -> None:
     if wanted is None:
-        # any_map: experiment=any_map's group, checked by its builder (pathrl.anymap.build.check_any_map)
-        unknown = sorted(k for k in c if k not in SCHEMA and k not in GROUPS and k not in ("hydra", "any_map"))
+        unknown = sorted(k for k in c if k not in SCHEMA and k not in GROUPS and k != "hydra")
         if unknown:
             raise ConfigError(
                 f"{unknown[0]} is not a config key (top level: {', '.join(k for k in SCHEMA if '.' not in k)}, "
@@ -356,6 +363,8 @@ def _check_keys(c: dict, wanted: set | None, saved: bool) -> None:
         if wanted is not None and group not in wanted:
             continue
         if group not in c:
+            if all(r.optional for k, r in SCHEMA.items() if k.startswith(group + ".")):
+                continue  # a group of optional keys only (any_map: experiment=any_map's)
             raise ConfigError(f"{group} is missing (a config group)")
         if not isinstance(c[group], Mapping):
             raise ConfigError(f"{group} must be a config group (a mapping), got {_show(c[group])}")
