@@ -4,9 +4,9 @@
 # path; docs/sweeps.md). Each trial is the default's run: its stop rule (training.until_coverage with
 # until_path_ratio, or the plateau: training.plateau_evals, plateau_coverage), which ends the default on
 # three zones at 180-260k frames. On top of it a frame cap, the same for every trial and unlike a
-# wall-clock cap blind to the machine's load: each stage's budget cut to 250k frames (500k in all, about
-# twice the default's longest run there), so a weight set that never reaches the plateau's coverage does
-# not train for the stages' full 1M frames.
+# wall-clock cap blind to the machine's load: each stage's budget cut to 250k frames (the default's: 600k and
+# 400k), so a run ends at most 250k frames after its explore stage (which the default on three zones ends at
+# 50-160k), and a weight set that never reaches the plateau's coverage does not train for 1M frames.
 #   python -m pathrl.train -m hydra/sweeper=optuna search=triple scenario=triple logging.progress=false
 #   python -m pathrl.train -m hydra/sweeper=optuna search=triple scenario=random scenario.n_zones=3 \
 #       scenario.layout_seed=33 logging.progress=false                       # one generated map
