@@ -56,8 +56,8 @@ def test_bad_keys(override, message):
 
 
 def test_exported_program_takes_the_map(tmp_path):
-    """policy.pt2's program (RunDir.stage_policy) on observations of several maps: the training network's actions,
-    and the features are inside (a different map, the same position: another action)."""
+    """policy.pt2's program (RunDir.stage_policy) and policy.onnx on observations of several maps: the training
+    network's actions, and the features are inside (a different map, the same position: another action)."""
     from pathrl.run_dir import RunDir
 
     cfg, scenario, reward = _built()
@@ -70,6 +70,17 @@ def test_exported_program_takes_the_map(tmp_path):
         other = obs.clone()
         other[:, 10:] = obs.roll(1, 0)[:, 10:]  # another agent's zones
         assert not torch.allclose(program(other), program(obs))
+    from pathrl.export import export_onnx, onnx_available
+
+    if onnx_available():  # policy.onnx: one input [batch, 30], the same actions
+        import onnxruntime as ort
+
+        session = ort.InferenceSession(str(export_onnx(policy, tmp_path / "policy.onnx")))
+        (inp,) = session.get_inputs()
+        assert inp.shape[1] == 30
+        with torch.no_grad():
+            out = session.run(None, {inp.name: obs.numpy()})[0]
+            assert torch.allclose(torch.from_numpy(out), policy(obs), atol=1e-5)
 
 
 @pytest.mark.slow
