@@ -11,7 +11,8 @@ uninterrupted run (the same ``feasible_set.json``, the same ``policy.pt2`` actio
   losses) and the episode statistics of the current metrics window;
 - every RNG: torch's global generator (noise, random actions, replay sampling) and the env's private one;
 - the env's in-flight episodes (positions, headings, step counts, potentials) and the collector's carrier
-  (the next observation);
+  (the next observation); an any-map env's per-agent maps (pool indices, map tensors, the subgoal's rings,
+  the pool's digest: :meth:`pathrl.anymap.env.AnyMapEnv.map_state`);
 - the replay buffer, as chunks: each checkpoint writes only the transitions collected since the previous
   one (``checkpoints/buffer/<first>-<last>/``, tensordict's memory-mapped format) and lists the chunks it
   needs, so a checkpoint costs the new data, not the whole buffer; a resume extends the buffer with them
@@ -283,6 +284,7 @@ class Checkpointer:
                 "env_rng": env._rng.get_state(),
                 "env_state": {k: getattr(env, k).clone() for k in ("_x", "_y", "_phi", "_t", "_v")},
                 "env_focus": env._focus.clone(),  # training.focus_failures: the last evaluation's failing starts
+                "env_maps": env.map_state() if hasattr(env, "map_state") else None,  # an any-map env's maps
                 "carrier": None if carrier is None else carrier.clone(),
                 "buffer_chunks": list(self.chunks),
                 "mcap": None if mcap is None else mcap.state_dict(),
@@ -328,6 +330,8 @@ class Checkpointer:
         env._rng.set_state(saved["env_rng"])
         if "env_focus" in saved:  # a checkpoint of a pathrl without training.focus_failures has none: no focus
             env._focus = saved["env_focus"].clone()
+        if saved.get("env_maps") is not None:  # an any-map env: each agent's map (pathrl.anymap.env)
+            env.load_map_state(saved["env_maps"], source=str(self.run.checkpoint_path))
         if saved.get("carrier") is not None and hasattr(collector, "_carrier"):
             carrier, device = saved["carrier"], collector._carrier.device
             collector._carrier = (carrier if device is None else carrier.to(device)).clone()

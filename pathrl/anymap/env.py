@@ -224,6 +224,7 @@ class AnyMapEnv(PathPlanningEnv):
             self.register_buffer(name, torch.zeros(*shape, device=dev), persistent=False)
         self.register_buffer("_zm", torch.zeros(n, z, dtype=torch.bool, device=dev), persistent=False)
         self.register_buffer("_map_obs", torch.zeros(n, HEAD - 4 + 4 * z, device=dev), persistent=False)
+        self.register_buffer("_map_idx", torch.full((n,), -1, dtype=torch.long, device=dev), persistent=False)
         self._rings = None
         self._set_maps(None, *self._pick(n))
         self.obs_dim = HEAD + 4 * z
@@ -231,19 +232,59 @@ class AnyMapEnv(PathPlanningEnv):
 
     # ---------------------------------------------------------------- maps
     def _pick(self, k: int):
-        """``k`` maps of the pool, drawn uniformly with the env's generator (the first row of a pool of one)."""
+        """``k`` maps of the pool, drawn uniformly with the env's generator (the first row of a pool of one):
+        ``(zones, mask, goal, rings, pool indices)``, :meth:`_set_maps`' arguments."""
         p = self.layouts
         if len(p) == 1:
             idx = torch.zeros(k, dtype=torch.long, device=self.device)
         else:
             idx = torch.randint(len(p), (k,), generator=self._rng).to(self.device)
         rings = None if p.rings is None else tuple(t[idx] for t in p.rings)
-        return p.zones[idx], p.mask[idx], p.goal[idx], rings
+        return p.zones[idx], p.mask[idx], p.goal[idx], rings, idx
 
-    def _set_maps(self, rows, zones, mask, goal, rings=None) -> None:
+    # the per-agent map tensors that a checkpoint holds (map_state); _zr2 and the subgoal's rings follow them
+    MAP_STATE = ("_map_idx", "_zx", "_zy", "_zr", "_zm", "_gx", "_gy", "_map_obs")
+
+    def map_state(self) -> dict:
+        """Each agent's current map, for a checkpoint (:class:`pathrl.checkpoint.Checkpointer`): its pool index
+        (``_map_idx``; -1: a map given to reset), the tensors of the map, the subgoal's rings, and the pool's
+        digest (:meth:`LayoutPool.digest`) that :meth:`load_map_state` checks. The env's generator, which draws
+        the maps at reset, is saved with the fixed-layout env's state (``env_rng``)."""
+        out = {k: getattr(self, k).detach().cpu().clone() for k in self.MAP_STATE}
+        out["rings"] = None if self._rings is None else tuple(t.detach().cpu().clone() for t in self._rings)
+        out["pool_digest"] = self.pool_digest()
+        return out
+
+    def pool_digest(self) -> str:
+        """:meth:`LayoutPool.digest` of this env's pool (computed once: the pool does not change)."""
+        if getattr(self, "_pool_digest", None) is None:
+            self._pool_digest = self.layouts.digest()
+        return self._pool_digest
+
+    def load_map_state(self, state: dict, source: str = "the checkpoint") -> None:
+        """Restore :meth:`map_state` (after a reset: the collector's build). Raises :class:`ConfigError` when
+        this env's pool is not the one of the checkpoint (``any_map`` keys or the map generator changed)."""
+        if state["pool_digest"] != self.pool_digest():
+            raise ConfigError(
+                f"{source}: its any-map env drew its maps from another pool than this one (any_map.maps, "
+                "any_map.first_seed, any_map.min_zones, any_map.max_zones or the scenario's layout keys differ, "
+                "or pathrl.scenario.random_layout draws other maps)"
+            )
+        if tuple(state["_zx"].shape) != tuple(self._zx.shape):
+            raise ConfigError(
+                f"{source}: its any-map env has {tuple(state['_zx'].shape)} zone slots, not {tuple(self._zx.shape)}"
+            )
+        for k in self.MAP_STATE:
+            setattr(self, k, state[k].to(self.device, copy=True))
+        self._zr2 = self._zr * self._zr
+        if state["rings"] is not None:
+            self._rings = tuple(t.to(self.device, copy=True) for t in state["rings"])
+
+    def _set_maps(self, rows, zones, mask, goal, rings=None, idx=None) -> None:
         zones = torch.where(mask.unsqueeze(-1), zones, torch.tensor([FAR, FAR, 0.0], device=self.device))
         new = {"_zx": zones[..., 0], "_zy": zones[..., 1], "_zr": zones[..., 2], "_zm": mask}
         new |= {"_gx": goal[:, 0], "_gy": goal[:, 1]}
+        new["_map_idx"] = torch.full(mask.shape[:1], -1, dtype=torch.long) if idx is None else idx
         slots = torch.cat((zones, mask.unsqueeze(-1).to(zones.dtype)), -1).flatten(1)
         new["_map_obs"] = torch.cat((goal, goal, goal, slots), -1)  # the subgoal's columns: set by _map_observation
         for name, value in new.items():

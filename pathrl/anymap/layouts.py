@@ -66,6 +66,18 @@ class LayoutPool:
         rings = [ring_tensors(g, max_zones, m) for g in graphs]
         return cls(*(torch.stack(t) for t in zip(*rows)), rings=tuple(torch.stack(t) for t in zip(*rings)))
 
+    def digest(self) -> str:
+        """A SHA-256 of the maps (zones, mask, goal, rings), which a checkpoint keeps: a resumed run rebuilds the
+        pool from its seeds, and this says that it drew the same maps."""
+        import hashlib
+
+        h = hashlib.sha256()
+        for t in (self.zones, self.mask, self.goal, *(self.rings or ())):
+            t = t.detach().cpu().contiguous()
+            h.update(f"{t.dtype}{tuple(t.shape)}".encode())
+            h.update(t.numpy().tobytes())
+        return h.hexdigest()
+
     def to(self, device) -> LayoutPool:
         rings = None if self.rings is None else tuple(t.to(device) for t in self.rings)
         return LayoutPool(self.zones.to(device), self.mask.to(device), self.goal.to(device), self.seeds, rings)
