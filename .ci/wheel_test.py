@@ -12,6 +12,7 @@
    ``my_map.yaml`` (searched before ``./conf``) and an ``apf_delta.yaml`` that replaces the shipped one
    (that run also exports ``policy.onnx``), ``pathrl.evaluate``, ``pathrl.inspect``,
    ``pathrl.plan`` (backend c, compiled from the installed ``plan.c``, and torch) on the first run,
+   ``pathrl.plan scenario=triple start=[400,400]`` with no run (the shipped any-map policy),
    and a 2-trial smoke sweep (``-m hydra/sweeper=optuna``, pathrl's sweeper) on the user's map.
 
 Each step checks a number computed here in plain Python or by another tool: the grid's free starts
@@ -142,6 +143,8 @@ def build_wheel(tmp: Path) -> Path:
     check(modules <= names, f"the wheel holds every pathrl module ({len(modules)}): missing {sorted(modules - names)}")
     check("pathrl/native/plan.c" in names, "the wheel holds pathrl/native/plan.c")
     check("pathrl/py.typed" in names, "the wheel holds pathrl/py.typed (PEP 561: pathrl's type hints)")
+    shipped = {f"pathrl/policies/any_map/{n}" for n in ("config.yaml", "policy.pt2", "policy.onnx", "source.txt")}
+    check(shipped <= names, f"the wheel holds the shipped any-map policy: missing {sorted(shipped - names)}")
     for plugin in ("pathrl_sweeper", "pathrl_searchpath"):
         check(f"hydra_plugins/{plugin}/{plugin}.py" in names, f"the wheel holds hydra_plugins/{plugin}")
     check("hydra_plugins/__init__.py" not in names, "hydra_plugins is a namespace package (no __init__.py)")
@@ -338,6 +341,21 @@ def sweep(python: Path, work: Path, tmp: Path) -> None:
     check(set(best["overrides"]) <= set(words), f"pathrl.sweep best prints best.yaml's overrides: {' '.join(words)}")
 
 
+def plan_shipped(python: Path, work: Path, tmp: Path) -> None:
+    step("python -m pathrl.plan scenario=triple start=[400,400] (no run: the shipped any-map policy)")
+    out = tmp / "plan_shipped.json"
+    cmd = [str(python), "-m", "pathrl.plan", "scenario=triple", "start=[400,400]", f"json={out}"]
+    text = run(cmd, cwd=work, env=user_env(tmp))
+    check("1/1 success" in text and "the shipped any-map policy on triple" in text, "it prints a success")
+    triple = yaml.safe_load((ROOT / "pathrl" / "conf" / "scenario" / "triple.yaml").read_text())
+    path = json.loads(out.read_text())["paths"][0]
+    gap = segment_distance(path[-2], path[-1], triple["goal"])
+    check(gap <= triple["goal_radius"], f"its path's last segment enters triple's goal disc ({gap:.1f} from the goal)")
+    zones = triple["zones"]
+    clear = min(segment_distance(p, q, z["center"]) - z["radius"] for p, q in zip(path, path[1:]) for z in zones)
+    check(clear >= 0, f"and no segment enters a zone (closest {clear:.1f} outside)")
+
+
 def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix="pathrl-wheel-"))
     print(f"wheel test in {tmp}")
@@ -354,6 +372,7 @@ def main() -> int:
         evaluate(python, work, tmp, run_dir)
         inspect(python, work, tmp, run_dir)
         plan(python, work, tmp, run_dir)
+        plan_shipped(python, work, tmp)
         sweep(python, work, tmp)
         ok = True
     except (Failed, subprocess.TimeoutExpired) as err:

@@ -4,9 +4,13 @@
     python -m pathrl.plan run=logs/runs/<run> starts=[[400,400],[-300,100]] plot=paths.png json=plan.json
     python -m pathrl.plan logs/runs/<run> start=[400,400] backend=onnx max_steps=400
     python -m pathrl.plan run=logs/runs/<run> start=[400,400] refine=ocp heading0=-90
+    python -m pathrl.plan scenario=triple start=[400,400]      # the shipped any-map policy, on any map
 
 Arguments (``key=value``, :mod:`pathrl.cli`; the bare first word is ``run``): ``run`` (a finished
-run directory), ``start`` (one ``[x, y]``) or ``starts`` (``[[x, y], ...]``), ``max_steps``
+run directory; without it ``scenario`` is required and the policy is the one shipped in the package,
+:mod:`pathrl.policies`: ``experiment=any_map``'s, docs/anymap.md), ``scenario`` (the map to plan on, a
+scenario file's name or ``random<n>_s<seed>``: with the shipped policy, or with an any-map run's;
+default the run's own map), ``start`` (one ``[x, y]``) or ``starts`` (``[[x, y], ...]``), ``max_steps``
 (default the run's ``env.max_steps``), ``plot`` (``FILE.png``: the paths over the zones,
 :func:`pathrl.plots.plot_plan`), ``json`` (``FILE``: the result; both in an existing directory), ``backend``
 (``torch``: the run's ``policy.pt2``; ``onnx``: its ``policy.onnx`` with onnxruntime, :mod:`pathrl.export`; ``numpy``:
@@ -132,7 +136,8 @@ def _pick(text: str) -> str:
 
 
 ARGS = (
-    Arg("run", str, help="a finished run directory (also the bare first word)"),
+    Arg("run", str, None, help="a finished run directory (also the bare first word); none: the shipped any-map policy"),
+    Arg("scenario", str, None, help="the map (with no run or an any-map run; default the run's own map)"),
     Arg("start", _start, None, help="one start [x, y]"),
     Arg("starts", _starts, None, help="several starts [[x, y], ...]"),
     Arg("max_steps", positive_int, None, help="episode limit (default the run's env.max_steps)"),
@@ -182,16 +187,37 @@ def main(argv: Sequence[str] | None = None) -> None:
     from pathrl.run_dir import RunDir, atomic_write, check_writable
     from pathrl.validation import TOOL_GROUPS, validate_cfg
 
-    rd = RunDir(args["run"])
+    shipped = args["run"] is None
+    if shipped and args["scenario"] is None:
+        raise ConfigError("pathrl.plan: give run=<run dir>, or scenario=<a map> for the shipped any-map policy")
+    if shipped:
+        from pathrl.policies import any_map_run
+
+        rd = any_map_run()
+    else:
+        rd = RunDir(args["run"])
     rd.require_finished()
     cfg = rd.load_config()
     validate_cfg(cfg, groups=TOOL_GROUPS, saved=True)  # the run's config, as a run would check it (docs/errors.md)
-    make_scenario(cfg).check_starts(torch.tensor(points, dtype=torch.float64), key=key)  # in the world, no zone
+    scenario = None
+    if args["scenario"] is not None:
+        from pathrl.anymap.planning import named_scenario
+
+        if cfg.get("any_map") is None:
+            raise ConfigError(f"pathrl.plan: scenario= needs an any-map run (experiment=any_map), not {rd.path}")
+        scenario = named_scenario(args["scenario"])
+    world = make_scenario(cfg) if scenario is None else scenario
+    world.check_starts(torch.tensor(points, dtype=torch.float64), key=key)  # in the world, no zone
     for name in ("json", "plot"):
         if args[name]:
             check_writable(Path(args[name]).parent, name)  # a RunFault (exit 1): read-only, no space left
     torch.set_num_threads(int(cfg.threads))
-    planner = Planner.from_run(rd, max_steps=args["max_steps"], backend=args["backend"])
+    if scenario is None:
+        planner = Planner.from_run(rd, max_steps=args["max_steps"], backend=args["backend"])
+    else:
+        from pathrl.anymap.planning import map_planner
+
+        planner = map_planner(rd, scenario, backend=args["backend"], max_steps=args["max_steps"])
     headings0 = None if args["heading0"] is None else math.radians(args["heading0"])
     refined = None
     if args["refine"] == "ocp":
@@ -208,6 +234,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(
         f"{ok}/{len(result)} success; {result.decisions} decisions {loop} in "
         f"{result.seconds * 1e3:.1f} ms ({args['backend']})"
+        + (f"; the shipped any-map policy on {args['scenario']}" if shipped else "")
     )
     if refined is not None:
         print(refined.table())
@@ -221,7 +248,9 @@ def main(argv: Sequence[str] | None = None) -> None:
             xy = [float(f"{v:.6g}") for v in refined.plan.starts[i]]
             print(f"start {xy}: the policy's path is returned ({refined.status[i]})")
     if args["json"]:
-        doc = {"run": str(rd.path), **result.to_json()}
+        doc = {"run": None if shipped else str(rd.path), **result.to_json()}
+        if args["scenario"] is not None:
+            doc["scenario"] = args["scenario"]
         if refined is not None:
             doc["refined"] = refined.to_json()
         out = atomic_write(Path(args["json"]), json.dumps(doc))
@@ -229,7 +258,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args["plot"]:
         from pathrl.plots import plot_plan
 
-        title = f"{rd.path.name}: {ok}/{len(result)} success"
+        name = f"the shipped any-map policy on {args['scenario']}" if shipped else rd.path.name
+        title = f"{name}: {ok}/{len(result)} success"
         extra = None
         if refined is not None:
             extra = [p for p, good in zip(refined.paths, refined.success) if good]

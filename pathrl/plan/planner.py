@@ -317,6 +317,7 @@ def plan(
     reference: bool = True,
     refine: str | None = None,
     workers: int = 1,
+    scenario=None,
 ):
     """Plan paths from ``starts`` with the finished run ``run``'s policy (module docstring).
 
@@ -334,6 +335,8 @@ def plan(
         refine: ``None`` (a :class:`Plan`) or ``"ocp"``: each flown path refined by the minimum-time solve
             it seeds, the initial heading fixed (a :class:`~pathrl.plan.refine.Refined`, :mod:`pathrl.plan.refine`).
         workers: with ``refine="ocp"``, processes solving in parallel.
+        scenario: another map (a :class:`~pathrl.scenario.Scenario` or a name, ``"triple"``) for an any-map
+            run, or with ``run=None`` for the shipped any-map policy (:func:`pathrl.anymap.planning.map_planner`).
 
     Returns:
         A :class:`Plan`, or with ``refine="ocp"`` a :class:`~pathrl.plan.refine.Refined` (its ``plan`` the flight).
@@ -348,7 +351,14 @@ def plan(
     """
     if refine not in (None, "ocp"):
         raise ConfigError(f"refine must be ocp or null, got {refine!r}")
-    planner = Planner.from_run(run, max_steps=max_steps, backend=backend)
+    if scenario is None and run is not None:
+        planner = Planner.from_run(run, max_steps=max_steps, backend=backend)
+    else:
+        from pathrl.anymap.planning import map_planner
+
+        if scenario is None:
+            raise ConfigError("plan: run=None plans with the shipped any-map policy and needs a scenario")
+        planner = map_planner(run, scenario, max_steps=max_steps, backend=backend)
     if refine == "ocp":
         return planner.refine(starts, headings0=headings0, key=key, workers=workers)
     return planner(starts, headings0=headings0, key=key, reference=reference)
