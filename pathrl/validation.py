@@ -503,6 +503,40 @@ def _check_covariance_inverse(value: Any, key: str) -> None:
         )
 
 
+def _check_any_map_scenario(a: dict, sc: dict) -> None:
+    """experiment=any_map (pathrl/anymap/, docs/anymap.md): the zone slots hold the nearest ones, the training
+    maps' zones and the evaluation map's; the subgoal needs zones that do not overlap (``scenario.min_gap >= 0``,
+    the training maps' and a random evaluation map's; a given map's zones pairwise)."""
+    z = a.get("max_zones")
+    for key in ("nearest", "min_zones"):
+        if None not in (z, a.get(key)) and a[key] > z:
+            raise ConfigError(f"any_map.{key} must be an integer in [1, any_map.max_zones] ({z}), got {a[key]}")
+    zones = sc.get("zones") if isinstance(sc.get("zones"), list) else []
+    count = len(zones) if zones else sc.get("n_zones")
+    if z is not None and isinstance(count, int) and count > z:
+        raise ConfigError(f"any_map.max_zones ({z}): scenario {sc.get('name')!r} has {count} zones, more than that")
+    if a.get("subgoal") is not True:
+        return
+    gap = sc.get("min_gap")
+    if isinstance(gap, (int, float)) and gap < 0:
+        raise ConfigError(
+            f"scenario.min_gap ({gap:g}) with any_map.subgoal=true: the subgoal needs zones that do not overlap "
+            "(scenario.min_gap >= 0, or any_map.subgoal=false)"
+        )
+    try:
+        circles = [(float(q["center"][0]), float(q["center"][1]), float(q["radius"])) for q in zones]
+    except (KeyError, TypeError, ValueError, IndexError):
+        return  # the Scenario's own checks name a malformed zone
+    for i, (xi, yi, ri) in enumerate(circles):
+        for j in range(i + 1, len(circles)):
+            xj, yj, rj = circles[j]
+            if math.hypot(xi - xj, yi - yj) < ri + rj:
+                raise ConfigError(
+                    f"scenario.zones: zones {i} and {j} of scenario {sc.get('name')!r} overlap, and "
+                    "any_map.subgoal=true needs zones that do not overlap (or any_map.subgoal=false)"
+                )
+
+
 def _check_between(c: dict, wanted: set | None) -> None:
     """The rules between keys of different groups."""
 
@@ -535,6 +569,8 @@ def _check_between(c: dict, wanted: set | None) -> None:
                 f"env.speed ({get('env.speed'):g}) x env.dt ({get('env.dt'):g}) is a step of {step:g} units, longer "
                 f"than the world's diagonal ({diagonal:g}): every episode would leave the world at its first step"
             )
+    if has("any_map", "scenario") and isinstance(c.get("any_map"), dict):
+        _check_any_map_scenario(c["any_map"], c.get("scenario") or {})
     if has("logging") and get("logging.tensorboard"):
         import importlib.util
 

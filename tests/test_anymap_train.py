@@ -55,6 +55,27 @@ def test_bad_keys(override, message):
         make_env(cfg, scenario, reward)
 
 
+def test_a_map_the_subgoal_cannot_fly_is_refused_before_any_work():
+    """pathrl.validation (every tool's check before any work): a training pool with overlapping zones
+    (scenario.min_gap < 0) or an evaluation map whose zones overlap, with the subgoal on; the same maps pass
+    with any_map.subgoal=false (the subgoal is what needs disjoint zones)."""
+    from omegaconf import OmegaConf
+
+    from pathrl.validation import validate_cfg
+
+    cfg = OmegaConf.to_container(compose(["experiment=any_map"]), resolve=True)
+    validate_cfg({**cfg, "scenario": {**cfg["scenario"], "min_gap": 0}})  # touching zones: the subgoal flies them
+    with pytest.raises(ConfigError, match=r"^scenario.min_gap \(-1\) with any_map.subgoal=true"):
+        validate_cfg({**cfg, "scenario": {**cfg["scenario"], "min_gap": -1}})
+    triple = OmegaConf.to_container(compose(["scenario=triple"]), resolve=True)["scenario"]
+    validate_cfg({**cfg, "scenario": triple})  # disjoint: 20.6 units between zones 0 and 2
+    # zone 1 moved from (200, -400) to (200, -300): 360.6 between centres, radii 240 + 150
+    triple["zones"][1]["center"] = [200, -300]
+    with pytest.raises(ConfigError, match=r"^scenario.zones: zones 0 and 1 of scenario 'triple' overlap"):
+        validate_cfg({**cfg, "scenario": triple})
+    validate_cfg({**cfg, "scenario": triple, "any_map": {**cfg["any_map"], "subgoal": False}})
+
+
 def test_exported_program_takes_the_map(tmp_path):
     """policy.pt2's program (RunDir.stage_policy) and policy.onnx on observations of several maps: the training
     network's actions, and the features are inside (a different map, the same position: another action)."""

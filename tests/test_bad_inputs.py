@@ -580,6 +580,10 @@ CASES = [
     T("interpolation_broken", "seed=${nosuch}", needle="seed: cannot resolve its value"),
     T("debug_unknown", "debug=nosuch", needle="debug=nosuch is not a known debug", slow=True),
     T("experiment_unknown", "experiment=nosuch", needle="experiment=nosuch is not a known experiment", slow=True),
+    # experiment=any_map: the subgoal needs zones that do not overlap; the zone slots hold every map's zones
+    T("any_map_zones_overlap", "experiment=any_map", "scenario.min_gap=-10", needle="scenario.min_gap (-10)"),
+    T("any_map_nearest_above_slots", "experiment=any_map", "any_map.nearest=7", needle="any_map.nearest", slow=True),
+    T("any_map_zones_above_slots", "experiment=any_map", "scenario.n_zones=6", needle="any_map.max_zones", slow=True),
     T("speed_negative", "env.speed=-1", needle="env.speed must be"),
     T("dt_zero", "env.dt=0", needle="env.dt must be", slow=True),
     T("max_turn_negative", "env.max_turn_deg=-5", needle="env.max_turn_deg must be", slow=True),
