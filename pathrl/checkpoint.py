@@ -304,6 +304,8 @@ class Checkpointer:
             raise ConfigError(
                 f"{self.run.checkpoint_path}: does not fit this agent ({str(err).splitlines()[0]})"
             ) from None
+        if saved.get("env_maps") is not None:  # an any-map env's pool, drawn again from its seeds: the same maps
+            env.check_map_state(saved["env_maps"], source=str(self.run.checkpoint_path))  # before any write
         for k, v in saved["counters"].items():
             setattr(state, k, v)
         for k, v in saved["state"].items():

@@ -248,7 +248,7 @@ class AnyMapEnv(PathPlanningEnv):
     def map_state(self) -> dict:
         """Each agent's current map, for a checkpoint (:class:`pathrl.checkpoint.Checkpointer`): its pool index
         (``_map_idx``; -1: a map given to reset), the tensors of the map, the subgoal's rings, and the pool's
-        digest (:meth:`LayoutPool.digest`) that :meth:`load_map_state` checks. The env's generator, which draws
+        digest (:meth:`LayoutPool.digest`) that :meth:`check_map_state` compares. The env's generator, which draws
         the maps at reset, is saved with the fixed-layout env's state (``env_rng``)."""
         out = {k: getattr(self, k).detach().cpu().clone() for k in self.MAP_STATE}
         out["rings"] = None if self._rings is None else tuple(t.detach().cpu().clone() for t in self._rings)
@@ -262,8 +262,17 @@ class AnyMapEnv(PathPlanningEnv):
         return self._pool_digest
 
     def load_map_state(self, state: dict, source: str = "the checkpoint") -> None:
-        """Restore :meth:`map_state` (after a reset: the collector's build). Raises :class:`ConfigError` when
-        this env's pool is not the one of the checkpoint (``any_map`` keys or the map generator changed)."""
+        """Restore :meth:`map_state` (after a reset: the collector's build), :meth:`check_map_state` first."""
+        self.check_map_state(state, source)
+        for k in self.MAP_STATE:
+            setattr(self, k, state[k].to(self.device, copy=True))
+        self._zr2 = self._zr * self._zr
+        if state["rings"] is not None:
+            self._rings = tuple(t.to(self.device, copy=True) for t in state["rings"])
+
+    def check_map_state(self, state: dict, source: str = "the checkpoint") -> None:
+        """Raise :class:`ConfigError` when :meth:`map_state` ``state`` does not fit this env: another pool (the
+        ``any_map`` keys or the map generator changed) or other shapes."""
         if state["pool_digest"] != self.pool_digest():
             raise ConfigError(
                 f"{source}: its any-map env drew its maps from another pool than this one (any_map.maps, "
@@ -272,13 +281,9 @@ class AnyMapEnv(PathPlanningEnv):
             )
         if tuple(state["_zx"].shape) != tuple(self._zx.shape):
             raise ConfigError(
-                f"{source}: its any-map env has {tuple(state['_zx'].shape)} zone slots, not {tuple(self._zx.shape)}"
+                f"{source}: its any-map env has {tuple(state['_zx'].shape)} agents x zone slots, "
+                f"not {tuple(self._zx.shape)}"
             )
-        for k in self.MAP_STATE:
-            setattr(self, k, state[k].to(self.device, copy=True))
-        self._zr2 = self._zr * self._zr
-        if state["rings"] is not None:
-            self._rings = tuple(t.to(self.device, copy=True) for t in state["rings"])
 
     def _set_maps(self, rows, zones, mask, goal, rings=None, idx=None) -> None:
         zones = torch.where(mask.unsqueeze(-1), zones, torch.tensor([FAR, FAR, 0.0], device=self.device))
