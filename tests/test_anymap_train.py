@@ -139,3 +139,15 @@ def test_a_trained_run_plans_and_evaluates_on_other_maps(tmp_path):
     assert torch.equal(fs.starts, starts) and fs.outcomes.tolist() == plan.codes.tolist()
     with pytest.raises(ConfigError, match="backend=numpy: an any-map run"):
         Planner.from_run(rd, backend="numpy")
+    # pathrl.compare with scenario=triple: its shipped-planner rows fly triple (the env's outcomes and steps, and
+    # map_planner's), the decision is timed with the map's columns (a [1, 4] state would not fit the program)
+    from pathrl.compare.run import compare_run
+    from pathrl.compare.starts import random_starts
+
+    cmp = compare_run(run, starts=6, decisions=1, repeats=5, overrides=["scenario=triple"], out=tmp_path / "cmp")
+    pts = random_starts(triple, 6, 0)
+    ref = map_planner(rd, "triple")(pts, reference=False)
+    for name in ("ddpg_batched", "planner_batched", "planner_single"):
+        assert cmp.methods[name].outcomes.tolist() == ref.codes.tolist(), name
+        assert cmp.methods[name].steps.tolist() == ref.steps.tolist(), name
+    assert cmp.methods["planner_batched"].backend in ("torch", "onnx")

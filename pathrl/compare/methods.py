@@ -175,8 +175,10 @@ def shipped_planners(run, cfg, scenario) -> tuple[dict, dict[str, str]]:
     planners, missing = {}, {}
     for backend in BACKENDS:
         try:
-            if cfg.get("any_map") is not None:  # a policy with the map's inputs: the planner of the run as saved
-                planners[backend] = Planner.from_run(rd, max_steps=int(env.max_steps), backend=backend)
+            if cfg.get("any_map") is not None:  # a policy with the map's inputs: flown on ``scenario`` (any map)
+                from pathrl.anymap.planning import map_planner
+
+                planners[backend] = map_planner(run, scenario, backend=backend, max_steps=int(env.max_steps))
                 continue
             policy = load_backend_policy(rd, backend, threads=1)
         except ConfigError as err:  # no compiler, no onnxruntime, no policy.onnx

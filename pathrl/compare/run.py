@@ -131,7 +131,12 @@ def compare_run(
     refs, planner = fly_references(cfg, scenario, pts, batched.headings0)
     refs["refined_policy"] = fly_refined(planner, batched, scenario)
     states = replan_states(batched, decisions)
-    decision = decision_times(policy, planner, states, repeats=repeats)
+    decide = policy
+    if cfg.get("any_map") is not None:  # its observation holds the map: a decision computes the map's columns too
+        from pathrl.anymap.plan import map_policy
+
+        decide = map_policy(lambda: policy, scenario, cfg)
+    decision = decision_times(decide, planner, states, repeats=repeats)
     decide_s = planner_decision_times(planners, states[0] if len(states) else (400.0, 400.0, -2.6, 0.0))
     fastest = min(decide_s, key=decide_s.get)
     decision.update(
