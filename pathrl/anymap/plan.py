@@ -9,13 +9,17 @@ subgoal computed from each position, so that :class:`pathrl.plan.Planner` flies 
 
 from __future__ import annotations
 
+import re
+
 import torch
 
 from pathrl.anymap.layouts import FAR, LayoutPool
 from pathrl.anymap.subgoal import next_waypoints
 from pathrl.errors import ConfigError
 
-__all__ = ["MapInputPolicy", "map_policy"]
+__all__ = ["MapInputPolicy", "map_policy", "named_scenario"]
+
+_RANDOM = re.compile(r"random(\d+)_s(\d+)")
 
 
 class MapInputPolicy:
@@ -56,3 +60,21 @@ def map_policy(load, scenario, cfg, backend: str = "torch") -> MapInputPolicy:
         raise ConfigError(f"backend={backend}: an any-map run (experiment=any_map) plans with backend=torch or onnx")
     c = check_any_map(cfg)
     return MapInputPolicy(load(), scenario, c["max_zones"], c["subgoal"])
+
+
+def named_scenario(name: str):
+    """The :class:`~pathrl.scenario.Scenario` of a scenario file's name (``"triple"``, ``"random"``) or of
+    ``random<n>_s<seed>``: ``scenario=random scenario.n_zones=<n> scenario.layout_seed=<seed>`` (the name
+    such a map's config gives it); :class:`ConfigError` naming ``scenario`` otherwise."""
+    from pathrl.config import find_group_file, group_options, load_group
+    from pathrl.scenario import Scenario
+
+    m = _RANDOM.fullmatch(name)
+    if find_group_file("scenario", name) is None and m is not None:
+        return Scenario.from_config(
+            {**load_group("scenario", "random"), "n_zones": int(m[1]), "layout_seed": int(m[2])}
+        )
+    if find_group_file("scenario", name) is None:
+        options = ", ".join(group_options("scenario"))
+        raise ConfigError(f"scenario={name} is not a known scenario (choose from {options}, or random<n>_s<seed>)")
+    return Scenario.from_config(load_group("scenario", name))

@@ -101,8 +101,14 @@ class Planner:
         self._ocp = {}  # nodes -> the PseudoSpectralPlanner of this world and vehicle (refine)
 
     @classmethod
-    def from_run(cls, run, *, max_steps: int | None = None, backend: str = "torch", threads: int | None = 1):
+    def from_run(
+        cls, run, *, max_steps: int | None = None, backend: str = "torch", threads: int | None = 1, scenario=None
+    ):
         """The planner of a finished run: its config's scenario and ``env`` keys, its policy.
+
+        ``scenario``: another map for an any-map run (``experiment=any_map``; a
+        :class:`~pathrl.scenario.Scenario` or a name, ``"triple"`` or ``random<n>_s<seed>``); ``run=None``: the
+        any-map policy shipped in the package (:func:`pathrl.policies.any_map_run`) on ``scenario``.
 
         ``backend="torch"``: ``policy.pt2``; ``"onnx"``: ``policy.onnx`` with onnxruntime
         (``threads`` intra-op threads); ``"numpy"``: ``policy.pt2``'s weights in numpy
@@ -113,10 +119,25 @@ class Planner:
         from pathrl.run_dir import RunDir
 
         check_backend(backend)
-        rd = run if isinstance(run, RunDir) else RunDir(run)
+        if run is None:
+            from pathrl.policies import any_map_run
+
+            if scenario is None:
+                raise ConfigError("run=None plans with the shipped any-map policy and needs a scenario")
+            rd = any_map_run()
+        else:
+            rd = run if isinstance(run, RunDir) else RunDir(run)
         rd.require_finished()
         cfg = rd.load_config()
-        scenario = make_scenario(cfg)
+        if scenario is None:
+            scenario = make_scenario(cfg)
+        else:
+            if cfg.get("any_map") is None:
+                raise ConfigError(f"{rd.path}: not an any-map run (experiment=any_map): it plans on its own map only")
+            if isinstance(scenario, str):
+                from pathrl.anymap.plan import named_scenario
+
+                scenario = named_scenario(scenario)
         if cfg.get("any_map") is not None:  # experiment=any_map: the map's inputs beside (x, y, phi, t)
             from pathrl.anymap.plan import map_policy
 
@@ -336,7 +357,7 @@ def plan(
             it seeds, the initial heading fixed (a :class:`~pathrl.plan.refine.Refined`, :mod:`pathrl.plan.refine`).
         workers: with ``refine="ocp"``, processes solving in parallel.
         scenario: another map (a :class:`~pathrl.scenario.Scenario` or a name, ``"triple"``) for an any-map
-            run, or with ``run=None`` for the shipped any-map policy (:func:`pathrl.anymap.planning.map_planner`).
+            run, or with ``run=None`` for the shipped any-map policy (:meth:`Planner.from_run`).
 
     Returns:
         A :class:`Plan`, or with ``refine="ocp"`` a :class:`~pathrl.plan.refine.Refined` (its ``plan`` the flight).
@@ -351,14 +372,9 @@ def plan(
     """
     if refine not in (None, "ocp"):
         raise ConfigError(f"refine must be ocp or null, got {refine!r}")
-    if scenario is None and run is not None:
-        planner = Planner.from_run(run, max_steps=max_steps, backend=backend)
-    else:
-        from pathrl.anymap.planning import map_planner
-
-        if scenario is None:
-            raise ConfigError("plan: run=None plans with the shipped any-map policy and needs a scenario")
-        planner = map_planner(run, scenario, max_steps=max_steps, backend=backend)
+    if run is None and scenario is None:
+        raise ConfigError("plan: run=None plans with the shipped any-map policy and needs a scenario")
+    planner = Planner.from_run(run, max_steps=max_steps, backend=backend, scenario=scenario)
     if refine == "ocp":
         return planner.refine(starts, headings0=headings0, key=key, workers=workers)
     return planner(starts, headings0=headings0, key=key, reference=reference)
