@@ -14,6 +14,7 @@ import math
 import torch
 
 __all__ = [
+    "aim_past",
     "tangent_points",
     "segment_circle_distance",
     "segment_hits_circle",
@@ -194,6 +195,13 @@ def smart_heading(
         first_entry, first = entry.min(dim=-1)
         crosses = torch.isfinite(first_entry)
         cx, cy, r = centers[first, 0], centers[first, 1], radii[first]
+    return aim_past(x0, y0, cx, cy, r, direct, crosses, inflate)
+
+
+def aim_past(x0, y0, cx, cy, r, direct, crosses, inflate: float) -> torch.Tensor:
+    """The smart heading's last step (:func:`smart_heading`), ``[N]`` rad: from ``(x0, y0)``, the tangent
+    direction past the circle ``(cx, cy)`` of radius ``r * inflate`` (capped just below its distance) nearer the
+    goal's ``direct`` direction where ``crosses``, else ``direct``."""
     vx, vy = cx - x0, cy - y0
     d = torch.hypot(vx, vy)
     r_aim = torch.minimum(r * inflate, d * (1.0 - 1e-6))

@@ -8,7 +8,6 @@ agents fly freshly drawn maps and the training, hence the policy, differs.
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import textwrap
@@ -17,6 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 from tensordict import TensorDict
+from test_resume import outcomes_and_steps
 
 from pathrl.errors import ConfigError
 
@@ -58,11 +58,6 @@ def train_cli(*args: str, kill: int | None = None):
     if kill is not None:
         cmd = [sys.executable, "-c", KILLER, str(kill), *args]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
-
-
-def outcomes_and_steps(run: Path):
-    fs = json.loads((run / "feasible_set.json").read_text())
-    return fs["outcomes"], fs["steps"]
 
 
 def actions(run: Path) -> torch.Tensor:

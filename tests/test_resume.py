@@ -103,6 +103,17 @@ def tree_hashes(run: Path) -> dict[str, str]:
     }
 
 
+def kill_and_resume(args: list[str], run: Path, reference: Path) -> None:
+    """Train ``args`` into ``run``, SIGKILLed mid-collection, resume it: the outcomes, steps and actions of
+    ``reference`` (the uninterrupted run of ``args``)."""
+    killed = train_cli(*args, f"hydra.run.dir={run}", kill=("collect", 100))
+    assert killed.returncode == -9, killed.stderr[-2000:]
+    resumed = train_cli(f"resume={run}")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert outcomes_and_steps(run) == outcomes_and_steps(reference)
+    assert torch.equal(actions(run), actions(reference))
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     run = tmp_path_factory.mktemp("uninterrupted") / "run"
@@ -164,13 +175,8 @@ def test_a_killed_run_waiting_for_the_paths_resumes_the_wait(tmp_path):
     assert evaluated(reference) == ["1024", "2048"]
     assert "after training.path_wait_frames 1024 (from frame 1024)" in out.stdout + out.stderr
     run = tmp_path / "run"
-    killed = train_cli(*args, f"hydra.run.dir={run}", kill=("collect", 100))
-    assert killed.returncode == -9, killed.stderr[-2000:]
-    resumed = train_cli(f"resume={run}")
-    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    kill_and_resume(args, run, reference)
     assert evaluated(run) == ["1024", "2048"]
-    assert outcomes_and_steps(run) == outcomes_and_steps(reference)
-    assert torch.equal(actions(run), actions(reference))
 
 
 @pytest.mark.slow  # make test-slow (.ci/run runs it): four smoke runs, ~100 s
@@ -189,12 +195,7 @@ def test_a_killed_run_with_a_focus_resumes_to_the_same_result(tmp_path):
         (plain / p.relative_to(reference)).read_text() for p in losses
     ]
     run = tmp_path / "run"
-    killed = train_cli(*args, f"hydra.run.dir={run}", kill=("collect", 100))
-    assert killed.returncode == -9, killed.stderr[-2000:]
-    resumed = train_cli(f"resume={run}")
-    assert resumed.returncode == 0, resumed.stderr[-2000:]
-    assert outcomes_and_steps(run) == outcomes_and_steps(reference)
-    assert torch.equal(actions(run), actions(reference))
+    kill_and_resume(args, run, reference)
     assert [p.read_text() for p in losses] == [(run / p.relative_to(reference)).read_text() for p in losses]
 
 
@@ -258,10 +259,4 @@ def test_a_killed_run_on_a_random_map_resumes_on_the_same_map(tmp_path):
     args = [*ARGS, "scenario=random", "scenario.n_zones=3", "scenario.layout_seed=7"]
     reference = tmp_path / "reference"
     assert train_cli(*args, f"hydra.run.dir={reference}").returncode == 0
-    run = tmp_path / "run"
-    killed = train_cli(*args, f"hydra.run.dir={run}", kill=("collect", 100))
-    assert killed.returncode == -9, killed.stderr[-2000:]
-    resumed = train_cli(f"resume={run}")
-    assert resumed.returncode == 0, resumed.stderr[-2000:]
-    assert outcomes_and_steps(run) == outcomes_and_steps(reference)
-    assert torch.equal(actions(run), actions(reference))
+    kill_and_resume(args, tmp_path / "run", reference)

@@ -35,7 +35,7 @@ from pathrl.anymap.layouts import FAR, LayoutPool, scenario_tensors
 from pathrl.anymap.subgoal import next_waypoints
 from pathrl.env import PathPlanningEnv
 from pathrl.errors import ConfigError
-from pathrl.geometry import segment_point_dist2, wrap_angle
+from pathrl.geometry import aim_past, segment_point_dist2, wrap_angle
 from pathrl.rewards import APFReward, _gaussian_coefficients
 
 __all__ = [
@@ -76,14 +76,7 @@ def smart_headings(x0, y0, gx, gy, zx, zy, zr, inflate: float) -> torch.Tensor:
     crosses = torch.isfinite(first_entry)
     pick = first.unsqueeze(1)
     cx, cy, r = zx.gather(1, pick)[:, 0], zy.gather(1, pick)[:, 0], zr.gather(1, pick)[:, 0]
-    vx, vy = cx - x0, cy - y0
-    d = torch.hypot(vx, vy)
-    r_aim = torch.minimum(r * inflate, d * (1.0 - 1e-6))
-    half = torch.asin((r_aim / d).clamp(max=1.0))
-    toward = torch.atan2(vy, vx)
-    delta = wrap_angle(toward - direct)
-    around = torch.where(delta >= 0, toward - half, toward + half)
-    return wrap_angle(torch.where(crosses, around, direct))
+    return aim_past(x0, y0, cx, cy, r, direct, crosses, inflate)
 
 
 def navigation_distance(x, y, gx, gy, zx, zy, zr) -> torch.Tensor:

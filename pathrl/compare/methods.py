@@ -184,18 +184,7 @@ def shipped_planners(run, cfg, scenario) -> tuple[dict, dict[str, str]]:
         except ConfigError as err:  # no compiler, no onnxruntime, no policy.onnx
             missing[backend] = str(err)
             continue
-        planners[backend] = Planner(
-            scenario,
-            policy,
-            speed=env.speed,
-            dt=env.dt,
-            max_turn_deg=env.max_turn_deg,
-            max_steps=env.max_steps,
-            smart_heading=env.smart_heading,
-            initial_heading=env.initial_heading,
-            heading_inflate=env.heading_inflate,
-            backend=backend,
-        )
+        planners[backend] = Planner.from_env_config(env, scenario, policy, backend=backend)
     return planners, missing
 
 

@@ -144,7 +144,12 @@ class Planner:
             policy = map_policy(lambda: load_backend_policy(rd, backend, threads), scenario, cfg, backend)
         else:
             policy = load_backend_policy(rd, backend, threads)
-        env = cfg.env
+        return cls.from_env_config(cfg.env, scenario, policy, backend=backend, max_steps=max_steps)
+
+    @classmethod
+    def from_env_config(cls, env, scenario, policy, *, backend: str = "torch", max_steps: int | None = None):
+        """The planner of ``policy`` on ``scenario`` with a config's ``env`` keys (the vehicle, the episode
+        limit unless ``max_steps``, the initial heading)."""
         return cls(
             scenario,
             policy,
