@@ -90,108 +90,157 @@ class FirstCriticTD3Loss(TD3Loss):
         return loss_actor, {"state_action_value_actor": q1.detach()}
 
 
-class FastTD3Loss(FirstCriticTD3Loss):
-    """:class:`FirstCriticTD3Loss` whose ``value_loss`` runs TorchRL's operations on plain tensors.
+def _mlp_layers(module, kind: str) -> list | None:
+    """The ``(weight, bias)`` keys, in order, of the ``nn.Linear`` layers of pathrl's network ``module`` (in the
+    loss's parameters, ``("module", "mlp", i, ...)``), where ``module`` computes exactly ``max_turn *
+    tanh(mlp(scaler(obs)))`` (``kind`` "policy": :class:`PolicyNet`, ``MapPolicyNet``) or ``mlp(cat(scaler(obs),
+    action * inv_turn))`` ("q": :class:`QNet`, ``MapQNet``) with ``mlp`` Linear, ReLU, ..., Linear and a
+    ``scaler`` without parameters; None for any other module."""
+    if getattr(type(module), "plain_form", None) != kind:
+        return None
+    mlp, scaler = getattr(module, "mlp", None), getattr(module, "scaler", None)
+    if type(mlp) is not nn.Sequential or scaler is None or any(True for _ in scaler.parameters()):
+        return None
+    layers = list(mlp)
+    if len(layers) % 2 != 1 or any(
+        type(layer) is not (nn.Linear if i % 2 == 0 else nn.ReLU) for i, layer in enumerate(layers)
+    ):
+        return None
+    return [(("module", "mlp", str(i), "weight"), ("module", "mlp", str(i), "bias")) for i in range(0, len(layers), 2)]
 
-    ``TD3Loss.value_loss`` evaluates the twin critics (and their targets) with ``torch.vmap`` over a TensorDict:
-    the vmap of TensorDict's ``to_module`` and of the TensorDictModule's key lookups, the batch dimension added
-    to and removed from every entry, ``step_mdp`` and a shallow clone of the batch cost about as much as the
-    critics' own arithmetic (``python -m pathrl.bench updates`` on a 2-core CPU). Here the same
-    ``torch.vmap`` (the same in_dims, ``vmap_randomness`` and expanded inputs, so the same batched kernels: the
-    values and gradients are bitwise TorchRL's, tests/test_td3.py) runs ``torch.func.functional_call`` of the
-    critic's ``nn.Module`` on the stacked parameters; the target actor is a ``functional_call`` too; the target
-    is TorchRL's ``TD0Estimator`` formula, ``r + gamma * (1 - terminated) * min(Q1', Q2')``, and the loss its
-    ``distance_loss`` summed over the twins and reduced by ``_reduce_loss``. The noise is drawn at the same
-    point of torch's random stream. Another value estimator, averaged rewards or ``steps_to_next_obs`` in the
-    batch: TorchRL's own ``value_loss``.
+
+def _mlp_apply(h: torch.Tensor, layers) -> torch.Tensor:
+    """``nn.Sequential(Linear, ReLU, ..., Linear)`` on ``layers`` ``[(weight, bias), ...]``: ``F.linear`` for one
+    network, and for ``n`` stacked ones (``weight [n, out, in]``, ``h [n, B, in]``) the batched product
+    ``h @ weight^T + bias`` that ``torch.vmap`` of ``F.linear`` dispatches to."""
+    last = len(layers) - 1
+    for i, (w, b) in enumerate(layers):
+        h = (
+            torch.nn.functional.linear(h, w, b)
+            if w.dim() == 2
+            else torch.matmul(h, w.transpose(-1, -2)) + b.unsqueeze(-2)
+        )
+        if i < last:
+            h = torch.relu(h)
+    return h
+
+
+class _Nets:
+    """A fast loss's actor and critic evaluated on a parameter set of the loss, named by attribute (``name`` or
+    ``(name, index)`` of stacked ones).
+
+    pathrl's own networks (:func:`_mlp_layers`) run directly: their feature module and output scale with the
+    network's own buffers (the env's constants: the same in every parameter set of the loss, which is checked
+    for each set at its first use) and their layers on the named parameters, whose tensors are looked up once
+    (the optimisers and the soft update change them in place; ``load_state_dict`` copies into them, and it and
+    ``Module.to`` make the loss look them up again); the twin critics as one batched product on the inputs
+    expanded to the twins, the operations TorchRL's ``torch.vmap`` runs. Other modules, or a parameter set
+    whose buffers differ from the network's: ``torch.func.functional_call`` (and ``torch.vmap`` for stacked
+    twins), the parameters' names found once (:func:`_functional`).
     """
 
-    _names: dict | None = None
+    def __init__(self, loss, critic_network) -> None:
+        self.loss = loss
+        self.actor, self.critic = loss.actor_network.module, critic_network.module
+        self.layer_keys = {"policy": _mlp_layers(self.actor, "policy"), "q": _mlp_layers(self.critic, "q")}
+        self.plain = None not in self.layer_keys.values()
+        self._layers: dict = {}  # name -> [(weight, bias), ...]
 
-    def _functional(self, name: str, index: int | None = None):
-        return _functional(self, name, index)
+    def _check(self, name, kind: str) -> None:
+        """Look up the layers of parameter set ``name`` once; where its buffers are not the network's own, every
+        set is evaluated through ``functional_call`` from then on."""
+        attr, index = (name, None) if isinstance(name, str) else name
+        params = getattr(self.loss, attr)
+        module = self.actor if kind == "policy" else self.critic
+        layer_keys = self.layer_keys[kind]
+        leaves = {k for pair in layer_keys for k in pair}
+        for key in params.keys(True, True):
+            if key in leaves:
+                continue
+            value = params.get(key)
+            try:
+                own = module.get_buffer(".".join(key[1:])) if key[0] == "module" else None
+            except AttributeError:  # not a buffer of the network
+                own = None
+            if own is None or not all(torch.equal(v, own) for v in (value if value.dim() > own.dim() else [value])):
+                self.plain = False
+                return
+        pairs = [(params.get(w), params.get(b)) for w, b in layer_keys]
+        self._layers[name] = pairs if index is None else [(w[index], b[index]) for w, b in pairs]
 
-    def actor_loss(self, tensordict) -> tuple[torch.Tensor, dict]:
-        """:class:`FirstCriticTD3Loss`'s, with ``functional_call`` for ``to_module`` (bitwise the same)."""
-        actor = self._functional("actor_network_params")
-        q1_params = self._functional("_cached_detach_qvalue_network_params", 0)
-        if None in (actor, q1_params) or not _plain_keys(self, self.tensor_keys.action):
-            return super().actor_loss(tensordict)
+    def ready(self, kinds: dict) -> bool:
+        """Whether every named parameter set (``kind`` "policy" or "q" each) can be evaluated here (else the loss
+        falls back to TorchRL's)."""
+        for name, kind in kinds.items():
+            if self.plain and name not in self._layers:
+                self._check(name, kind)
+        if self.plain:
+            return True
+        return all(_functional(self.loss, *_name_index(n)) is not None for n in kinds)
+
+    def policy(self, name, obs: torch.Tensor) -> torch.Tensor:
+        """The actor on parameter set ``name`` at ``obs``: ``[B, 1]``."""
+        if self.plain:
+            net = self.actor
+            return net.max_turn * torch.tanh(_mlp_apply(net.scaler(obs), self._layers[name]))
         from torch.func import functional_call
 
-        weights = self._maybe_get_priority_weight(tensordict)
-        obs = tensordict.get("observation")
-        action = functional_call(self.actor_network.module, actor, (obs,))
-        q1 = functional_call(self.qvalue_network.module, q1_params, (obs, action)).squeeze(-1)
-        loss_actor = self._reduce_loss(-q1, tensordict=tensordict, weights=weights)
-        return loss_actor, {"state_action_value_actor": q1.detach()}
+        return functional_call(self.actor, _functional(self.loss, name), (obs,))
 
-    def _twin_values(self, params, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """``[n, B]``: each critic of ``params`` (stacked ``[n, ...]``) at ``(obs, action)``, as TorchRL's vmap."""
+    def q(self, name, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """One critic (``name`` or ``(name, index)`` of the stacked twins) at ``(obs, action)``: ``[B, 1]``."""
+        if self.plain:
+            net = self.critic
+            return _mlp_apply(torch.cat((net.scaler(obs), action * net.inv_turn), -1), self._layers[name])
         from torch.func import functional_call
 
-        module = self.qvalue_network.module
-        n = self.num_qvalue_nets
+        return functional_call(self.critic, _functional(self.loss, *_name_index(name)), (obs, action))
+
+    def q_stacked(self, name, obs: torch.Tensor, action: torch.Tensor, n: int) -> torch.Tensor:
+        """``[n, B]``: each of the ``n`` stacked critics of ``name`` at ``(obs, action)``, as TorchRL's vmap."""
+        obs, action = obs.expand(n, *obs.shape), action.expand(n, *action.shape)
+        if self.plain:
+            net = self.critic
+            h = torch.cat((net.scaler(obs), action * net.inv_turn), -1)
+            return _mlp_apply(h, self._layers[name]).squeeze(-1)
+        from torch.func import functional_call
+
+        module = self.critic
 
         def one(p, o, a):
             return functional_call(module, p, (o, a))
 
-        batched = torch.vmap(one, (0, 0, 0), randomness=self.vmap_randomness)
-        return batched(params, obs.expand(n, *obs.shape), action.expand(n, *action.shape)).squeeze(-1)
+        batched = torch.vmap(one, (0, 0, 0), randomness=self.loss.vmap_randomness)
+        return batched(_functional(self.loss, name), obs, action).squeeze(-1)
 
-    def value_loss(self, tensordict) -> tuple[torch.Tensor, dict]:
-        from torchrl.objectives.utils import distance_loss
-        from torchrl.objectives.value import TD0Estimator
 
-        est = self.value_estimator
-        ek, keys = est.tensor_keys, self.tensor_keys
-        target_q = self._functional("target_qvalue_network_params")
-        q = self._functional("qvalue_network_params")
-        target_actor = self._functional("target_actor_network_params")
-        if (
-            type(est) is not TD0Estimator
-            or est.average_rewards
-            or None in (target_q, q, target_actor)
-            or not _plain_keys(self, keys.action)
-            or ek.steps_to_next_obs in tensordict.keys()
-        ):
-            return super().value_loss(tensordict)
-        from torch.func import functional_call
+def _name_index(name) -> tuple:
+    return (name, None) if isinstance(name, str) else tuple(name)
 
-        weights = self._maybe_get_priority_weight(tensordict)
-        act = tensordict.get(keys.action)
-        obs = tensordict.get("observation")
-        nxt = tensordict.get("next")
-        noise = (torch.randn_like(act) * self.policy_noise).clamp(-self.noise_clip, self.noise_clip)  # TorchRL's order
-        with torch.no_grad():
-            next_obs = nxt.get("observation")
-            next_action = functional_call(self.actor_network.module, target_actor, (next_obs,))
-            next_action = (next_action + noise).clamp(self.min_action, self.max_action)
-            next_target_q1q2 = self._twin_values(target_q, next_obs, next_action)
-        next_target_qvalue = next_target_q1q2.min(0)[0]
-        current_qvalue = self._twin_values(q, obs, act)
-        reward = nxt.get(ek.reward)
-        gamma = est.gamma
-        if gamma.device != reward.device:
-            est.gamma = gamma = gamma.to(reward.device)
-        done = nxt.get(ek.done)
-        terminated = nxt.get(ek.terminated, default=done)
-        next_value = next_target_qvalue.unsqueeze(-1)
-        if not (next_value.shape == reward.shape == terminated.shape):
-            return super().value_loss(tensordict)
-        target_value = (reward + gamma * (~terminated).int() * next_value).squeeze(-1)  # td0_return_estimate
-        td_error = (current_qvalue - target_value).pow(2)
-        loss_qval = distance_loss(
-            current_qvalue, target_value.expand_as(current_qvalue), loss_function=self.loss_function
-        ).sum(0)
-        metadata = {
-            "td_error": td_error,
-            "next_state_value": next_target_qvalue.detach(),
-            "pred_value": current_qvalue.detach(),
-            "target_value": target_value.detach(),
-        }
-        loss_qval = self._reduce_loss(loss_qval, tensordict=tensordict, weights=weights)
-        return loss_qval, metadata
+
+def _nets(loss, critic_network) -> _Nets:
+    if loss._nets is None:
+        loss._nets = _Nets(loss, critic_network)
+    return loss._nets
+
+
+class _FastLoss:
+    """What both fast losses share: their :class:`_Nets` and the parameters' names, looked up again after
+    ``load_state_dict`` and ``Module.to`` (``_apply``)."""
+
+    _names: dict | None = None
+    _nets: _Nets | None = None
+
+    def _forget(self) -> None:
+        self._names, self._nets = None, None
+
+    def _apply(self, *args, **kwargs):
+        self._forget()
+        return super()._apply(*args, **kwargs)
+
+    def load_state_dict(self, *args, **kwargs):
+        self._forget()
+        return super().load_state_dict(*args, **kwargs)
 
 
 def _functional(loss, name: str, index: int | None = None, prefix: str = "module"):
@@ -222,45 +271,130 @@ def _plain_keys(loss, action_key) -> bool:
     )
 
 
-class FastDDPGLoss(DDPGLoss):
-    """TorchRL's ``DDPGLoss`` with its ``loss_value`` and ``loss_actor`` on plain tensors: the networks'
-    ``nn.Module`` through ``torch.func.functional_call`` on the loss's (target) parameters instead of TensorDict's
-    ``to_module`` and ``step_mdp``; the target is its ``TD0Estimator`` formula ``r + gamma (1 - terminated)
-    Q'(s', pi'(s'))`` (no gradient), the loss its ``distance_loss`` reduced by ``_reduce_loss``, the priority
-    written into the batch as TorchRL does. The same operations on the same tensors: bitwise TorchRL's losses and
-    gradients (tests/test_td3.py). Another value estimator, averaged rewards, ``steps_to_next_obs`` or other keys:
-    TorchRL's own.
+class FastTD3Loss(_FastLoss, FirstCriticTD3Loss):
+    """:class:`FirstCriticTD3Loss` whose ``value_loss`` runs TorchRL's operations on plain tensors.
+
+    ``TD3Loss.value_loss`` evaluates the twin critics (and their targets) with ``torch.vmap`` over a TensorDict:
+    the vmap of TensorDict's ``to_module`` and of the TensorDictModule's key lookups, the batch dimension added
+    to and removed from every entry, ``step_mdp`` and a shallow clone of the batch cost about as much as the
+    critics' own arithmetic (``python -m pathrl.bench updates`` on a 2-core CPU). Here the networks run on the
+    loss's parameters directly (:class:`_Nets`): pathrl's own networks layer by layer, the twins as one batched
+    product over their stacked parameters, the kernels TorchRL's ``vmap`` dispatches to on the same expanded
+    inputs, so the values and gradients are bitwise TorchRL's (tests/test_td3.py); other modules through
+    ``torch.func.functional_call`` (and ``torch.vmap`` for the twins). The target is TorchRL's ``TD0Estimator``
+    formula, ``r + gamma * (1 - terminated) * min(Q1', Q2')``, and the loss its ``distance_loss`` summed over the
+    twins and reduced by ``_reduce_loss``. The noise is drawn at the same point of torch's random stream. Another
+    value estimator, averaged rewards or ``steps_to_next_obs`` in the batch: TorchRL's own ``value_loss``.
     """
 
-    _names: dict | None = None
+    def actor_loss(self, tensordict) -> tuple[torch.Tensor, dict]:
+        """:class:`FirstCriticTD3Loss`'s on plain tensors (bitwise the same)."""
+        nets = _nets(self, self.qvalue_network)
+        ready = nets.ready({"actor_network_params": "policy", ("_cached_detach_qvalue_network_params", 0): "q"})
+        if not ready or not _plain_keys(self, self.tensor_keys.action):
+            return super().actor_loss(tensordict)
+        weights = self._maybe_get_priority_weight(tensordict)
+        obs = tensordict.get("observation")
+        action = nets.policy("actor_network_params", obs)
+        q1 = nets.q(("_cached_detach_qvalue_network_params", 0), obs, action).squeeze(-1)
+        loss_actor = self._reduce_loss(-q1, tensordict=tensordict, weights=weights)
+        return loss_actor, {"state_action_value_actor": q1.detach()}
 
-    _PARAMS = (
-        "value_network_params",
-        "target_value_network_params",
-        "target_actor_network_params",
-        "actor_network_params",
-        "_cached_detached_value_params",
-    )
-
-    def _fast(self, tensordict) -> bool:
+    def value_loss(self, tensordict) -> tuple[torch.Tensor, dict]:
+        from torchrl.objectives.utils import distance_loss
         from torchrl.objectives.value import TD0Estimator
 
         est = self.value_estimator
-        if self._names is None or len(self._names) < len(self._PARAMS):  # the networks' keys, once
-            for name in self._PARAMS:
-                _functional(self, name)
-        return (
+        ek, keys = est.tensor_keys, self.tensor_keys
+        nets = _nets(self, self.qvalue_network)
+        if (
+            type(est) is not TD0Estimator
+            or est.average_rewards
+            or not nets.ready(
+                {
+                    "target_qvalue_network_params": "q",
+                    "qvalue_network_params": "q",
+                    "target_actor_network_params": "policy",
+                }
+            )
+            or not _plain_keys(self, keys.action)
+            or ek.steps_to_next_obs in tensordict.keys()
+        ):
+            return super().value_loss(tensordict)
+        weights = self._maybe_get_priority_weight(tensordict)
+        act = tensordict.get(keys.action)
+        obs = tensordict.get("observation")
+        nxt = tensordict.get("next")
+        noise = (torch.randn_like(act) * self.policy_noise).clamp(-self.noise_clip, self.noise_clip)  # TorchRL's order
+        n = self.num_qvalue_nets
+        with torch.no_grad():
+            next_obs = nxt.get("observation")
+            next_action = nets.policy("target_actor_network_params", next_obs)
+            next_action = (next_action + noise).clamp(self.min_action, self.max_action)
+            next_target_q1q2 = nets.q_stacked("target_qvalue_network_params", next_obs, next_action, n)
+        next_target_qvalue = next_target_q1q2.min(0)[0]
+        current_qvalue = nets.q_stacked("qvalue_network_params", obs, act, n)
+        reward = nxt.get(ek.reward)
+        gamma = est.gamma
+        if gamma.device != reward.device:
+            est.gamma = gamma = gamma.to(reward.device)
+        done = nxt.get(ek.done)
+        terminated = nxt.get(ek.terminated, default=done)
+        next_value = next_target_qvalue.unsqueeze(-1)
+        if not (next_value.shape == reward.shape == terminated.shape):
+            return super().value_loss(tensordict)
+        target_value = (reward + gamma * (~terminated).int() * next_value).squeeze(-1)  # td0_return_estimate
+        td_error = (current_qvalue - target_value).pow(2)
+        loss_qval = distance_loss(
+            current_qvalue, target_value.expand_as(current_qvalue), loss_function=self.loss_function
+        ).sum(0)
+        metadata = {
+            "td_error": td_error,
+            "next_state_value": next_target_qvalue.detach(),
+            "pred_value": current_qvalue.detach(),
+            "target_value": target_value.detach(),
+        }
+        loss_qval = self._reduce_loss(loss_qval, tensordict=tensordict, weights=weights)
+        return loss_qval, metadata
+
+
+class FastDDPGLoss(_FastLoss, DDPGLoss):
+    """TorchRL's ``DDPGLoss`` with its ``loss_value`` and ``loss_actor`` on plain tensors: the networks run on the
+    loss's (target) parameters directly (:class:`_Nets`: pathrl's own networks layer by layer, other modules
+    through ``torch.func.functional_call``) instead of TensorDict's ``to_module`` and ``step_mdp``; the target is
+    its ``TD0Estimator`` formula ``r + gamma (1 - terminated) Q'(s', pi'(s'))`` (no gradient), the loss its
+    ``distance_loss`` reduced by ``_reduce_loss``, the priority written into the batch as TorchRL does. The same
+    operations on the same tensors: bitwise TorchRL's losses and gradients (tests/test_td3.py). Another value
+    estimator, averaged rewards, ``steps_to_next_obs`` or other keys: TorchRL's own.
+    """
+
+    _PARAMS = {
+        "value_network_params": "q",
+        "target_value_network_params": "q",
+        "target_actor_network_params": "policy",
+        "actor_network_params": "policy",
+        "_cached_detached_value_params": "q",
+    }
+
+    def _fast(self, tensordict) -> _Nets | None:
+        from torchrl.objectives.value import TD0Estimator
+
+        est = self.value_estimator
+        nets = _nets(self, self.value_network)
+        if (
             type(est) is TD0Estimator
             and not est.average_rewards
-            and all(self._names[name] is not None for name in self._PARAMS)
+            and nets.ready(self._PARAMS)
             and _plain_keys(self, "action")
             and est.tensor_keys.steps_to_next_obs not in tensordict.keys()
-        )
+        ):
+            return nets
+        return None
 
     def loss_value(self, tensordict) -> tuple[torch.Tensor, dict]:
-        if not self._fast(tensordict):
+        nets = self._fast(tensordict)
+        if nets is None:
             return super().loss_value(tensordict)
-        from torch.func import functional_call
         from torchrl.objectives.utils import distance_loss
 
         est, keys = self.value_estimator, self.tensor_keys
@@ -268,18 +402,13 @@ class FastDDPGLoss(DDPGLoss):
         weights = self._maybe_get_priority_weight(tensordict)
         obs = tensordict.get("observation").detach()
         act = tensordict.get("action").detach()
-        critic = self.value_network.module
-        pred_val = functional_call(critic, _functional(self, "value_network_params"), (obs, act)).squeeze(-1)
+        pred_val = nets.q("value_network_params", obs, act).squeeze(-1)
         nxt = tensordict.get("next")
         reward = nxt.get(ek.reward)
         with torch.no_grad():
             next_obs = nxt.get("observation")
-            next_action = functional_call(
-                self.actor_network.module, _functional(self, "target_actor_network_params"), (next_obs,)
-            )
-            next_value = functional_call(
-                critic, _functional(self, "target_value_network_params"), (next_obs, next_action)
-            )
+            next_action = nets.policy("target_actor_network_params", next_obs)
+            next_value = nets.q("target_value_network_params", next_obs, next_action)
             gamma = est.gamma
             if gamma.device != reward.device:
                 est.gamma = gamma = gamma.to(reward.device)
@@ -306,16 +435,13 @@ class FastDDPGLoss(DDPGLoss):
         return loss_value, metadata
 
     def loss_actor(self, tensordict) -> tuple[torch.Tensor, dict]:
-        if not self._fast(tensordict):
+        nets = self._fast(tensordict)
+        if nets is None:
             return super().loss_actor(tensordict)
-        from torch.func import functional_call
-
         weights = self._maybe_get_priority_weight(tensordict)
         obs = tensordict.get("observation").detach()
-        action = functional_call(self.actor_network.module, _functional(self, "actor_network_params"), (obs,))
-        q = functional_call(
-            self.value_network.module, _functional(self, "_cached_detached_value_params"), (obs, action)
-        )
+        action = nets.policy("actor_network_params", obs)
+        q = nets.q("_cached_detached_value_params", obs, action)
         loss_actor = self._reduce_loss(-q.squeeze(-1), tensordict=tensordict, weights=weights)
         return loss_actor, {}
 
@@ -471,6 +597,8 @@ class PolicyNet(nn.Module):
         [15.0, 15.0]
     """
 
+    plain_form = "policy"  # the fast losses evaluate it layer by layer (pathrl.agents._mlp_layers)
+
     def __init__(
         self,
         length_scale: float,
@@ -493,6 +621,8 @@ class PolicyNet(nn.Module):
 
 class QNet(nn.Module):
     """Critic: ``Q(observation, action)``, raw observation and action in rad."""
+
+    plain_form = "q"  # the fast losses evaluate it layer by layer (pathrl.agents._mlp_layers)
 
     def __init__(
         self,

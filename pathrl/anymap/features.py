@@ -95,6 +95,8 @@ class MapPolicyNet(nn.Module):
     """Deterministic actor: raw any-map observation ``[N, 10 + 4 Z_max]`` -> heading change ``[N, 1]`` rad,
     ``max_turn * tanh(mlp(MapFeatures(obs)))`` (as :class:`pathrl.agents.PolicyNet`)."""
 
+    plain_form = "policy"  # the fast losses evaluate it layer by layer (pathrl.agents._mlp_layers)
+
     def __init__(self, features: MapFeatures, max_turn: float, hidden: Sequence[int]) -> None:
         super().__init__()
         self.scaler = features
@@ -108,6 +110,8 @@ class MapPolicyNet(nn.Module):
 
 class MapQNet(nn.Module):
     """Critic ``Q(observation, action)`` on :class:`MapFeatures` (as :class:`pathrl.agents.QNet`)."""
+
+    plain_form = "q"  # the fast losses evaluate it layer by layer (pathrl.agents._mlp_layers)
 
     def __init__(self, features: MapFeatures, max_turn: float, hidden: Sequence[int]) -> None:
         super().__init__()
