@@ -407,12 +407,15 @@ def make_collector(env, policy, cfg, total_frames: int, init_random_frames: int)
 
 
 def make_replay_buffer(cfg, device=None):
-    """TorchRL's ``TensorDictReplayBuffer`` on a ``LazyTensorStorage`` of ``training.buffer_size`` on ``device``
-    (``pathrl.train`` passes :func:`resolve_device`; None: the CPU)."""
-    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+    """TorchRL's ``TensorDictReplayBuffer`` on a ``LazyTensorStorage`` (:class:`pathrl.replay.GatherTensorStorage`:
+    a sampled batch gathered directly) of ``training.buffer_size`` on ``device`` (``pathrl.train`` passes
+    :func:`resolve_device`; None: the CPU)."""
+    from torchrl.data import TensorDictReplayBuffer
+
+    from pathrl.replay import GatherTensorStorage
 
     return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(int(cfg.training.buffer_size), device="cpu" if device is None else device),
+        storage=GatherTensorStorage(int(cfg.training.buffer_size), device="cpu" if device is None else device),
         batch_size=int(cfg.agent.batch_size),
     )
 
