@@ -16,9 +16,11 @@ Usage::
     export_onnx(agent.policy, run.path / "policy.onnx", missing_ok=True)
 
 A training run's finish exports from its ``policy.pt2`` program in a second process instead
-(:func:`start_export_onnx`), while it evaluates the full grid: the exporter's imports and translation take ~5 s
-of one core (docs/results.md, "The finish after training"). ``python -m pathrl.export run=<run>``
-writes a finished run's ``policy.onnx`` later.
+(:func:`start_export_onnx`), while it evaluates the full grid. A program of a
+:class:`~pathrl.agents.PolicyNet` is translated by :mod:`pathrl.onnx_program` (milliseconds); another
+(the any-map policy's) by ``torch.onnx``, whose imports and translation take ~5 s of one core
+(docs/results.md, "The finish after training"). ``python -m pathrl.export run=<run>`` writes a finished
+run's ``policy.onnx`` later.
 """
 
 from __future__ import annotations
@@ -122,11 +124,24 @@ def _width(model) -> int:
 
 def _write(model, path: Path, dynamic_shapes) -> None:
     """``torch.onnx.export`` of a module (with ``dynamic_shapes``) or an ``ExportedProgram`` (None: its own)
-    to ``path``, through a temporary file renamed at the end, the exporter's output silenced."""
+    to ``path``, through a temporary file renamed at the end, the exporter's output silenced. A program whose
+    operators :func:`pathrl.onnx_program.program_onnx_bytes` knows (a :class:`~pathrl.agents.PolicyNet`'s) is
+    written by it instead: the same nodes, in milliseconds, without the exporter's imports."""
     import torch
+
+    from pathrl.onnx_program import program_onnx_bytes
 
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.onnx")
+    data = program_onnx_bytes(model, INPUT_NAME, OUTPUT_NAME) if dynamic_shapes is None else None
+    if data is not None:
+        try:
+            tmp.write_bytes(data)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        tmp.replace(path)
+        return
     # the exporter prints its progress on stdout and logs the operators it skips (torchvision's) as
     # warnings, and its optimiser (onnxscript, onnx_ir) logs each pass at INFO (50 lines in a run's
     # train.log under Hydra); a training run's log needs none of them
