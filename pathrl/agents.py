@@ -145,6 +145,21 @@ class _Nets:
         self.layer_keys = {"policy": _mlp_layers(self.actor, "policy"), "q": _mlp_layers(self.critic, "q")}
         self.plain = None not in self.layer_keys.values()
         self._layers: dict = {}  # name -> [(weight, bias), ...]
+        self.shared = self.plain and _alike(self.actor.scaler, self.critic.scaler)
+        self._seen: list = []  # [(observation tensor, its version, its features)], the latest two
+
+    def _features(self, net, obs: torch.Tensor) -> torch.Tensor:
+        """``net.scaler(obs)``. Where the actor's and the critic's feature modules are alike (:func:`_alike`),
+        an observation tensor's features are computed once and kept while the tensor is unchanged (its version):
+        DDPG's two losses read the batch's observations three times and the next ones twice."""
+        if not self.shared or obs.requires_grad:
+            return net.scaler(obs)
+        for seen, version, feats in self._seen:
+            if seen is obs and seen._version == version:
+                return feats
+        feats = net.scaler(obs)
+        self._seen = [(obs, obs._version, feats), *self._seen[:1]]
+        return feats
 
     def _check(self, name, kind: str) -> None:
         """Look up the layers of parameter set ``name`` once; where its buffers are not the network's own, every
@@ -182,7 +197,7 @@ class _Nets:
         """The actor on parameter set ``name`` at ``obs``: ``[B, 1]``."""
         if self.plain:
             net = self.actor
-            return net.max_turn * torch.tanh(_mlp_apply(net.scaler(obs), self._layers[name]))
+            return net.max_turn * torch.tanh(_mlp_apply(self._features(net, obs), self._layers[name]))
         from torch.func import functional_call
 
         return functional_call(self.actor, _functional(self.loss, name), (obs,))
@@ -191,7 +206,7 @@ class _Nets:
         """One critic (``name`` or ``(name, index)`` of the stacked twins) at ``(obs, action)``: ``[B, 1]``."""
         if self.plain:
             net = self.critic
-            return _mlp_apply(torch.cat((net.scaler(obs), action * net.inv_turn), -1), self._layers[name])
+            return _mlp_apply(torch.cat((self._features(net, obs), action * net.inv_turn), -1), self._layers[name])
         from torch.func import functional_call
 
         return functional_call(self.critic, _functional(self.loss, *_name_index(name)), (obs, action))
@@ -212,6 +227,30 @@ class _Nets:
 
         batched = torch.vmap(one, (0, 0, 0), randomness=self.loss.vmap_randomness)
         return batched(_functional(self.loss, name), obs, action).squeeze(-1)
+
+
+def _alike(a: nn.Module, b: nn.Module) -> bool:
+    """Whether two feature modules compute the same function: the same classes, settings and buffers, module by
+    module (the actor's and the critic's, both built from the env)."""
+    pairs = list(zip(a.modules(), b.modules()))
+    if len(pairs) != len(list(b.modules())) or len(pairs) != len(list(a.modules())):
+        return False
+    for x, y in pairs:
+        public = [{k: v for k, v in vars(m).items() if not k.startswith("_")} for m in (x, y)]
+        if type(x) is not type(y) or public[0] != public[1] or any(True for _ in x.parameters(recurse=False)):
+            return False
+        bx, by = dict(x.named_buffers(recurse=False)), dict(y.named_buffers(recurse=False))
+        if bx.keys() != by.keys() or not all(
+            bx[k].dtype == by[k].dtype and bx[k].shape == by[k].shape and torch.equal(bx[k], by[k]) for k in bx
+        ):
+            return False
+    return True
+
+
+def _detached(t: torch.Tensor) -> torch.Tensor:
+    """``t.detach()``, or ``t`` itself where it needs no gradient (the same tensor object, whose features
+    :class:`_Nets` keeps)."""
+    return t.detach() if t.requires_grad else t
 
 
 def _name_index(name) -> tuple:
@@ -400,8 +439,8 @@ class FastDDPGLoss(_FastLoss, DDPGLoss):
         est, keys = self.value_estimator, self.tensor_keys
         ek = est.tensor_keys
         weights = self._maybe_get_priority_weight(tensordict)
-        obs = tensordict.get("observation").detach()
-        act = tensordict.get("action").detach()
+        obs = _detached(tensordict.get("observation"))
+        act = _detached(tensordict.get("action"))
         pred_val = nets.q("value_network_params", obs, act).squeeze(-1)
         nxt = tensordict.get("next")
         reward = nxt.get(ek.reward)
@@ -439,7 +478,7 @@ class FastDDPGLoss(_FastLoss, DDPGLoss):
         if nets is None:
             return super().loss_actor(tensordict)
         weights = self._maybe_get_priority_weight(tensordict)
-        obs = tensordict.get("observation").detach()
+        obs = _detached(tensordict.get("observation"))
         action = nets.policy("actor_network_params", obs)
         q = nets.q("_cached_detached_value_params", obs, action)
         loss_actor = self._reduce_loss(-q.squeeze(-1), tensordict=tensordict, weights=weights)

@@ -132,3 +132,40 @@ def test_the_fast_loss_sees_parameters_moved_by_module_to():
     after = _run(ours, "loss_value", batch)
     assert not torch.equal(after[0], before)
     _assert_same(after, _run(theirs, "loss_value", batch))
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_a_whole_loss_forward_computes_each_observations_features_once_and_is_torchrl_bitwise(case):
+    # the loss's forward on one batch (DDPG: loss_value then loss_actor; TD3: both twins' value loss and the actor
+    # loss): DDPG's networks read the observations three times and the next ones twice, all from one feature
+    # computation each; the losses and every parameter's gradient are TorchRL's to the bit
+    cfg, ours, theirs, batch = _agents(CASES[case])
+    scaler = type(ours.actor_network.module.scaler)
+    calls = []
+    original = scaler.forward
+
+    def counted(self, obs):
+        calls.append(tuple(obs.shape))
+        return original(self, obs)
+
+    def run(loss):
+        b = batch.clone()
+        torch.manual_seed(7)
+        out = loss(b)
+        total = sum(v for k, v in out.items() if k.startswith("loss_"))
+        ps = [p for p in loss.parameters() if p.requires_grad]
+        return out, torch.autograd.grad(total, ps, allow_unused=True)
+
+    out_t, g_t = run(theirs)
+    with mock.patch.object(scaler, "forward", counted):
+        out_o, g_o = run(ours)
+    assert ours._nets.shared is True
+    keys = [k for k in out_t.keys() if k.startswith("loss_")]
+    assert keys and all(torch.equal(out_o[k], out_t[k]) for k in keys)
+    assert all((x is None and y is None) or torch.equal(x, y) for x, y in zip(g_o, g_t))
+    b, d = int(cfg.agent.batch_size), int(batch["observation"].shape[-1])
+    if cfg.agent.name == "ddpg":  # the observations, the next observations
+        assert calls == [(b, d), (b, d)]
+    else:  # the target actor's next observations, both twins' inputs expanded as TorchRL's vmap has them, and the
+        # observations the actor and its critic share
+        assert sorted(calls) == [(2, b, d), (2, b, d), (b, d), (b, d)]
