@@ -90,8 +90,9 @@ def fly(
     steps = torch.zeros(n, dtype=torch.long, device=env.device)
     paths = [obs[:, :2].clone()]
     tds = []
+    rows_policy = _RowsPolicy.of(policy, obs)
     for _ in range(env.max_steps):
-        td["action"] = policy(obs)
+        td["action"] = policy(obs) if rows_policy is None else rows_policy(obs, outcome == Outcome.RUNNING)
         td = env.step(td)
         nxt = td["next"]
         new = nxt["outcome"]
@@ -108,6 +109,64 @@ def fly(
         td = nxt.select("observation")
     rollout = torch.stack(tds, 1) if keep_rollout else None
     return outcome.cpu(), steps.cpu(), headings0.cpu(), torch.stack(paths).cpu(), rollout
+
+
+class _RowsPolicy:
+    """A :class:`~pathrl.agents.PolicyNet`'s actions for :func:`fly` with its hidden layers on the rows still
+    flying only: the actions of those rows are the bits of ``policy(obs)`` on every row; the finished rows' are
+    any within the bound (an episode's steps after its end are not used).
+
+    On the CPU a row's hidden layers (every linear layer but the last, and their ReLUs) come out of the matrix
+    products with the same bits in a batch of any other rows, from 4 rows on (with 1 to 3 the kernel differs;
+    ``tests/test_grid_rows.py``); the last layer (to 1 output) does not: its bits depend on the row's place in
+    the batch. So the features are computed on every row (elementwise, cheap), the hidden layers on the flying
+    rows (at least :attr:`MIN_ROWS`, padded with finished ones) into a buffer of every row, and the last layer,
+    ``tanh`` and the bound on all of it. Made only for a ``PolicyNet`` on the CPU whose first step gives
+    ``policy(obs)``'s bits (:meth:`of`); the policy's own call otherwise.
+    """
+
+    MIN_ROWS = 32
+
+    def __init__(self, policy) -> None:
+        self.features, self.hidden_layers = policy.scaler, torch.nn.Sequential(*policy.mlp[:-1])
+        self.last, self.max_turn = policy.mlp[-1], policy.max_turn
+        self.hidden: torch.Tensor | None = None
+        self.first: tuple[torch.Tensor, torch.Tensor] | None = None  # the checked first step: (obs, action)
+
+    @classmethod
+    def of(cls, policy, obs: torch.Tensor) -> _RowsPolicy | None:
+        """The rows' policy of ``policy`` for a rollout starting at ``obs``, or None (the policy's own call)."""
+        from pathrl.agents import PolicyNet
+
+        if type(policy) is not PolicyNet or obs.device.type != "cpu" or obs.shape[0] < 2 * cls.MIN_ROWS:
+            return None
+        mlp = policy.mlp
+        if not (isinstance(mlp, torch.nn.Sequential) and len(mlp) > 1 and isinstance(mlp[-1], torch.nn.Linear)):
+            return None
+        if any(m._forward_hooks or m._forward_pre_hooks for m in policy.modules()):
+            return None
+        rows = cls(policy)
+        action = rows(obs, None)
+        if not torch.equal(action, policy(obs)):  # its arithmetic is the policy's forward
+            return None
+        rows.first = (obs, action)
+        return rows
+
+    def __call__(self, obs: torch.Tensor, flying: torch.Tensor | None) -> torch.Tensor:
+        if self.first is not None:
+            first, self.first = self.first, None
+            if first[0] is obs:
+                return first[1]
+        n = obs.shape[0]
+        features = self.features(obs)
+        rows = None if flying is None or self.hidden is None else flying.nonzero().squeeze(-1)
+        if rows is None or rows.numel() == n:
+            self.hidden = self.hidden_layers(features)
+        else:  # some rows finished: the hidden layers of the others
+            if rows.numel() < self.MIN_ROWS:
+                rows = torch.cat((rows, (~flying).nonzero().squeeze(-1)[: self.MIN_ROWS - rows.numel()]))
+            self.hidden.index_copy_(0, rows, self.hidden_layers(features.index_select(0, rows)))
+        return self.max_turn * torch.tanh(self.last(self.hidden))
 
 
 @dataclass
