@@ -196,3 +196,17 @@ def test_the_updates_benchmark_fills_both_buffers_alike_and_counts_each_gradient
     assert {m: len(v) for m, v in rates.items()} == {"pathrl-td3": 2, "sb3-td3": 2}
     table = updates.updates_table(rates)
     assert table.count("\n| ") == 2 and "| pathrl-td3 |" in table
+
+
+def test_updates_table_pairs_the_rounds_and_tests_them():
+    # 6 rounds, pathrl faster in every one: the median of the paired ratios and the exact two-sided Wilcoxon
+    # signed-rank p of 6 pairs all of one sign, 2 / 2**6 = 0.03125; 5 rounds cannot reach 0.05 (no p printed)
+    from pathrl.peers import updates
+
+    rates = {"pathrl-td3": [110, 120, 130, 105, 90, 150], "sb3-td3": [100, 100, 100, 100, 80, 100]}
+    rows = {r.split("|")[1].strip(): r.split("|") for r in updates.updates_table(rates).splitlines()[2:]}
+    # ratios 1.1, 1.2, 1.3, 1.05, 1.125, 1.5: median (1.125 + 1.2) / 2
+    assert rows["pathrl-td3"][4].strip() == "1.163" and rows["pathrl-td3"][5].strip() == "0.031"
+    assert rows["sb3-td3"][4].strip() == "" and rows["sb3-td3"][2].strip() == "100.0"
+    five = {m: v[:5] for m, v in rates.items()}
+    assert updates.updates_table(five).splitlines()[2].split("|")[5].strip() == ""

@@ -13,7 +13,8 @@ and the loss read once; SB3: ``model.train(gradient_steps, batch_size)``, what `
 ``torchrl_losses=true`` pathrl's update with TorchRL's own loss methods runs beside them (what
 :class:`~pathrl.agents.FastTD3Loss` and :class:`~pathrl.agents.FastDDPGLoss` save). The methods take turns in each
 round (machine load hits all alike), each for ``seconds / rounds``; the table gives the median updates per second
-over rounds and, per algorithm, the median of the rounds' paired ratios pathrl / SB3. The training runs' own
+over rounds and, per algorithm, the median of the rounds' paired ratios pathrl / SB3 and the two-sided Wilcoxon
+signed-rank test of the paired rounds. The training runs' own
 ``updates_per_s`` (``python -m pathrl.bench peers``) divide by the whole training time (collection and evaluations
 too); this measures the updates alone.
 """
@@ -169,12 +170,21 @@ def measure_updates(updaters: dict, seconds: float = 6.0, rounds: int = 6) -> di
 
 
 def updates_table(rates: dict[str, list[float]]) -> str:
-    """The markdown table: median updates/s per method, and per algorithm the median paired ratio pathrl / SB3."""
-    lines = ["| method | updates/s (median) | range | pathrl / SB3 (median of rounds) |", "|---|---:|---:|---:|"]
+    """The markdown table: median updates/s per method, and per algorithm the median paired ratio pathrl / SB3 with
+    the two-sided Wilcoxon signed-rank test of the rounds' paired rates (a p below 0.05: the rates differ)."""
+    from scipy.stats import wilcoxon
+
+    lines = [
+        "| method | updates/s (median) | range | pathrl / SB3 (median of rounds) | Wilcoxon p (rounds) |",
+        "|---|---:|---:|---:|---:|",
+    ]
     for m, v in rates.items():
-        ratio = ""
+        ratio = p = ""
         algo = m.split("-", 1)[1].split(" ")[0]
         if m.startswith("pathrl") and f"sb3-{algo}" in rates:
-            ratio = f"{statistics.median(a / b for a, b in zip(v, rates[f'sb3-{algo}'])):.3f}"
-        lines.append(f"| {m} | {statistics.median(v):.1f} | {min(v):.1f}-{max(v):.1f} | {ratio} |")
+            other = rates[f"sb3-{algo}"]
+            ratio = f"{statistics.median(a / b for a, b in zip(v, other)):.3f}"
+            if len(v) >= 6:  # fewer pairs cannot reach 0.05
+                p = f"{wilcoxon(v, other[: len(v)], alternative='two-sided').pvalue:.2g}"
+        lines.append(f"| {m} | {statistics.median(v):.1f} | {min(v):.1f}-{max(v):.1f} | {ratio} | {p} |")
     return "\n".join(lines)
