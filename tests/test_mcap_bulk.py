@@ -58,3 +58,45 @@ def test_the_table_is_repr_of_every_hundredth():
     assert texts[:-1] == [repr(k / 100) for k in range(-_HUNDREDTHS, _HUNDREDTHS + 1)] and texts[-1] == "-0.0"
     assert texts[_HUNDREDTHS] == "0.0" and texts[_HUNDREDTHS + 10] == "0.1" and texts[0] == "-1000.0"
     assert not rows[np.arange(len(rows)), np.minimum(lengths, 7)][lengths < 8].any()  # NUL after the text
+
+
+def test_add_messages_writes_the_bytes_of_add_message():
+    # the same messages through mcap's Writer.add_message one at a time and through pathrl's add_messages: the same
+    # file, byte for byte (records, chunk boundaries, message indexes, statistics), in chunks of several sizes
+    import io
+
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    from pathrl.mcap.writer import add_messages
+
+    g = np.random.default_rng(5)
+    messages = [
+        (int(g.integers(1, 4)), int(t), g.bytes(int(g.integers(0, 3000))))
+        for t in np.concatenate((g.integers(10**9, 10**12, 3000), [7, 10**13, 5]))  # times out of order too
+    ]
+
+    def write(chunk_size: int, bulk: bool) -> bytes:
+        out = io.BytesIO()
+        w = Writer(out, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        w.start("pathrl", "test")
+        sid = w.register_schema("s", "jsonschema", b"{}")
+        for name in ("a", "b", "c"):
+            w.register_channel(name, "json", sid)
+        if bulk:
+            add_messages(w, messages[:1000])
+            add_messages(w, iter(messages[1000:]))
+        else:
+            for ch, t, data in messages:
+                w.add_message(ch, t, data, t)
+        w.finish()
+        return out.getvalue()
+
+    for chunk_size in (1 << 20, 50_000, 1):
+        ours, theirs = write(chunk_size, True), write(chunk_size, False)
+        assert ours == theirs, chunk_size
+    got = [
+        (m.channel_id, m.log_time, m.data)
+        for _, _, m in make_reader(io.BytesIO(ours)).iter_messages(log_time_order=False)
+    ]
+    assert got == messages

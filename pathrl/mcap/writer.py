@@ -33,8 +33,9 @@ import inspect
 import json
 import math
 import os
+import struct
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -431,8 +432,8 @@ class EpisodeLogger:
             try:
                 self._writer.flush()  # closes the chunk of steps and scenes
                 # summaries get chunks of their own: the inspector reads them without the steps
-                for ns, data in self._summaries:
-                    self._writer.add_message(self._ch["episode"], ns, data, ns)
+                ch = self._ch["episode"]
+                add_messages(self._writer, ((ch, ns, data) for ns, data in self._summaries))
                 self._summaries.clear()
                 self._writer.flush()
             except OSError as err:  # a full disk: the file named (the writer's OSError names none)
@@ -636,17 +637,59 @@ class EpisodeLogger:
             self._world(window)
             lifetime = t_end + dt_ns - window
         scene = path_update_bytes(window, lifetime, summary, xy, outcome, table=stage == "grid", points=points)
-        w.add_message(self._ch["scene"], window, scene, window)
+        messages = [(self._ch["scene"], window, scene)]
         if with_steps:
             ch = self._ch["step"]
             act = ep["action"]
             if self.max_turn is not None:
                 act = np.clip(act, -self.max_turn, self.max_turn)
             for k, data in enumerate(_step_messages(eid, stage, self.dt, {**ep, "action": act}), start=1):
-                ts = window + k * dt_ns
-                w.add_message(ch, ts, data, ts)
+                messages.append((ch, window + k * dt_ns, data))
+        add_messages(w, messages)
         self._summaries.append((t_end, json.dumps(summary, **JSON).encode()))
         return eid
+
+
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode 0x05, record length, channel, sequence, log and publish time
+
+
+def add_messages(writer, messages: Iterable[tuple[int, int, bytes]]) -> None:
+    """``writer.add_message(channel, t, data, t)`` for each ``(channel, t, data)`` in turn (sequence 0): the
+    same bytes, indexes and statistics as mcap 1.6's ``Writer`` (``tests/test_mcap_bulk.py`` compares the
+    files), with a third of its Python work a message (no ``Message`` object, one write of the record's head).
+    A writer without those internals (another mcap, no chunks) gets its own ``add_message``."""
+    cb = getattr(writer, "_Writer__chunk_builder", None)
+    stats = getattr(writer, "_Writer__statistics", None)
+    size = getattr(writer, "_Writer__chunk_size", None)
+    finalize = getattr(writer, "_Writer__finalize_chunk", None)
+    if cb is None or stats is None or not isinstance(size, int) or finalize is None:
+        for ch, t, data in messages:
+            writer.add_message(ch, t, data, t)
+        return
+    from mcap.records import MessageIndex
+
+    counts, pack = stats.channel_message_counts, _MESSAGE_HEAD.pack
+    for ch, t, data in messages:  # Writer.add_message, then ChunkBuilder.add_message
+        if stats.message_count == 0 or t < stats.message_start_time:
+            stats.message_start_time = t
+        if t > stats.message_end_time:
+            stats.message_end_time = t
+        counts[ch] += 1
+        stats.message_count += 1
+        if cb.num_messages == 0 or t < cb.message_start_time:
+            cb.message_start_time = t
+        if t > cb.message_end_time:
+            cb.message_end_time = t
+        index = cb.message_indices.get(ch)
+        if index is None:
+            index = cb.message_indices[ch] = MessageIndex(channel_id=ch, records=[])
+        buf = cb.record_writer._buffer
+        index.records.append((t, buf.tell()))
+        cb.num_messages += 1
+        buf.write(pack(5, 22 + len(data), ch, 0, t, t))
+        buf.write(data)
+        if buf.tell() > size:  # Writer.__maybe_finalize_chunk
+            finalize()
 
 
 def _with_start(xy: np.ndarray, start) -> np.ndarray:
