@@ -19,7 +19,7 @@ import torch
 
 from pathrl.outcomes import OUTCOMES, PALETTE, Outcome
 
-__all__ = ["OUTCOME_COLORS", "draw_world", "example_indices", "plot_feasible_set", "plot_plan"]
+__all__ = ["OUTCOME_COLORS", "draw_world", "example_indices", "import_matplotlib", "plot_feasible_set", "plot_plan"]
 
 OUTCOME_COLORS = {k: PALETTE[k] for k in OUTCOMES}  # the finished outcomes' colours (the project's one palette)
 
@@ -31,6 +31,14 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def import_matplotlib() -> None:
+    """The imports of :func:`plot_feasible_set` (pyplot on Agg, patches, lines) ahead of the drawing: the
+    finish's figure process makes them while the run evaluates the grid (most of the figure's cost)."""
+    _plt()
+    import matplotlib.lines  # noqa: F401
+    import matplotlib.patches  # noqa: F401
 
 
 def draw_world(ax, scenario, start_region: bool = True) -> None:

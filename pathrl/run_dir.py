@@ -31,8 +31,10 @@ import contextlib
 import copy
 import json
 import os
+import pickle
 import re
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -307,14 +309,19 @@ class ForkedWrite:
     have no children), or with ``inline=True`` (a CUDA process must not fork), ``write`` runs in :meth:`wait`.
     :meth:`cancel` stops the child (a finish that fails leaves nothing running). The child ends with ``os._exit``:
     the parent's exit handlers (the MCAP log's close) never run in it.
+
+    With ``prepare``, the child runs ``prepare()`` at once (the figure's matplotlib imports, while this process
+    evaluates the grid), then ``write(*args)`` with the arguments of :meth:`send` (pickled; sent from a thread,
+    so that this process does not wait for ``prepare`` to end).
     """
 
-    def __init__(self, write, path: Path, inline: bool = False) -> None:
+    def __init__(self, write, path: Path, inline: bool = False, prepare=None) -> None:
         import multiprocessing as mp
 
         self.path = Path(path)
         self._write = write
-        self._proc = self._conn = None
+        self._proc = self._conn = self._sender = None
+        self._args: tuple | None = None if prepare is not None else ()
         if inline or "fork" not in mp.get_all_start_methods() or sys.platform == "darwin":
             return
         if mp.current_process().daemon:
@@ -323,18 +330,32 @@ class ForkedWrite:
         for stream in (sys.stdout, sys.stderr):  # nothing buffered for the child to write again
             if stream is not None:
                 stream.flush()
-        self._conn, child_end = ctx.Pipe(duplex=False)
-        self._proc = ctx.Process(target=_forked_child, args=(write, child_end), daemon=True)
+        self._conn, child_end = ctx.Pipe(duplex=prepare is not None)
+        self._proc = ctx.Process(target=_forked_child, args=(write, child_end, prepare), daemon=True)
         self._proc.start()
         child_end.close()
         self._write = None
+
+    def send(self, *args) -> None:
+        """``write``'s arguments, for a ForkedWrite made with ``prepare`` (once)."""
+        if self._proc is None:
+            self._args = args
+            return
+        data = pickle.dumps(args, protocol=pickle.HIGHEST_PROTOCOL)
+        self._sender = threading.Thread(target=_send_bytes, args=(self._conn, data), daemon=True)
+        self._sender.start()
 
     def wait(self) -> None:
         if self._proc is None:
             if self._write is not None:
                 write, self._write = self._write, None
-                write()
+                if self._args is None:
+                    raise RuntimeError("ForkedWrite.wait before send: write's arguments are missing")
+                write(*self._args)
             return
+        if self._sender is not None:
+            self._sender.join()
+            self._sender = None
         try:
             answer = self._conn.recv() if self._conn.poll(None) else (False, "no answer")
         except EOFError:
@@ -353,6 +374,9 @@ class ForkedWrite:
         if self._proc is not None and self._proc.is_alive():
             self._proc.kill()
             self._proc.join()
+        if self._sender is not None:  # its send ends with the child's end of the pipe
+            self._sender.join()
+            self._sender = None
         self._close()
         self._write = None
 
@@ -363,11 +387,24 @@ class ForkedWrite:
         self._proc = None
 
 
-def _forked_child(write, conn) -> None:
-    """:class:`ForkedWrite`'s child: ``write()``, then its error to the parent (nothing on success)."""
+def _send_bytes(conn, data: bytes) -> None:
+    """:meth:`ForkedWrite.send`'s thread: ``data`` to the child (a child that has ended: its status at ``wait``)."""
+    try:
+        conn.send_bytes(data)
+    except (OSError, ValueError):
+        pass
+
+
+def _forked_child(write, conn, prepare=None) -> None:
+    """:class:`ForkedWrite`'s child: ``prepare()`` and the arguments sent, ``write(*args)``, then its error to the
+    parent (nothing on success)."""
     answer = None
     try:
-        write()
+        args = ()
+        if prepare is not None:
+            prepare()
+            args = pickle.loads(conn.recv_bytes())
+        write(*args)
     except RunFault as err:
         answer = (True, one_line(err))
     except BaseException as err:  # noqa: BLE001 (one line for the parent's RunFault)

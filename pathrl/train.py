@@ -20,7 +20,7 @@ import logging
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -57,7 +57,7 @@ from pathrl.errors import (  # noqa: E402
 )
 from pathrl.lock import RunLocked, holds_run, lock_run, release_run  # noqa: E402
 from pathrl.outcomes import Outcome  # noqa: E402
-from pathrl.plots import plot_feasible_set  # noqa: E402
+from pathrl.plots import import_matplotlib, plot_feasible_set  # noqa: E402
 from pathrl.run_dir import ForkedWrite, RunDir, check_writable, register_resolvers  # noqa: E402
 from pathrl.schedule import BestKeeper, CheckpointMinutes, EpisodeStats, Schedule, TrainState  # noqa: E402
 from pathrl.validation import SCHEMA, validate_cfg  # noqa: E402
@@ -332,19 +332,21 @@ def finish(cfg: DictConfig, run: RunDir, p: Parts, t_start: float) -> float:
     # policy.pt2's program (not yet under its name), then policy.onnx (logging.onnx; skipped without the onnx
     # extra); the exported programs run on the CPU, whatever cfg.device
     files = run.start_policy_files(p.agent.policy, bool(cfg.logging.onnx), inline=inline)
-    figure = None
+    examples = int(cfg.evaluation.examples)
+    # the figure's process imports matplotlib while the grid is evaluated, then draws what it is sent
+    figure = ForkedWrite(
+        lambda fs, title: plot_feasible_set(fs, scenario, run.figure_path, examples=examples, title=title),
+        run.figure_path,
+        inline=inline,
+        prepare=import_matplotlib,
+    )
     lap("start_export")
     try:
         fs = evaluate_policy(p.agent.policy, p.grid_envs, int(cfg.evaluation.grid), keep_rollout=mcap is not None)
         lap("grid")
         heading = "on" if cfg.env.smart_heading else "off"
         title = f"{scenario.name} / {cfg.reward.name}, smart heading {heading}: coverage {fs.coverage:.1f}%"
-        examples = int(cfg.evaluation.examples)
-        figure = ForkedWrite(
-            lambda: plot_feasible_set(fs, scenario, run.figure_path, examples=examples, title=title),
-            run.figure_path,
-            inline=inline,
-        )
+        figure.send(replace(fs, rollout=None), title)
         lap("start_figure")
         if mcap is not None:
             mcap.log_rollout(fs.rollout, "grid", info={"frames": state.frames, "best_from_frame": state.best["frames"]})

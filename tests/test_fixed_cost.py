@@ -73,3 +73,32 @@ def test_the_policy_files_of_a_forked_export_are_the_inline_ones(tmp_path):
     a, b = (torch.export.load(str(r.policy_path)) for r in runs)
     assert torch.equal(a.module()(obs), b.module()(obs)) and torch.equal(a.module()(obs), net(obs))
     assert not (tmp_path / "forked" / ".policy.tmp.pt2").exists()
+
+
+def test_a_prepared_forked_write_gets_its_arguments_without_waiting_for_the_child(tmp_path):
+    # the figure's process: prepare() (matplotlib's imports) at once, then write(*args) with what send() passes; a
+    # payload larger than a pipe holds is sent from a thread, so send() returns while the child still prepares
+    import torch
+
+    payload = torch.arange(3_000_000, dtype=torch.float32)  # 12 MB
+
+    def prepare():
+        time.sleep(1.5)
+        (tmp_path / "prepared").write_text(str(os.getpid()))
+
+    def write(values, name):
+        (tmp_path / name).write_text(f"{os.getpid()} {float(values.sum())}")
+
+    for inline in (False, True):
+        job = ForkedWrite(write, tmp_path / "out", inline=inline, prepare=prepare)
+        t = time.perf_counter()
+        job.send(payload, f"out_{inline}")
+        assert time.perf_counter() - t < 1.0  # not blocked by the child's prepare
+        job.wait()
+        pid, total = (tmp_path / f"out_{inline}").read_text().split()
+        assert float(total) == float(payload.sum()) and (int(pid) == os.getpid()) == inline
+    assert not (tmp_path / "prepared").exists() or int((tmp_path / "prepared").read_text()) != os.getpid()
+    job = ForkedWrite(write, tmp_path / "never", prepare=prepare)
+    job.send(payload, "never")
+    job.cancel()  # stopped while it prepares: the sending thread ends too, nothing written
+    assert job._sender is None and not (tmp_path / "never").exists()
