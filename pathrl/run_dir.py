@@ -310,7 +310,7 @@ class ForkedWrite:
     :meth:`cancel` stops the child (a finish that fails leaves nothing running). The child ends with ``os._exit``:
     the parent's exit handlers (the MCAP log's close) never run in it.
 
-    With ``prepare``, the child runs ``prepare()`` at once (the figure's matplotlib imports, while this process
+    With ``prepare``, the child runs ``prepare()`` at once (the figure's imports, while this process
     evaluates the grid), then ``write(*args)`` with the arguments of :meth:`send` (pickled; sent from a thread,
     so that this process does not wait for ``prepare`` to end).
     """
