@@ -59,7 +59,9 @@ def _float(field: int, value: float) -> bytes:
 
 def _tensor(name: str, t: torch.Tensor) -> bytes:
     """TensorProto: dims (1), data_type (2), name (8), raw_data (9, little-endian)."""
-    kind = {torch.float32: _FLOAT, torch.int64: _INT64}[t.dtype]
+    kind = {torch.float32: _FLOAT, torch.int64: _INT64}.get(t.dtype)
+    if kind is None:
+        raise _Unsupported(f"a {t.dtype} tensor")
     dims = b"".join(_int(1, d) for d in t.shape)
     raw = np.ascontiguousarray(t.detach().cpu().numpy(), dtype="<f4" if kind == _FLOAT else "<i8").tobytes()
     return dims + _int(2, kind) + _bytes(8, name) + _bytes(9, raw)
@@ -145,6 +147,8 @@ def program_onnx_bytes(program, input_name: str = "obs", output_name: str = "act
         return _translate(program, input_name, output_name)
     except _Unsupported:
         return None
+    except Exception:  # noqa: BLE001 (anything unforeseen in a graph: torch.onnx, the reference, writes it)
+        return None
 
 
 def _translate(program, input_name: str, output_name: str) -> bytes:
@@ -185,6 +189,8 @@ def _translate(program, input_name: str, output_name: str) -> bytes:
     def name_of(value) -> str:
         if value[0] == "const":
             tensor, target = value[1], value[2]
+            if tensor.dtype != torch.float32:  # the graph's values are float32: ONNX's operators want one type
+                raise _Unsupported(f"a {tensor.dtype} constant")
             return g.const(tensor, target)
         return value[1]
 

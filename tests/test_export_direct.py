@@ -89,6 +89,21 @@ def test_the_same_model_as_torch_onnx(tmp_path):
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-7)
 
 
+class _Float64Buffer(torch.nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.register_buffer("k", torch.tensor(0.5, dtype=torch.float64))
+
+    def forward(self, obs):
+        return obs[:, :1] * self.k  # float32 out, from a float64 constant ONNX's Mul would refuse
+
+
+def test_a_constant_of_another_dtype_is_left_to_torch_onnx():
+    program = _program(_Float64Buffer())
+    assert program.module()(torch.ones(3, 4)).dtype == torch.float32
+    assert program_onnx_bytes(program) is None
+
+
 class _Clamped(torch.nn.Module):
     def forward(self, obs):
         return torch.clamp(obs[:, :1], -0.2, 0.2)
