@@ -10,7 +10,8 @@
 #   python -m pathrl.train -m hydra/sweeper=optuna search=triple scenario=triple logging.progress=false
 #   python -m pathrl.train -m hydra/sweeper=optuna search=triple scenario=random scenario.n_zones=3 \
 #       scenario.layout_seed=33 logging.progress=false                       # one generated map
-# Results: docs/results.md, "Tuning w1, w2, w3 on three zones".
+# Results: docs/results.md, "Tuning w1, w2, w3 on three zones" and its "On one generated map, ranked
+# the same way".
 hydra:
   sweep:
     dir: sweeps
