@@ -331,7 +331,7 @@ class ForkedWrite:
             if stream is not None:
                 stream.flush()
         self._conn, child_end = ctx.Pipe(duplex=prepare is not None)
-        self._proc = ctx.Process(target=_forked_child, args=(write, child_end, prepare), daemon=True)
+        self._proc = ctx.Process(target=_forked_child, args=(write, child_end, prepare, self._conn), daemon=True)
         self._proc.start()
         child_end.close()
         self._write = None
@@ -395,9 +395,13 @@ def _send_bytes(conn, data: bytes) -> None:
         pass
 
 
-def _forked_child(write, conn, prepare=None) -> None:
+def _forked_child(write, conn, prepare=None, parent_end=None) -> None:
     """:class:`ForkedWrite`'s child: ``prepare()`` and the arguments sent, ``write(*args)``, then its error to the
-    parent (nothing on success)."""
+    parent (nothing on success). The parent's end of the pipe, inherited by the fork, is closed first: a parent
+    killed before it sends the arguments (SIGKILL mid-grid) is an end of file here, and the child ends instead of
+    waiting for ever (holding the run's console)."""
+    if parent_end is not None:
+        parent_end.close()
     answer = None
     try:
         args = ()

@@ -102,3 +102,34 @@ def test_a_prepared_forked_write_gets_its_arguments_without_waiting_for_the_chil
     job.send(payload, "never")
     job.cancel()  # stopped while it prepares: the sending thread ends too, nothing written
     assert job._sender is None and not (tmp_path / "never").exists()
+
+
+def test_a_prepared_child_ends_when_its_parent_is_killed_before_sending(tmp_path):
+    # a run killed mid-grid (SIGKILL) never sends the figure's arguments: the child sees the end of its pipe and
+    # ends (it used to wait for ever on the parent's end it had inherited, holding the run's console open)
+    import signal
+    import subprocess
+
+    code = f"""
+import os, signal, sys, time
+sys.path.insert(0, {str(os.getcwd())!r})
+from pathrl.run_dir import ForkedWrite
+job = ForkedWrite(lambda *a: None, {str(tmp_path / "out")!r}, prepare=lambda: None)
+print(job._proc.pid, flush=True)
+time.sleep(0.5)
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+    t = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    assert time.perf_counter() - t < 30  # the child's copy of stdout closed too: run() did not wait for it
+    child = int(proc.stdout.split()[0])
+    for _ in range(100):
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"the child {child} outlived its killed parent")
+    assert not (tmp_path / "out").exists()
