@@ -117,6 +117,16 @@ def segment_distance(p, q, c) -> float:
     return math.hypot(px + t * dx - cx, py + t * dy - cy)
 
 
+def check_flown(path: list, scenario: dict, goal: str) -> None:
+    """A flown path of ``scenario`` (its ``goal``, ``goal_radius``, ``zones``) ends in the goal disc, named ``goal``
+    in the report, and no segment enters a zone."""
+    gap = segment_distance(path[-2], path[-1], scenario["goal"])
+    check(gap <= scenario["goal_radius"], f"its path's last segment enters {goal} ({gap:.1f} from the goal)")
+    zones = scenario["zones"]
+    clear = min(segment_distance(p, q, z["center"]) - z["radius"] for p, q in zip(path, path[1:]) for z in zones)
+    check(clear >= 0, f"and no segment enters a zone (closest {clear:.1f} outside)")
+
+
 def build_wheel(tmp: Path) -> Path:
     step("build the wheel from the checkout's files")
     listed = subprocess.run(
@@ -289,12 +299,7 @@ def plan(python: Path, work: Path, tmp: Path, run_dir: Path) -> None:
     cmd = [str(python), "-m", "pathrl.plan", f"run={run_dir}", f"start={start}", f"json={out}"]
     text = run(cmd, cwd=work, env=user_env(tmp))
     check("1/1 success" in text, "it prints a success")
-    path = json.loads(out.read_text())["paths"][0]
-    gap = segment_distance(path[-2], path[-1], MY_MAP["goal"])
-    check(gap <= MY_MAP["goal_radius"], f"its path's last segment enters the goal disc ({gap:.1f} <= 20 from the goal)")
-    zones = MY_MAP["zones"]
-    clear = min(segment_distance(p, q, z["center"]) - z["radius"] for p, q in zip(path, path[1:]) for z in zones)
-    check(clear >= 0, f"and no segment enters a zone (closest {clear:.1f} outside)")
+    check_flown(json.loads(out.read_text())["paths"][0], MY_MAP, "the goal disc")
 
 
 def sweep(python: Path, work: Path, tmp: Path) -> None:
@@ -348,12 +353,7 @@ def plan_shipped(python: Path, work: Path, tmp: Path) -> None:
     text = run(cmd, cwd=work, env=user_env(tmp))
     check("1/1 success" in text and "the shipped any-map policy on triple" in text, "it prints a success")
     triple = yaml.safe_load((ROOT / "pathrl" / "conf" / "scenario" / "triple.yaml").read_text())
-    path = json.loads(out.read_text())["paths"][0]
-    gap = segment_distance(path[-2], path[-1], triple["goal"])
-    check(gap <= triple["goal_radius"], f"its path's last segment enters triple's goal disc ({gap:.1f} from the goal)")
-    zones = triple["zones"]
-    clear = min(segment_distance(p, q, z["center"]) - z["radius"] for p, q in zip(path, path[1:]) for z in zones)
-    check(clear >= 0, f"and no segment enters a zone (closest {clear:.1f} outside)")
+    check_flown(json.loads(out.read_text())["paths"][0], triple, "triple's goal disc")
 
 
 def main() -> int:

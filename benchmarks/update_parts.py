@@ -1,5 +1,5 @@
-"""Where an update's time goes: the replay buffer's sample, the loss forward and backward, the optimisers' steps,
-for TorchRL's own loss methods, pathrl's fast losses through ``torch.func.functional_call`` (and ``torch.vmap``
+"""Where an update's time goes: the replay buffer's sample, the loss forward and backward, the whole update, for
+TorchRL's own loss methods, pathrl's fast losses through ``torch.func.functional_call`` (and ``torch.vmap``
 for the twin critics) and pathrl's fast losses running its networks layer by layer (the default).
 
     python benchmarks/update_parts.py                 # td3 and ddpg, the default config's networks and batch

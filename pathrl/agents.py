@@ -232,17 +232,15 @@ class _Nets:
 def _alike(a: nn.Module, b: nn.Module) -> bool:
     """Whether two feature modules compute the same function: the same classes, settings and buffers, module by
     module (the actor's and the critic's, both built from the env)."""
-    pairs = list(zip(a.modules(), b.modules()))
-    if len(pairs) != len(list(b.modules())) or len(pairs) != len(list(a.modules())):
+    ma, mb = list(a.modules()), list(b.modules())
+    if len(ma) != len(mb):
         return False
-    for x, y in pairs:
+    for x, y in zip(ma, mb):
         public = [{k: v for k, v in vars(m).items() if not k.startswith("_")} for m in (x, y)]
         if type(x) is not type(y) or public[0] != public[1] or any(True for _ in x.parameters(recurse=False)):
             return False
         bx, by = dict(x.named_buffers(recurse=False)), dict(y.named_buffers(recurse=False))
-        if bx.keys() != by.keys() or not all(
-            bx[k].dtype == by[k].dtype and bx[k].shape == by[k].shape and torch.equal(bx[k], by[k]) for k in bx
-        ):
+        if bx.keys() != by.keys() or not all(bx[k].dtype == by[k].dtype and torch.equal(bx[k], by[k]) for k in bx):
             return False
     return True
 

@@ -42,7 +42,7 @@ class GatherTensorStorage(LazyTensorStorage):
                 if sub is None:
                     return None
                 entries.append((key, (sub, value.batch_size[1:])))
-            elif type(value) is torch.Tensor or isinstance(value, torch.nn.Parameter):
+            elif type(value) is torch.Tensor:
                 entries.append((key, value))
             else:  # non-tensor data, lazy stacks, tensorclasses: TorchRL's own get
                 return None

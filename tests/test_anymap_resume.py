@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 from tensordict import TensorDict
-from test_resume import outcomes_and_steps
+from test_resume import outcomes_and_steps, raw_observations
 
 from pathrl.errors import ConfigError
 
@@ -64,15 +64,7 @@ def actions(run: Path) -> torch.Tensor:
     """The exported policy's actions on 200 observations of 30 columns (a map of three zones in the slots)."""
     policy = torch.export.load(str(run / "policy.pt2")).module()
     g = torch.Generator().manual_seed(0)
-    head = torch.cat(
-        [
-            torch.rand(200, 2, generator=g) * 1000 - 500,
-            torch.rand(200, 1, generator=g) * 6 - 3,
-            torch.randint(0, 120, (200, 1), generator=g).float(),
-            torch.rand(200, 6, generator=g) * 1000 - 500,
-        ],
-        1,
-    )
+    head = torch.cat([raw_observations(g), torch.rand(200, 6, generator=g) * 1000 - 500], 1)
     slots = torch.tensor([[0.0, 0.0, 200.0, 1.0], [300.0, 200.0, 80.0, 1.0], [-300.0, 100.0, 60.0, 1.0]])
     empty = torch.tensor([[1.0e4, 1.0e4, 0.0, 0.0]] * 2)
     return policy(torch.cat([head, torch.cat([slots, empty]).flatten().expand(200, 20)], 1))

@@ -81,18 +81,21 @@ def outcomes_and_steps(run: Path):
     return fs["outcomes"], fs["steps"]
 
 
-def actions(run: Path) -> torch.Tensor:
-    policy = torch.export.load(str(run / "policy.pt2")).module()
-    g = torch.Generator().manual_seed(0)
-    obs = torch.cat(
+def raw_observations(g: torch.Generator, n: int = 200) -> torch.Tensor:
+    """``n`` raw observations ``(x, y, heading, step)`` drawn from ``g``: ``[n, 4]``."""
+    return torch.cat(
         [
-            torch.rand(200, 2, generator=g) * 1000 - 500,
-            torch.rand(200, 1, generator=g) * 6 - 3,
-            torch.randint(0, 120, (200, 1), generator=g).float(),
+            torch.rand(n, 2, generator=g) * 1000 - 500,
+            torch.rand(n, 1, generator=g) * 6 - 3,
+            torch.randint(0, 120, (n, 1), generator=g).float(),
         ],
         1,
     )
-    return policy(obs)
+
+
+def actions(run: Path) -> torch.Tensor:
+    policy = torch.export.load(str(run / "policy.pt2")).module()
+    return policy(raw_observations(torch.Generator().manual_seed(0)))
 
 
 def tree_hashes(run: Path) -> dict[str, str]:
