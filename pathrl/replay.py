@@ -1,11 +1,13 @@
 """The replay buffer's storage: TorchRL's ``LazyTensorStorage`` with a direct gather for a sampled batch.
 
 ``LazyTensorStorage.get`` of a sampled index indexes its TensorDict twice while the storage is not full (the
-filled rows ``[:len]``, then the index), each a walk over every entry of the TensorDict; for a batch of 256 on a
-2-core CPU that is about 0.2 ms of a 6-ms update (``python -m pathrl.bench updates``). :class:`GatherTensorStorage`
+filled rows ``[:len]``, then the index), each a walk over every entry of the TensorDict: 0.45-0.58 ms a sample of
+128-256 transitions on a loaded 2-core CPU, where the gather below takes 0.26-0.37 ms, of a 9.5-11 ms update
+(``benchmarks/update_parts.py``). :class:`GatherTensorStorage`
 gathers each stored tensor with one ``torch.index_select`` instead and builds the batch's TensorDict from them:
 the same keys, values, dtypes, batch size and device (tests/test_replay.py). Anything else (a slice, an int, a
-negative or out-of-range index, a storage of other than plain tensors) is TorchRL's own ``get``.
+negative or out-of-range index, an index on an accelerator, a storage of other than plain tensors) is TorchRL's
+own ``get``.
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ class GatherTensorStorage(LazyTensorStorage):
             or not self.initialized
             or type(storage) is not TensorDict
             or storage.batch_dims != 1
+            or index.device.type != "cpu"  # the bounds check below would wait for an accelerator every sample
         ):
             return super().get(index)
         if self._tree is None or self._tree[0] is not storage:
